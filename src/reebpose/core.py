@@ -408,3 +408,34 @@ class SequenceInfo:
         v = np.zeros(3)
         v[UP_AXES.index(self.up)] = 1.0
         return v
+
+
+@dataclass(frozen=True, eq=False)
+class GroundTruth:
+    """True joints per frame (``ground_truth.json``), and optionally the five body tips."""
+
+    joints: np.ndarray  # (F, 15, 3) metres, in JOINT_NAMES order
+    tips: np.ndarray | None = None  # (F, 5, 3) in TIP_NAMES order (crown, hand ends, foot ends)
+    extras: dict = field(default_factory=dict)  # unknown fields, kept on rewrite
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "joints", _array(self.joints, "ground-truth joints", (None, len(JOINT_NAMES), 3)))
+        if self.tips is not None:
+            tips = _array(self.tips, "ground-truth tips", (len(self.joints), len(TIP_NAMES), 3))
+            object.__setattr__(self, "tips", tips)
+
+    @property
+    def frames(self) -> int:
+        return int(len(self.joints))
+
+
+@dataclass(frozen=True, eq=False)
+class FrameInput:
+    """One frame's input as read from disk: voxels, or silhouettes (with cameras), or a mesh."""
+
+    index: int
+    voxels: Voxels | None = None
+    silhouettes: tuple[np.ndarray, ...] | None = None  # one (H, W) bool mask per camera, in camera order
+    cameras: Cameras | None = None
+    mesh: Mesh | None = None
+    source: str = ""  # the file(s) it came from, for error messages
