@@ -48,6 +48,14 @@ class SequenceParams:
     retries: int = 1  # a frame whose worker died is retried this many times
 
 
+# --- viewer ---------------------------------------------------------------
+@dataclass(frozen=True)
+class SceneParams:
+    max_voxels: int = 6000  # coarse shell voxels kept per frame: keeps frame changes quick and the HTML small (~0.1 MB a frame)
+    max_faces: int = 6000  # decimated surface triangles per frame, for the same reason
+    decimals: int = 4  # scene coordinates rounded to 0.1 mm: far below any voxel size, keeps the JSON small
+
+
 # --- synth ----------------------------------------------------------------
 @dataclass(frozen=True)
 class SynthParams:

@@ -1,0 +1,219 @@
+"""The interactive 3-D viewer of an output directory: one self-contained HTML page (three.js).
+
+``reebpose view OUT`` reads ``OUT/poses.json`` (``formats.md``) and, when present, the per-frame
+scene files ``OUT/scene/NNNNNN.json`` (format: :mod:`reebpose.viz.scene`), and builds one HTML
+page with everything inlined: the vendored three.js bundle (``viz/static``), the viewer script and
+the frame data. The page needs no network: open it from disk, or let :func:`serve` hand it out
+on 127.0.0.1.
+
+The page draws, per frame: the coarse voxel shell (translucent cubes) and/or the decimated
+surface, the Reeb graph (nodes coloured by mu, root and leaves marked), the fitted cylinders
+(the person's left warm, right cool) and the 15 joints with their bones; a slider, play/pause and
+a status line (status, coverage, counts; failed frames say why). ``window.reebposeViewer``
+exposes ``ready``, ``frame``, ``setFrame(i)`` and ``play(on)`` for scripted use and tests.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import re
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES
+from ..errors import FormatError, InputError
+from .scene import SceneFrame, graph_record, read_scene_dir
+
+POSES_FORMAT = "reebpose-poses"
+_PLACEHOLDER = re.compile(r"@@(TITLE|CSS|DATA|THREE|VIEWER)@@")
+
+
+# --- the data the page embeds -------------------------------------------------------------
+def read_poses_file(path: str | os.PathLike) -> dict:
+    """``poses.json`` as a dict, checked for the fields the viewer draws."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no poses.json here; run 'reebpose estimate INPUT -o OUT' first")
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FormatError(f"{path}: cannot read poses.json: {exc}") from exc
+    if not isinstance(record, dict) or record.get("format") != POSES_FORMAT:
+        got = record.get("format") if isinstance(record, dict) else type(record).__name__
+        raise FormatError(f"{path}: expected a JSON object with \"format\": \"{POSES_FORMAT}\", got {got!r}")
+    if not isinstance(record.get("frames"), list):
+        raise FormatError(f"{path}: expected \"frames\": a list of frame records, got {type(record.get('frames')).__name__}")
+    names = record.get("joint_names", list(JOINT_NAMES))
+    if list(names) != list(JOINT_NAMES):
+        raise FormatError(f"{path}: expected \"joint_names\" {list(JOINT_NAMES)}, got {names!r:.200}")
+    return record
+
+
+def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | None = None) -> dict:
+    """Everything the page draws, as one JSON-able dict (compact: flat number lists).
+
+    Parameters
+    ----------
+    out_dir : an output directory with ``poses.json`` (and optionally ``scene/``).
+    up : the world's up axis ("x", "y" or "z"); None = ``poses.json``'s "up" if any, else guessed
+        from the skeleton (pelvis -> head), else "z".
+    """
+    out_dir = Path(out_dir)
+    poses = read_poses_file(out_dir / "poses.json")
+    scenes = read_scene_dir(out_dir)
+    frames = []
+    for k, record in enumerate(poses["frames"]):
+        if not isinstance(record, dict):
+            raise FormatError(f"{out_dir / 'poses.json'}: frame {k} must be an object, got {type(record).__name__}")
+        index = int(record.get("index", k))
+        frames.append(_frame_data(record, scenes.get(index), index))
+    up = up or poses.get("up") or guess_up(frames)
+    if up not in UP_AXES:
+        raise InputError(f"up axis must be one of {list(UP_AXES)}, got {up!r}")
+    return {"title": title or f"reebpose · {out_dir.resolve().name}", "fps": float(poses.get("fps", 30.0)),
+            "up": up, "joint_names": list(JOINT_NAMES), "frames": frames}
+
+
+def _frame_data(record: dict, scene: SceneFrame | None, index: int) -> dict:
+    ok = record.get("status") == "ok"
+    joints = record.get("joints") if ok else None
+    cylinders = record.get("cylinders") if ok else None
+    if ok and scene is not None and scene.pose is not None:
+        joints = joints or np.round(scene.pose.joints, 4).tolist()
+        cylinders = cylinders or [{"name": c.name, "start": _flat(c.start), "end": _flat(c.end), "radius": c.radius}
+                                  for c in scene.pose.cylinders]
+    coverage = record.get("coverage")
+    frame = {"index": index, "status": str(record.get("status", "failed")), "error": str(record.get("error", "")),
+             "coverage": float(coverage) if isinstance(coverage, (int, float)) and np.isfinite(coverage) else None,
+             "joints": joints, "cylinders": [_cylinder(c) for c in cylinders or ()],
+             "voxels": None, "mesh": None, "graph": None}
+    if scene is not None:
+        frame.update(_scene_data(scene))
+    return frame
+
+
+def _cylinder(c: dict) -> dict:
+    try:
+        return {"name": str(c["name"]), "start": [float(x) for x in c["start"]], "end": [float(x) for x in c["end"]],
+                "radius": float(c["radius"])}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise FormatError(f"poses.json: a cylinder must be {{name, start, end, radius}}, got {c!r:.120}") from exc
+
+
+def _scene_data(scene: SceneFrame) -> dict:
+    out: dict = {}
+    if scene.voxel_ijk is not None:
+        out["voxels"] = {"origin": _flat(scene.voxel_origin), "size": scene.voxel_size, "ijk": scene.voxel_ijk.ravel().tolist()}
+    if scene.mesh is not None:
+        out["mesh"] = {"vertices": _flat(scene.mesh.vertices), "faces": scene.mesh.faces.ravel().tolist()}
+    if scene.graph is not None:
+        g = graph_record(scene.graph)
+        out["graph"] = {"nodes": _flat(scene.graph.positions), "mu": g["mu"], "edges": np.ravel(g["edges"]).tolist(),
+                        "root": g["root"], "leaves": g["leaves"]}
+    return out
+
+
+def _flat(values) -> list[float]:
+    return np.round(np.asarray(values, dtype=float).ravel(), 4).tolist()
+
+
+def guess_up(frames: list[dict]) -> str:
+    """The axis along which the head is above the pelvis on average ("z" when no frame has joints)."""
+    pelvis, head = JOINT_INDEX["pelvis"], JOINT_INDEX["head"]
+    rises = [np.subtract(f["joints"][head], f["joints"][pelvis]) for f in frames if f.get("joints")]
+    if not rises:
+        return "z"
+    mean = np.mean(rises, axis=0)
+    return UP_AXES[int(np.argmax(np.abs(mean)))]
+
+
+# --- the page -----------------------------------------------------------------------------
+@lru_cache(maxsize=None)
+def static_text(name: str) -> str:
+    """A file of ``reebpose/viz/static`` (the vendored three.js bundle, the viewer's own code)."""
+    return resources.files("reebpose.viz").joinpath("static", name).read_text(encoding="utf-8")
+
+
+def viewer_html(data: dict) -> str:
+    """The self-contained page for ``data`` (from :func:`viewer_data`)."""
+    # "<" escaped as \\u003c keeps "</script>" and "<!--" in strings from ending the data block
+    blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("<", "\\u003c")
+    parts = {
+        "TITLE": html.escape(str(data.get("title", "reebpose"))),
+        "CSS": static_text("viewer.css"),
+        "DATA": blob,
+        "THREE": static_text("three-bundle.min.js"),
+        "VIEWER": static_text("viewer.js"),
+    }
+    # one pass: inserted text is never searched for placeholders again
+    return _PLACEHOLDER.sub(lambda m: parts[m.group(1)], static_text("viewer.html"))
+
+
+def export_html(out_dir: str | os.PathLike, path: str | os.PathLike | None = None, up: str | None = None) -> Path:
+    """Write the viewer of ``out_dir`` to ``path`` (default ``OUT/viewer.html``) and return the path."""
+    target = Path(path) if path is not None else Path(out_dir) / "viewer.html"
+    text = viewer_html(viewer_data(out_dir, up=up))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(target.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, target)
+    return target
+
+
+# --- serving ------------------------------------------------------------------------------
+def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None):
+    """A threaded HTTP server on 127.0.0.1 whose "/" is the viewer of ``out_dir``, rebuilt on each request.
+
+    Rebuilding per request means a reload shows frames written since. ``port`` 0 = any free port;
+    the bound port is ``server.server_address[1]``. Call ``serve_forever()`` and ``server_close()``.
+    """
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    viewer_data(out_dir, up=up)  # fail now, with the reason, rather than on the first request
+    folder = Path(out_dir)
+
+    class Handler(BaseHTTPRequestHandler):
+        def do_GET(self) -> None:  # noqa: N802 - the http.server API
+            if self.path.split("?")[0] not in ("/", "/index.html", "/viewer.html"):
+                self.send_error(404, "only / is served: the viewer page")
+                return
+            try:
+                body = viewer_html(viewer_data(folder, up=up)).encode("utf-8")
+            except (FormatError, InputError) as exc:
+                self.send_error(500, str(exc)[:200])
+                return
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html; charset=utf-8")
+            self.send_header("Content-Length", str(len(body)))
+            self.send_header("Cache-Control", "no-store")
+            self.end_headers()
+            self.wfile.write(body)
+
+        def log_message(self, format: str, *args) -> None:  # quiet: one line per page load is noise
+            pass
+
+    server = ThreadingHTTPServer(("127.0.0.1", int(port)), Handler)
+    server.daemon_threads = True
+    return server
+
+
+def serve(out_dir: str | os.PathLike, port: int = 0, open_browser: bool = True, up: str | None = None) -> None:
+    """Serve the viewer on http://127.0.0.1:PORT/ until Ctrl-C (optionally opening the system browser)."""
+    server = make_server(out_dir, port=port, up=up)
+    url = f"http://127.0.0.1:{server.server_address[1]}/"
+    print(f"reebpose view: serving {Path(out_dir)} at {url} (Ctrl-C stops)", flush=True)
+    if open_browser:
+        import webbrowser
+
+        webbrowser.open(url)
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        print("reebpose view: stopped", flush=True)
+    finally:
+        server.server_close()
