@@ -111,3 +111,276 @@ def write_stick_output(out: Path, frames: int = N_FRAMES, with_scene: bool = Tru
 @pytest.fixture(scope="module")
 def stick_out(tmp_path_factory) -> Path:
     return write_stick_output(tmp_path_factory.mktemp("viewer") / "OUT")
+
+
+# --- the scene format -----------------------------------------------------------------------
+def test_scene_round_trips_pose_graph_mesh_and_voxels(tmp_path):
+    pose = stick_pose(0.4)
+    graph = stick_graph(pose)
+    mesh = Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.23456789]], [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    occ = np.zeros((6, 6, 6), dtype=bool)
+    occ[1:5, 1:5, 1:5] = True
+    voxels = Voxels(occ, origin=(0.1, 0.2, 0.3), spacing=0.05)
+    path = write_scene_frame(tmp_path, 7, voxels=voxels, mesh=mesh, graph=graph, pose=pose)
+    assert path == tmp_path / "scene" / "000007.json"
+
+    back = read_scene_frame(path)
+    assert back.index == 7
+    np.testing.assert_allclose(back.pose.joints, pose.joints, atol=5e-5)
+    assert [c.name for c in back.pose.cylinders] == [c.name for c in pose.cylinders]
+    np.testing.assert_allclose([c.radius for c in back.pose.cylinders], [c.radius for c in pose.cylinders])
+    np.testing.assert_allclose(back.pose.coverage, pose.coverage)
+    np.testing.assert_allclose(back.graph.positions, graph.positions, atol=5e-5)
+    np.testing.assert_allclose(back.graph.mu, graph.mu, atol=5e-7)
+    np.testing.assert_array_equal(back.graph.edges, graph.edges)
+    assert (back.graph.root, back.graph.leaves, back.graph.loops) == (0, (2, 5, 8, 11, 14), 0)
+    np.testing.assert_array_equal(back.mesh.faces, mesh.faces)  # 4 faces: under the limit, kept as they are
+    np.testing.assert_allclose(back.mesh.vertices[3], [0, 0, 1.2346])  # rounded to SceneParams.decimals
+    # a 4x4x4 solid block: its shell is all 64 voxels but the 2x2x2 core, at the input resolution
+    assert len(back.voxel_ijk) == 64 - 8 and back.voxel_size == 0.05
+    np.testing.assert_allclose(back.voxel_points.min(axis=0), [0.15, 0.25, 0.35])
+    assert list(read_scene_dir(tmp_path)) == [7]
+
+
+def test_coarse_shell_takes_the_smallest_factor_that_fits():
+    occ = np.zeros((8, 8, 8), dtype=bool)
+    occ[0:4, 0:4, 0:4] = True
+    voxels = Voxels(occ, origin=(0.0, 0.0, 0.0), spacing=0.01)
+    ijk, origin, spacing = coarse_shell(voxels, max_voxels=8)
+    # factor 1 gives 56 shell voxels; factor 2 turns the block into 2x2x2 coarse voxels, all on the shell
+    assert spacing == pytest.approx(0.02)
+    np.testing.assert_allclose(origin, [0.005, 0.005, 0.005])  # centre of the first 2x2x2 block
+    assert sorted(map(tuple, ijk)) == [(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)]
+    # the coarse centres are the centres of the blocks they stand for
+    np.testing.assert_allclose(np.sort(origin + spacing * ijk, axis=0)[-1], [0.025, 0.025, 0.025])
+
+
+def test_coarse_shell_keeps_a_thin_part_the_majority_rule_would_drop():
+    occ = np.zeros((9, 9, 9), dtype=bool)
+    occ[4, 4, :] = True  # a one-voxel rod: no 3x3x3 block is half full
+    ijk, _, spacing = coarse_shell(Voxels(occ, (0, 0, 0), 0.01), max_voxels=3)
+    assert spacing == pytest.approx(0.03) and len(ijk) == 3
+
+
+def test_decimate_mesh_keeps_the_shape_of_a_sphere():
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=1.0)  # 5120 faces
+    small = decimate_mesh(Mesh(sphere.vertices, sphere.faces), max_faces=1000)
+    assert 300 < len(small.faces) <= 1000
+    radii = np.linalg.norm(small.vertices, axis=1)
+    assert np.all(np.abs(radii - 1.0) < 0.05)
+    assert small.area == pytest.approx(4 * np.pi, rel=0.08)
+
+
+def test_scene_reader_names_the_file_and_what_was_wrong(tmp_path):
+    bad = tmp_path / "000000.json"
+    bad.write_text(json.dumps({"format": "reebpose-poses", "version": 1}))
+    with pytest.raises(FormatError, match=r"000000\.json.*\"format\": \"reebpose-scene\".*'reebpose-poses'"):
+        read_scene_frame(bad)
+    bad.write_text(json.dumps({"format": "reebpose-scene", "version": 1, "index": 0, "voxels": {"ijk": [[0, 0, 0]]}}))
+    with pytest.raises(FormatError, match=r"000000\.json: a scene field is missing"):
+        read_scene_frame(bad)
+    bad.write_text("{not json")
+    with pytest.raises(FormatError, match="cannot read a reebpose scene file"):
+        read_scene_frame(bad)
+
+
+def test_scene_params_limit_what_is_written(tmp_path):
+    pose = stick_pose(1.0)
+    voxels = stick_voxels(pose)
+    mesh = stick_mesh(voxels)
+    write_scene_frame(tmp_path, 0, voxels=voxels, mesh=mesh, params=SceneParams(max_voxels=500, max_faces=800))
+    back = read_scene_frame(scene_mod.scene_path(tmp_path, 0))
+    assert len(back.voxel_ijk) <= 500 and len(back.mesh.faces) <= 800
+    assert back.voxel_size > voxels.spacing
+    # the coarse shell still spans the figure: from the feet to the raised hands
+    top = pose.joints[[JOINT_INDEX["left_wrist"], JOINT_INDEX["right_wrist"], JOINT_INDEX["head"]], 2].max()
+    assert back.voxel_points[:, 2].max() == pytest.approx(top, abs=2 * back.voxel_size)
+    assert back.mesh.vertices[:, 2].min() == pytest.approx(0.08 - 0.055, abs=3 * voxels.spacing)
+
+
+# --- the page -------------------------------------------------------------------------------
+_DATA_BLOCK = re.compile(r'<script id="reebpose-data" type="application/json">(.*?)</script>', re.S)
+
+
+def test_viewer_data_joins_poses_and_scene_frames(stick_out):
+    data = viewer_data(stick_out)
+    assert [f["index"] for f in data["frames"]] == list(range(N_FRAMES))
+    assert data["up"] == "z" and data["fps"] == 10.0
+    failed = data["frames"][FAILED_FRAME]
+    assert failed["status"] == "failed" and "voxel grid is empty" in failed["error"]
+    assert failed["joints"] is None and failed["voxels"] is None
+    ok = data["frames"][5]
+    assert len(ok["cylinders"]) == 11 and ok["coverage"] == pytest.approx(0.88)
+    np.testing.assert_allclose(ok["joints"], stick_joints(1.0))
+    assert ok["graph"]["root"] == 0 and ok["graph"]["leaves"] == [2, 5, 8, 11, 14]
+    assert len(ok["mesh"]["faces"]) % 3 == 0 and len(ok["voxels"]["ijk"]) % 3 == 0
+    # the raised arms: frame 5's highest voxel is above the head, frame 0's is the head
+    top = [max(f["voxels"]["origin"][2] + f["voxels"]["size"] * k for k in f["voxels"]["ijk"][2::3]) for f in (data["frames"][0], ok)]
+    assert top[0] == pytest.approx(1.78 + 0.09, abs=0.03) and top[1] > 1.9
+
+
+def test_the_html_is_self_contained_and_carries_the_data(stick_out, tmp_path):
+    path = export_html(stick_out, tmp_path / "v.html")
+    text = path.read_text(encoding="utf-8")
+    urls = set(re.findall(r"https?://[^\s\"'`)<>]+", text))
+    # only XML namespace names, which are identifiers and never fetched
+    assert all(u.startswith("http://www.w3.org/") for u in urls), urls
+    assert not re.search(r"<(script|link|img|iframe)[^>]+(src|href)\s*=", text)
+    assert not re.search(r"\bimport\s*\(|\bfetch\s*\(|XMLHttpRequest", text)
+    assert "three.js r187" in text and "OrbitControls" in text
+    assert json.loads(_DATA_BLOCK.search(text).group(1)) == viewer_data(stick_out)
+
+
+def test_strings_in_the_data_cannot_close_the_script_block(stick_out):
+    data = viewer_data(stick_out, title="</script><script>alert(1)</script>")
+    text = viewer_html(data)
+    assert "<script>alert(1)" not in text
+    assert json.loads(_DATA_BLOCK.search(text).group(1))["title"] == data["title"]
+
+
+def test_viewer_without_scene_files_still_shows_the_poses(tmp_path):
+    out = write_stick_output(tmp_path / "OUT", frames=3, with_scene=False)
+    frames = viewer_data(out)["frames"]
+    assert [f["voxels"] for f in frames] == [None] * 3 and len(frames[2]["cylinders"]) == 11
+
+
+def test_up_axis_is_guessed_from_the_skeleton():
+    y_up = stick_joints(0.0)[:, [0, 2, 1]]
+    assert guess_up([{"joints": y_up.tolist()}]) == "y"
+    assert guess_up([{"joints": stick_joints(0.3).tolist()}, {"joints": None}]) == "z"
+    assert guess_up([]) == "z"
+
+
+def test_missing_or_wrong_poses_json_says_so(tmp_path):
+    with pytest.raises(InputError, match=r"no poses\.json here; run 'reebpose estimate"):
+        viewer_data(tmp_path)
+    (tmp_path / "poses.json").write_text(json.dumps({"format": "reebpose-joints", "frames": []}))
+    with pytest.raises(FormatError, match=r"poses\.json: expected a JSON object with \"format\": \"reebpose-poses\""):
+        viewer_data(tmp_path)
+
+
+def test_cli_exports_the_page(stick_out, tmp_path, capsys):
+    target = tmp_path / "page" / "viewer.html"
+    assert cli.main(["view", str(stick_out), "--export", str(target)]) == 0
+    assert "wrote" in capsys.readouterr().out and target.stat().st_size > 500_000
+    assert cli.main(["view", str(tmp_path / "nothing"), "--export", str(target)]) == 1
+    assert "no poses.json here" in capsys.readouterr().err
+
+
+def test_server_serves_the_page_on_loopback(stick_out):
+    server = make_server(stick_out, port=0)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        host, port = server.server_address[:2]
+        assert host == "127.0.0.1"
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as reply:
+            body = reply.read().decode("utf-8")
+            assert reply.headers["Content-Type"].startswith("text/html")
+        assert json.loads(_DATA_BLOCK.search(body).group(1)) == viewer_data(stick_out)
+        with pytest.raises(urllib.error.HTTPError, match="404"):
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/etc/passwd", timeout=10)
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(timeout=5)
+
+
+# --- in a real browser: Debian's chromium, headless, driven by selenium ---------------------
+CHROMIUM_FLAGS = (
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    # WebGL without a GPU: ANGLE on SwiftShader, which chromium now only uses when asked to
+    "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--window-size=1200,800",
+)
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    chromium = shutil.which("chromium") or ("/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None)
+    driver_path = shutil.which("chromedriver") or ("/usr/bin/chromedriver" if os.path.exists("/usr/bin/chromedriver") else None)
+    if not chromium or not driver_path:
+        pytest.skip("the browser test needs Debian's chromium and chromedriver: apt-get install chromium chromium-driver")
+    webdriver = pytest.importorskip("selenium.webdriver", reason="the browser test needs selenium: pip install 'reebpose[test]'")
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    for flag in CHROMIUM_FLAGS + (f"--user-data-dir={tmp_path_factory.mktemp('chromium-profile')}",):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(driver_path), options=options)
+    yield driver
+    driver.quit()
+
+
+def _wait(driver, script: str, timeout: float = 20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = driver.execute_script(script)
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout} s waiting for: {script}")
+
+
+def _canvas_shot(driver, path: Path) -> np.ndarray:
+    """(H, W, 3) the WebGL canvas's own pixels (no HTML over it); a screenshot of the page goes to ``path``."""
+    import base64
+
+    from PIL import Image
+
+    driver.save_screenshot(str(path))
+    url = driver.execute_script("return document.querySelector('#view canvas').toDataURL('image/png')")
+    png = base64.b64decode(url.split(",", 1)[1])
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+
+
+def _open(driver, page: Path) -> None:
+    driver.get(page.resolve().as_uri())
+    state = _wait(driver, "const v = window.reebposeViewer; return v && (v.ready || v.error) ? v : null")
+    assert state["ready"], f"the viewer did not start: {state.get('error')}"
+
+
+def test_the_viewer_draws_and_the_slider_changes_the_picture(browser, stick_out, tmp_path):
+    from selenium.webdriver.common.keys import Keys
+
+    shots = Path(os.environ.get("REEBPOSE_VIEWER_SHOTS", tmp_path))
+    shots.mkdir(parents=True, exist_ok=True)
+    _open(browser, export_html(stick_out, tmp_path / "viewer.html"))
+    first = _canvas_shot(browser, shots / "viewer_frame0.png")
+    background = np.array([0x11, 0x13, 0x18], dtype=float)
+    drawn = np.abs(first - background).sum(axis=2) > 30
+    assert first.std() > 10 and drawn.mean() > 0.03, "the canvas is blank"  # measured: std 21, 5.5 % drawn
+    # the figure's colours are there: an orange left arm and a blue right arm
+    assert np.any((first[..., 0] > 200) & (first[..., 2] < 120)) and np.any((first[..., 2] > 200) & (first[..., 0] < 120))
+
+    slider = browser.find_element("id", "slider")
+    slider.send_keys(Keys.END)  # as a user would: the keyboard on the focused slider
+    assert _wait(browser, "return window.reebposeViewer.frame === 5")
+    last = _canvas_shot(browser, shots / "viewer_frame5.png")
+    changed = np.abs(last - first).sum(axis=2) > 60
+    assert changed.mean() > 0.005, "moving the slider did not change the picture"  # measured: 1.35 % of pixels
+    assert "index 5" in browser.find_element("id", "status").text
+
+    slider.send_keys(Keys.LEFT, Keys.LEFT)
+    assert _wait(browser, "return window.reebposeViewer.frame === 3")
+    failed = _canvas_shot(browser, shots / "viewer_frame3_failed.png")
+    assert "FAILED: no person found" in browser.find_element("id", "status").text
+    assert browser.find_element("id", "failed").is_displayed()
+    # only the floor grid is left: no body colour anywhere
+    assert not np.any((failed[..., 0] > 200) & (failed[..., 2] < 120)) and not np.any((failed[..., 2] > 200) & (failed[..., 0] < 120))
+    assert (np.abs(failed - first).sum(axis=2) > 60).mean() > 0.01  # the figure is gone
+
+
+def test_play_advances_the_frames(browser, stick_out, tmp_path):
+    _open(browser, export_html(stick_out, tmp_path / "viewer.html"))
+    play = browser.find_element("id", "play")
+    play.click()
+    assert _wait(browser, "return window.reebposeViewer.frame >= 2", timeout=10)  # 10 fps
+    play.click()
+    stopped = browser.execute_script("return window.reebposeViewer.frame")
+    time.sleep(0.35)
+    assert browser.execute_script("return window.reebposeViewer.frame") == stopped
+    assert browser.find_element("id", "counter").text == f"frame {stopped + 1} / {N_FRAMES}"

@@ -212,16 +212,22 @@ def _atomic_write_text(path: Path, text: str) -> None:
 
 
 # --- reading ------------------------------------------------------------------------------
-def read_scene_frame(path: str | os.PathLike) -> SceneFrame:
-    """Read one ``OUT/scene/NNNNNN.json``; raise FormatError naming the file when it does not fit."""
-    path = Path(path)
+def read_format_json(path: Path, fmt: str, what: str) -> dict:
+    """A JSON object whose "format" is ``fmt``; FormatError naming ``path`` (and ``what`` it should be) otherwise."""
     try:
         record = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(f"{path}: cannot read a reebpose scene file: {exc}") from exc
-    if not isinstance(record, dict) or record.get("format") != FORMAT:
+        raise FormatError(f"{path}: cannot read {what}: {exc}") from exc
+    if not isinstance(record, dict) or record.get("format") != fmt:
         got = record.get("format") if isinstance(record, dict) else type(record).__name__
-        raise FormatError(f"{path}: expected a JSON object with \"format\": \"{FORMAT}\", got {got!r}")
+        raise FormatError(f"{path}: expected a JSON object with \"format\": \"{fmt}\", got {got!r}")
+    return record
+
+
+def read_scene_frame(path: str | os.PathLike) -> SceneFrame:
+    """Read one ``OUT/scene/NNNNNN.json``; raise FormatError naming the file when it does not fit."""
+    path = Path(path)
+    record = read_format_json(path, FORMAT, "a reebpose scene file")
     if record.get("version") != VERSION:
         raise FormatError(f"{path}: expected \"version\": {VERSION}, got {record.get('version')!r}")
     try:

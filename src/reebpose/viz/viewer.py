@@ -19,7 +19,7 @@ import html
 import json
 import os
 import re
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
@@ -27,7 +27,7 @@ import numpy as np
 
 from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES
 from ..errors import FormatError, InputError
-from .scene import SceneFrame, graph_record, read_scene_dir
+from .scene import SceneFrame, graph_record, read_format_json, read_scene_dir
 
 POSES_FORMAT = "reebpose-poses"
 _PLACEHOLDER = re.compile(r"@@(TITLE|CSS|DATA|THREE|VIEWER)@@")
@@ -39,13 +39,7 @@ def read_poses_file(path: str | os.PathLike) -> dict:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no poses.json here; run 'reebpose estimate INPUT -o OUT' first")
-    try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(f"{path}: cannot read poses.json: {exc}") from exc
-    if not isinstance(record, dict) or record.get("format") != POSES_FORMAT:
-        got = record.get("format") if isinstance(record, dict) else type(record).__name__
-        raise FormatError(f"{path}: expected a JSON object with \"format\": \"{POSES_FORMAT}\", got {got!r}")
+    record = read_format_json(path, POSES_FORMAT, "poses.json")
     if not isinstance(record.get("frames"), list):
         raise FormatError(f"{path}: expected \"frames\": a list of frame records, got {type(record.get('frames')).__name__}")
     names = record.get("joint_names", list(JOINT_NAMES))
@@ -133,7 +127,7 @@ def guess_up(frames: list[dict]) -> str:
 
 
 # --- the page -----------------------------------------------------------------------------
-@lru_cache(maxsize=None)
+@cache
 def static_text(name: str) -> str:
     """A file of ``reebpose/viz/static`` (the vendored three.js bundle, the viewer's own code)."""
     return resources.files("reebpose.viz").joinpath("static", name).read_text(encoding="utf-8")

@@ -6,6 +6,7 @@
   const frames = data.frames;
   const UP = new THREE.Vector3(...({ x: [1, 0, 0], y: [0, 1, 0], z: [0, 0, 1] }[data.up] || [0, 0, 1]));
   const Y = new THREE.Vector3(0, 1, 0);
+  const THREE_DEG = Math.PI / 180;
   const $ = (id) => document.getElementById(id);
   const api = { ready: false, error: null, frame: 0, frames: frames.length };
   window.reebposeViewer = api;
@@ -93,7 +94,10 @@
   }
   const front = facing();
   const aside = new THREE.Vector3().crossVectors(UP, front).normalize();
-  const eye = centre.clone().addScaledVector(front, size * 1.45).addScaledVector(aside, size * 0.75).addScaledVector(UP, size * 0.35);
+  // far enough that the tallest extent fills ~70 % of the view height, seen from 30 degrees to the front-right
+  const extent = box.getSize(new THREE.Vector3()), tall = Math.max(extent.dot(UP), 0.6 * extent.length(), 0.3);
+  const dist = (tall / 2) / Math.tan(THREE_DEG * camera.fov / 2) / 0.72;
+  const eye = centre.clone().addScaledVector(front, dist * 0.87).addScaledVector(aside, dist * 0.5).addScaledVector(UP, dist * 0.18);
   camera.position.copy(eye);
   sun.position.copy(eye).addScaledVector(UP, size).addScaledVector(aside, -size * 0.5);
   const controls = new THREE.OrbitControls(camera, renderer.domElement);
@@ -103,7 +107,8 @@
 
   // the floor: a grid under the lowest point, normal to the up axis
   const low = Math.min(...['x', 'y', 'z'].map((a, i) => (UP.getComponent(i) ? box.min.getComponent(i) : Infinity)));
-  const floor = new THREE.GridHelper(Math.ceil(size * 2), Math.ceil(size * 2) * 4, 0x3a4254, 0x242a36);
+  const floorSize = Math.ceil(Math.max(size * 1.2, 2));
+  const floor = new THREE.GridHelper(floorSize, floorSize * 4, 0x3a4254, 0x242a36);
   floor.quaternion.setFromUnitVectors(Y, UP);
   floor.position.copy(centre.clone().projectOnPlane(UP).addScaledVector(UP, low));
   scene.add(floor);
@@ -122,13 +127,24 @@
     maxVoxels);
   voxelMesh.count = 0;
   layers.voxels.add(voxelMesh);
-  const surfaceMaterial = new THREE.MeshStandardMaterial({ color: '#a9b4c9', roughness: 0.8, transparent: true, opacity: 0.35, depthWrite: false });
+  const surfaceMaterial = new THREE.MeshStandardMaterial({ color: '#b8c3d9', roughness: 0.7, transparent: true, opacity: 0.45, depthWrite: false });
   const unitCylinder = new THREE.CylinderGeometry(1, 1, 1, 24, 1);
   const unitSphere = new THREE.SphereGeometry(1, 20, 14);
   const materials = {};
   const material = (colour, opacity) => (materials[colour + opacity] ||= new THREE.MeshStandardMaterial(
     { color: colour, roughness: 0.5, metalness: 0.05, transparent: opacity < 1, opacity }));
-  const jointRadius = size * 0.011;
+  const jointRadius = tall * 0.013;
+  // the skeletons (Reeb graph, joints) are drawn over the body, so the opaque cylinders never hide them
+  const overlays = {};
+  const overlay = (colour) => (overlays[colour] ||= new THREE.MeshStandardMaterial(
+    { color: colour, roughness: 0.4, emissive: colour, emissiveIntensity: 0.25 }));
+  function onTop(obj, order = 10) {
+    // transparent objects draw after opaque ones, then by renderOrder: these come last, untested by depth
+    obj.renderOrder = order;
+    obj.material.transparent = true;
+    obj.material.depthTest = false;
+    return obj;
+  }
 
   function clear(group) {
     for (const child of [...group.children]) {
@@ -171,16 +187,16 @@
     for (let e = 0; e < g.edges.length; e += 2) pos.push(...node(g.edges[e]), ...node(g.edges[e + 1]));
     const lines = new THREE.BufferGeometry();
     lines.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
-    layers.graph.add(new THREE.LineSegments(lines, new THREE.LineBasicMaterial({ color: '#ff4fd8' })));
+    layers.graph.add(onTop(new THREE.LineSegments(lines, new THREE.LineBasicMaterial({ color: '#ff4fd8' }))));
     const n = g.nodes.length / 3, cols = [];
     const lo = new THREE.Color('#5b2a86'), hi = new THREE.Color('#ff8ae6'), c = new THREE.Color();
     for (let i = 0; i < n; i++) cols.push(...c.copy(lo).lerp(hi, g.mu[i] ?? 0.5).toArray());
     const pts = new THREE.BufferGeometry();
     pts.setAttribute('position', new THREE.Float32BufferAttribute(g.nodes, 3));
     pts.setAttribute('color', new THREE.Float32BufferAttribute(cols, 3));
-    layers.graph.add(new THREE.Points(pts, new THREE.PointsMaterial({ size: 6, sizeAttenuation: false, vertexColors: true })));
+    layers.graph.add(onTop(new THREE.Points(pts, new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true }))));
     const marker = (i, colour, r) => {
-      const s = new THREE.Mesh(unitSphere, material(colour, 1));
+      const s = onTop(new THREE.Mesh(unitSphere, overlay(colour)));
       s.position.set(...node(i));
       s.scale.setScalar(r);
       layers.graph.add(s);
@@ -209,7 +225,7 @@
     if (!joints) return;
     const J = data.joint_names;
     joints.forEach((p, i) => {
-      const s = new THREE.Mesh(unitSphere, material(partColour(J[i] || ''), 1));
+      const s = onTop(new THREE.Mesh(unitSphere, overlay(partColour(J[i] || ''))), 12);
       s.position.set(...p);
       s.scale.setScalar(jointRadius);
       layers.joints.add(s);
@@ -225,7 +241,7 @@
     const g = new THREE.BufferGeometry();
     g.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
     g.setAttribute('color', new THREE.Float32BufferAttribute(cols, 3));
-    layers.joints.add(new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true })));
+    layers.joints.add(onTop(new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true })), 11));
   }
 
   // --- frame, status line, timeline ------------------------------------------------------------
@@ -316,7 +332,7 @@
   playButton.addEventListener('click', () => play(!playing));
   slider.addEventListener('input', () => { play(false); setFrame(slider.value); });
   window.addEventListener('keydown', (e) => {
-    if (e.target.tagName === 'INPUT' && e.target.type !== 'range' && e.target.type !== 'checkbox') return;
+    if (e.target === slider && e.key !== ' ') return;  // the slider steps itself (and fires 'input')
     if (e.key === ' ') { e.preventDefault(); play(!playing); }
     else if (e.key === 'ArrowRight') { play(false); setFrame(api.frame + 1); }
     else if (e.key === 'ArrowLeft') { play(false); setFrame(api.frame - 1); }
