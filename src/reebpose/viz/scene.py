@@ -84,7 +84,7 @@ def coarse_shell(voxels: Voxels, max_voxels: int) -> tuple[np.ndarray, np.ndarra
     origin : (3,) metres, centre of coarse voxel [0, 0, 0].
     spacing : metres, the coarse edge length (factor * ``voxels.spacing``).
     """
-    occ = voxels.occupancy
+    occ, lo = _crop(voxels.occupancy)  # a person fills ~5 % of a studio's grid: work on their box only
     factor = 1
     while True:
         coarse = _block_occupancy(occ, factor)
@@ -92,8 +92,17 @@ def coarse_shell(voxels: Voxels, max_voxels: int) -> tuple[np.ndarray, np.ndarra
         if shell.sum() <= max_voxels or factor >= max(occ.shape):
             break
         factor += 1
-    origin = voxels.origin + voxels.spacing * (factor - 1) / 2.0
+    origin = voxels.origin + voxels.spacing * (lo + (factor - 1) / 2.0)
     return np.argwhere(shell), origin, voxels.spacing * factor
+
+
+def _crop(occ: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The bounding box of the occupied voxels, and (3,) int index of its first corner."""
+    idx = np.argwhere(occ)
+    if not len(idx):
+        return occ[:1, :1, :1], np.zeros(3, dtype=int)
+    lo, hi = idx.min(axis=0), idx.max(axis=0) + 1
+    return occ[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]], lo
 
 
 def _block_occupancy(occ: np.ndarray, factor: int) -> np.ndarray:
@@ -120,7 +129,7 @@ def decimate_mesh(mesh: Mesh, max_faces: int) -> Mesh:
     if len(faces) <= max_faces:
         return mesh
     verts = np.asarray(mesh.vertices)
-    edge = float(np.linalg.norm(verts[mesh.edges[:, 0]] - verts[mesh.edges[:, 1]], axis=1).mean())
+    edge = float(np.linalg.norm(verts[faces[:, 1]] - verts[faces[:, 0]], axis=1).mean())
     cell = max(edge * np.sqrt(len(faces) / max_faces) * 0.7, 1e-9)
     while True:
         out = _cluster(verts, faces, cell)
@@ -130,17 +139,21 @@ def decimate_mesh(mesh: Mesh, max_faces: int) -> Mesh:
 
 
 def _cluster(verts: np.ndarray, faces: np.ndarray, cell: float) -> Mesh:
-    keys = np.floor((verts - verts.min(axis=0)) / cell).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.ravel()
-    sums = np.zeros((len(counts), 3))
-    np.add.at(sums, inverse, verts)
+    keys = _pack(np.floor((verts - verts.min(axis=0)) / cell).astype(np.int64))
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
+    sums = np.stack([np.bincount(inverse, weights=verts[:, a], minlength=len(counts)) for a in range(3)], axis=1)
     f = inverse[faces]
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
-    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    _, first = np.unique(_pack(np.sort(f, axis=1)), return_index=True)
     f = f[np.sort(first)]
     used, f_compact = np.unique(f, return_inverse=True)
     return Mesh(vertices=(sums / counts[:, None])[used], faces=f_compact.reshape(-1, 3))
+
+
+def _pack(rows: np.ndarray) -> np.ndarray:
+    """(N, 3) non-negative ints -> (N,) int64 keys, equal exactly when the rows are equal."""
+    span = rows.max(axis=0) + 1 if len(rows) else np.ones(3, dtype=np.int64)
+    return (rows[:, 0] * span[1] + rows[:, 1]) * span[2] + rows[:, 2]
 
 
 # --- writing ------------------------------------------------------------------------------
