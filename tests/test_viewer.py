@@ -143,16 +143,17 @@ def test_scene_round_trips_pose_graph_mesh_and_voxels(tmp_path):
 
 
 def test_coarse_shell_takes_the_smallest_factor_that_fits():
-    occ = np.zeros((8, 8, 8), dtype=bool)
-    occ[0:4, 0:4, 0:4] = True
+    occ = np.zeros((10, 10, 10), dtype=bool)
+    occ[3:7, 2:6, 5:9] = True
     voxels = Voxels(occ, origin=(0.0, 0.0, 0.0), spacing=0.01)
     ijk, origin, spacing = coarse_shell(voxels, max_voxels=8)
     # factor 1 gives 56 shell voxels; factor 2 turns the block into 2x2x2 coarse voxels, all on the shell
     assert spacing == pytest.approx(0.02)
-    np.testing.assert_allclose(origin, [0.005, 0.005, 0.005])  # centre of the first 2x2x2 block
     assert sorted(map(tuple, ijk)) == [(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)]
-    # the coarse centres are the centres of the blocks they stand for
-    np.testing.assert_allclose(np.sort(origin + spacing * ijk, axis=0)[-1], [0.025, 0.025, 0.025])
+    # the coarse centres are the centres of the 2x2x2 blocks they stand for: voxels 3-4 -> 0.035, 5-6 -> 0.055
+    points = origin + spacing * ijk
+    np.testing.assert_allclose(points.min(axis=0), [0.035, 0.025, 0.055])
+    np.testing.assert_allclose(points.max(axis=0), [0.055, 0.045, 0.075])
 
 
 def test_coarse_shell_keeps_a_thin_part_the_majority_rule_would_drop():

@@ -98,10 +98,10 @@ def coarse_shell(voxels: Voxels, max_voxels: int) -> tuple[np.ndarray, np.ndarra
 
 def _crop(occ: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The bounding box of the occupied voxels, and (3,) int index of its first corner."""
-    idx = np.argwhere(occ)
-    if not len(idx):
+    spans = [np.flatnonzero(occ.any(axis=tuple(b for b in range(3) if b != a))) for a in range(3)]
+    if not all(len(s) for s in spans):
         return occ[:1, :1, :1], np.zeros(3, dtype=int)
-    lo, hi = idx.min(axis=0), idx.max(axis=0) + 1
+    lo, hi = np.array([s[0] for s in spans]), np.array([s[-1] + 1 for s in spans])
     return occ[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]], lo
 
 
