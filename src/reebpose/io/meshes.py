@@ -1,0 +1,54 @@
+"""Triangle meshes: ``.ply``, ``.obj``, ``.off``, ``.stl`` (through trimesh).
+
+Vertices are read as they are stored (no merging or reordering), except STL, which stores
+each triangle's corners separately: those are merged so the mesh is indexed.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..core import Mesh
+from ..errors import FormatError
+from .atomic import atomic_write_bytes
+from .common import reading
+
+MESH_SUFFIXES = (".ply", ".obj", ".off", ".stl")
+
+
+def _suffix(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise FormatError(f"{path}: unknown mesh format {path.suffix!r}; expected one of {list(MESH_SUFFIXES)}")
+    return suffix
+
+
+def read_mesh(path: str | os.PathLike) -> Mesh:
+    """Read a triangle mesh (world coordinates, metres); a file without triangles is an error."""
+    import trimesh
+
+    path = Path(path)
+    suffix = _suffix(path)
+    with reading(path, f"{suffix[1:].upper()} triangle mesh"):
+        with open(path, "rb") as f:
+            tm = trimesh.load(f, file_type=suffix[1:], force="mesh", process=False)
+        if not isinstance(tm, trimesh.Trimesh) or len(tm.faces) == 0:
+            raise FormatError(f"{path}: expected a triangle mesh, found no triangles")
+        if suffix == ".stl":
+            tm.merge_vertices()
+        return Mesh(np.asarray(tm.vertices, dtype=float), np.asarray(tm.faces, dtype=np.int64))
+
+
+def write_mesh(mesh: Mesh, path: str | os.PathLike) -> Path:
+    """Write a mesh in the format of ``path``'s suffix, atomically (PLY is binary, full precision)."""
+    import trimesh
+
+    path = Path(path)
+    suffix = _suffix(path)
+    tm = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, process=False)
+    options = {"digits": 17} if suffix in (".obj", ".off") else {}
+    data = tm.export(file_type=suffix[1:], **options)
+    return atomic_write_bytes(path, data if isinstance(data, bytes) else data.encode("utf-8"))

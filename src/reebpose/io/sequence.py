@@ -1,0 +1,210 @@
+"""A sequence directory (``formats.md``): ``sequence.json`` plus per-frame files.
+
+::
+
+    SEQ/sequence.json                 required
+    SEQ/cameras.json                  with silhouettes/
+    SEQ/silhouettes/CAM/NNNNNN.png
+    SEQ/voxels/NNNNNN.npz             optional when silhouettes/ is there
+    SEQ/meshes/NNNNNN.(ply|obj|off|stl)
+    SEQ/ground_truth.json             optional
+
+``SequenceDir`` checks at open that every frame file 0 .. frames-1 exists (by listing
+the directories, not reading them) and reads frames lazily, one at a time.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Sequence
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from ..core import Cameras, FrameInput, GroundTruth, Mesh, SequenceInfo, Voxels
+from ..errors import FormatError
+from .cameras import read_cameras
+from .common import FORMAT_VERSION, check_header, read_json, reading, require_field, write_json
+from .ground_truth import read_ground_truth
+from .images import read_mask, write_mask
+from .meshes import MESH_SUFFIXES, read_mesh, write_mesh
+from .voxels import read_npz, write_npz
+
+FORMAT = "reebpose-sequence"
+SOURCES = ("voxels", "silhouettes", "meshes")  # what a frame is read from; the first present wins
+_INFO_FIELDS = ("frames", "fps", "up", "voxel_size", "bounds")
+
+
+def frame_name(index: int, suffix: str) -> str:
+    """``NNNNNN<suffix>``: frame files are numbered with six digits from 000000."""
+    return f"{index:06d}{suffix}"
+
+
+def _info_path(path: str | os.PathLike) -> Path:
+    path = Path(path)
+    return path if path.suffix == ".json" else path / "sequence.json"
+
+
+def read_sequence_info(path: str | os.PathLike) -> SequenceInfo:
+    """Read ``sequence.json`` (``path`` is the file, or the sequence directory)."""
+    path = _info_path(path)
+    data = check_header(path, read_json(path, "sequence.json"), FORMAT)
+    require_field(path, data, "frames")
+    with reading(path, "sequence.json"):
+        given = {k: data[k] for k in _INFO_FIELDS if k in data and data[k] is not None}
+        extras = {k: v for k, v in data.items() if k not in _INFO_FIELDS + ("format", "version")}
+        return SequenceInfo(**given, extras=extras)
+
+
+def write_sequence_info(info: SequenceInfo, path: str | os.PathLike) -> Path:
+    """Write ``sequence.json`` (``path`` is the file, or the sequence directory), atomically."""
+    data = {"format": FORMAT, "version": FORMAT_VERSION, "frames": info.frames, "fps": info.fps}
+    optional = {"up": info.up, "voxel_size": info.voxel_size, "bounds": info.bounds}
+    data.update({k: v for k, v in optional.items() if v is not None})
+    data.update({k: v for k, v in info.extras.items() if k not in data})
+    return write_json(_info_path(path), data, depth=1)
+
+
+class SequenceDir:
+    """A sequence directory, opened lazily: ``len(seq)`` frames, ``seq.frame(i)`` reads one.
+
+    Parameters
+    ----------
+    path : the directory holding ``sequence.json``.
+    source : "voxels", "silhouettes" or "meshes"; by default the first of these present.
+    """
+
+    def __init__(self, path: str | os.PathLike, source: str | None = None) -> None:
+        self.path = Path(path)
+        if not self.path.is_dir():
+            raise FormatError(f"{self.path}: not a sequence directory (expected a directory with sequence.json)")
+        self.info: SequenceInfo = read_sequence_info(self.path / "sequence.json")
+        self.source = source or self._default_source()
+        if self.source not in SOURCES:
+            raise FormatError(f"{self.path}: unknown frame source {self.source!r}; expected one of {list(SOURCES)}")
+        self.cameras: Cameras | None = None
+        if self.source == "silhouettes":
+            self.cameras = read_cameras(self.path / "cameras.json")
+            _check_camera_names(self.path / "cameras.json", self.cameras)
+        if self.source == "meshes" and self.info.voxel_size is None:
+            raise FormatError(f"{self.path / 'sequence.json'}: a sequence of meshes needs \"voxel_size\" to voxelise them")
+        self._mesh_suffix: dict[int, str] = {}
+        self._check_frame_files()
+
+    def _default_source(self) -> str:
+        for source in SOURCES:
+            if (self.path / source).is_dir():
+                return source
+        raise FormatError(f"{self.path}: no frames: expected a voxels/, silhouettes/ (with cameras.json) or meshes/ directory")
+
+    def _check_frame_files(self) -> None:
+        """Raise, naming the first missing file and how many are missing, unless all frames are there."""
+        n = self.info.frames
+        if self.source == "voxels":
+            dirs = {Path("voxels"): ".npz"}
+        elif self.source == "silhouettes":
+            dirs = {Path("silhouettes") / name: ".png" for name in self.cameras.names}  # type: ignore[union-attr]
+        else:
+            self._mesh_suffix = _mesh_suffixes(self.path / "meshes")
+            missing = [i for i in range(n) if i not in self._mesh_suffix]
+            _raise_missing(self.path, [Path("meshes") / frame_name(i, ".(ply|obj|off|stl)") for i in missing], n)
+            return
+        missing = []
+        for rel, suffix in dirs.items():
+            present = set(os.listdir(self.path / rel)) if (self.path / rel).is_dir() else set()
+            missing += [rel / frame_name(i, suffix) for i in range(n) if frame_name(i, suffix) not in present]
+        _raise_missing(self.path, missing, n)
+
+    def __len__(self) -> int:
+        return self.info.frames
+
+    def __iter__(self) -> Iterator[FrameInput]:
+        return (self.frame(i) for i in range(len(self)))
+
+    def frame_files(self, i: int) -> list[Path]:
+        """The files frame ``i`` is read from (one per camera for silhouettes)."""
+        if not 0 <= i < len(self):
+            raise IndexError(f"frame {i} is out of range: the sequence has {len(self)} frames")
+        if self.source == "voxels":
+            return [self.path / "voxels" / frame_name(i, ".npz")]
+        if self.source == "meshes":
+            return [self.path / "meshes" / frame_name(i, self._mesh_suffix[i])]
+        return [self.path / "silhouettes" / cam.name / frame_name(i, ".png") for cam in self.cameras]  # type: ignore[union-attr]
+
+    def frame(self, i: int) -> FrameInput:
+        """Read frame ``i``; a bad file raises a ``ReebposeError`` naming it (other frames are unaffected)."""
+        files = self.frame_files(i)
+        source = ", ".join(str(f) for f in files)
+        if self.source == "voxels":
+            return FrameInput(index=i, voxels=read_npz(files[0]), source=source)
+        if self.source == "meshes":
+            from ..voxelize import voxelize_mesh
+
+            mesh = read_mesh(files[0])
+            with reading(files[0], "mesh"):
+                voxels = voxelize_mesh(mesh, self.info.voxel_size, self.info.grid).require_nonempty()  # type: ignore[arg-type]
+            return FrameInput(index=i, voxels=voxels, mesh=mesh, source=source)
+        masks = tuple(read_mask(f, cam.width, cam.height, cam.name) for f, cam in zip(files, self.cameras))  # type: ignore[arg-type]
+        return FrameInput(index=i, silhouettes=masks, cameras=self.cameras, source=source)
+
+    @cached_property
+    def ground_truth(self) -> GroundTruth | None:
+        """``ground_truth.json`` when present (its frame count must match ``sequence.json``)."""
+        path = self.path / "ground_truth.json"
+        if not path.exists():
+            return None
+        gt = read_ground_truth(path)
+        if gt.frames != self.info.frames:
+            raise FormatError(f"{path}: has {gt.frames} frames, but sequence.json says \"frames\": {self.info.frames}")
+        return gt
+
+
+def _check_camera_names(path: Path, cameras: Cameras) -> None:
+    """Camera names become directory names: refuse ones that would leave silhouettes/."""
+    for name in cameras.names:
+        if name in (".", "..") or any(c in name for c in "/\\\0"):
+            raise FormatError(f"{path}: camera name {name!r} cannot be a directory name under silhouettes/")
+
+
+def _mesh_suffixes(directory: Path) -> dict[int, str]:
+    """Frame index -> mesh file suffix, from one directory listing."""
+    found: dict[int, str] = {}
+    names = sorted(os.listdir(directory)) if directory.is_dir() else []
+    for name in names:
+        stem, suffix = os.path.splitext(name)
+        if len(stem) == 6 and stem.isdigit() and suffix.lower() in MESH_SUFFIXES:
+            found.setdefault(int(stem), suffix)
+    return found
+
+
+def _raise_missing(root: Path, missing: list[Path], frames: int) -> None:
+    if missing:
+        raise FormatError(
+            f"{root}: {len(missing)} frame file(s) missing, first {missing[0]}; "
+            f"sequence.json says \"frames\": {frames} (files 000000 .. {frame_name(frames - 1, '')})"
+        )
+
+
+def write_frame_voxels(seq_dir: str | os.PathLike, i: int, voxels: Voxels) -> Path:
+    """Write ``SEQ/voxels/NNNNNN.npz`` for frame ``i``."""
+    return write_npz(voxels, Path(seq_dir) / "voxels" / frame_name(i, ".npz"))
+
+
+def write_frame_silhouettes(seq_dir: str | os.PathLike, i: int, cameras: Cameras, masks: Sequence[np.ndarray]) -> list[Path]:
+    """Write ``SEQ/silhouettes/CAM/NNNNNN.png``, one mask per camera in camera order."""
+    if len(masks) != len(cameras):
+        raise FormatError(f"frame {i}: {len(masks)} silhouettes given for {len(cameras)} cameras")
+    _check_camera_names(Path(seq_dir) / "cameras.json", cameras)
+    paths = []
+    for cam, mask in zip(cameras, masks):
+        path = Path(seq_dir) / "silhouettes" / cam.name / frame_name(i, ".png")
+        if np.shape(mask) != (cam.height, cam.width):
+            raise FormatError(f"{path}: mask is {np.shape(mask)} (H, W), but camera {cam.name!r} is {(cam.height, cam.width)}")
+        paths.append(write_mask(mask, path))
+    return paths
+
+
+def write_frame_mesh(seq_dir: str | os.PathLike, i: int, mesh: Mesh, suffix: str = ".ply") -> Path:
+    """Write ``SEQ/meshes/NNNNNN<suffix>`` for frame ``i``."""
+    return write_mesh(mesh, Path(seq_dir) / "meshes" / frame_name(i, suffix))
