@@ -1,0 +1,94 @@
+import numpy as np
+import pytest
+import trimesh
+
+from reebpose.core import Grid, Mesh
+from reebpose.errors import InputError
+from reebpose.voxelize import mesh_grid, voxelize_mesh
+
+
+def _mesh(tm: trimesh.Trimesh) -> Mesh:
+    return Mesh(tm.vertices, tm.faces)
+
+
+@pytest.fixture
+def unit_cube() -> Mesh:
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    box.apply_translation((0.5, 0.5, 0.5))
+    return _mesh(box)
+
+
+def test_cube_fills_exactly_the_centres_inside(unit_cube):
+    # centres at 0.05 + 0.1 k: 10 per axis inside; columns with i == j run through the
+    # diagonal edge shared by the two triangles of the top and bottom faces
+    grid = Grid(origin=(-0.05, -0.05, -0.05), spacing=0.1, shape=(12, 12, 12))
+    vox = voxelize_mesh(unit_cube, 0.1, grid)
+    expected = np.zeros((12, 12, 12), bool)
+    expected[1:11, 1:11, 1:11] = True
+    np.testing.assert_array_equal(vox.occupancy, expected)
+    assert vox.volume == pytest.approx(1.0)
+
+
+def test_rays_through_edges_and_corners_count_once(unit_cube):
+    # default grid: centres on multiples of 0.1, so rays run exactly along the cube's
+    # vertical edges, through its corners and along face diagonals; the perturbation
+    # rule must still give 10 voxels per axis (a half-open cube), never a hole or a streak
+    vox = voxelize_mesh(unit_cube, 0.1)
+    assert vox.count == 1000
+    per_column = vox.occupancy.sum(axis=2)
+    assert set(np.unique(per_column)) == {0, 10}
+
+
+def test_default_grid_has_an_empty_margin_and_lattice_origin(unit_cube):
+    grid = mesh_grid(unit_cube, 0.1)
+    np.testing.assert_allclose(grid.origin, [-0.1, -0.1, -0.1])
+    assert grid.shape == (13, 13, 13)
+    occ = voxelize_mesh(unit_cube, 0.1).occupancy
+    assert not occ[0].any() and not occ[-1].any() and not occ[:, :, 0].any() and not occ[:, :, -1].any()
+
+
+def test_sphere_volume_and_inside_test():
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.3)
+    sphere.apply_translation((0.123, -0.456, 1.0))
+    vox = voxelize_mesh(_mesh(sphere), 0.01)
+    assert vox.volume == pytest.approx(sphere.volume, rel=0.01)
+    r = np.linalg.norm(vox.points - (0.123, -0.456, 1.0), axis=1)
+    assert r.max() < 0.3 + 1e-9
+    inner = np.linalg.norm(vox.grid.centres() - (0.123, -0.456, 1.0), axis=-1) < 0.29  # inside the inscribed polytope
+    assert vox.occupancy[inner].all()
+
+
+def test_rotated_box_volume_and_winding_does_not_matter():
+    box = trimesh.creation.box(extents=(0.8, 0.5, 0.3))
+    box.apply_transform(trimesh.transformations.random_rotation_matrix(np.random.default_rng(0).random(3)))
+    vox = voxelize_mesh(_mesh(box), 0.01)
+    assert vox.volume == pytest.approx(0.8 * 0.5 * 0.3, rel=0.01)
+    flipped = voxelize_mesh(Mesh(box.vertices, box.faces[:, ::-1]), 0.01)
+    np.testing.assert_array_equal(flipped.occupancy, vox.occupancy)
+
+
+def test_torus_keeps_its_hole():
+    torus = trimesh.creation.torus(major_radius=0.4, minor_radius=0.1, major_sections=64, minor_sections=32)
+    vox = voxelize_mesh(_mesh(torus), 0.01)
+    assert vox.volume == pytest.approx(torus.volume, rel=0.02)
+    centre = np.round(-vox.origin / vox.spacing).astype(int)
+    assert not vox.occupancy[tuple(centre)]
+
+
+def test_mesh_without_triangles_is_an_input_error():
+    with pytest.raises(InputError, match="without triangles"):
+        voxelize_mesh(Mesh(np.zeros((3, 3)), np.zeros((0, 3), int)), 0.01)
+
+
+def test_bad_voxel_size_is_an_input_error(unit_cube):
+    with pytest.raises(InputError, match="voxel size must be a positive number"):
+        voxelize_mesh(unit_cube, 0.0)
+
+
+def test_small_chunks_give_the_same_grid(monkeypatch, unit_cube):
+    import reebpose.voxelize as vz
+
+    sphere = _mesh(trimesh.creation.icosphere(subdivisions=3, radius=0.2))
+    whole = voxelize_mesh(sphere, 0.01)
+    monkeypatch.setattr(vz, "_PAIRS_PER_CHUNK", 7)
+    np.testing.assert_array_equal(voxelize_mesh(sphere, 0.01).occupancy, whole.occupancy)
