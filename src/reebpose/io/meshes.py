@@ -43,12 +43,26 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
 
 
 def write_mesh(mesh: Mesh, path: str | os.PathLike) -> Path:
-    """Write a mesh in the format of ``path``'s suffix, atomically (PLY is binary, full precision)."""
+    """Write a mesh in the format of ``path``'s suffix, atomically (binary PLY and OBJ/OFF keep full precision; STL is float32)."""
     import trimesh
 
     path = Path(path)
     suffix = _suffix(path)
+    if suffix == ".ply":
+        return atomic_write_bytes(path, _ply_bytes(mesh))
     tm = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, process=False)
     options = {"digits": 17} if suffix in (".obj", ".off") else {}
     data = tm.export(file_type=suffix[1:], **options)
     return atomic_write_bytes(path, data if isinstance(data, bytes) else data.encode("utf-8"))
+
+
+def _ply_bytes(mesh: Mesh) -> bytes:
+    """Binary PLY with double vertices (trimesh's exporter rounds them to float32)."""
+    header = (
+        "ply\nformat binary_little_endian 1.0\ncomment reebpose\n"
+        f"element vertex {len(mesh.vertices)}\nproperty double x\nproperty double y\nproperty double z\n"
+        f"element face {len(mesh.faces)}\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+    faces = np.zeros(len(mesh.faces), dtype=[("n", "u1"), ("v", "<i4", (3,))])
+    faces["n"], faces["v"] = 3, mesh.faces
+    return header.encode("ascii") + np.asarray(mesh.vertices, dtype="<f8").tobytes() + faces.tobytes()

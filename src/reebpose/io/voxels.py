@@ -123,12 +123,12 @@ def write_binvox(voxels: Voxels, path: str | os.PathLike) -> Path:
     """Write a ``.binvox`` (version 1) whose translate/scale reproduce ``origin``/``spacing``."""
     dims = voxels.shape
     scale = voxels.spacing * max(dims)
-    translate = voxels.origin - voxels.spacing / 2
+    tx, ty, tz = (float(v) for v in voxels.origin - voxels.spacing / 2)
     header = (
         "#binvox 1\n"
         f"dim {dims[0]} {dims[1]} {dims[2]}\n"
-        f"translate {translate[0]!r} {translate[1]!r} {translate[2]!r}\n"
-        f"scale {scale!r}\n"
+        f"translate {tx!r} {ty!r} {tz!r}\n"
+        f"scale {float(scale)!r}\n"
         "data\n"
     )
     return atomic_write_bytes(path, header.encode("ascii") + _rle(voxels.occupancy.transpose(0, 2, 1).ravel()))
