@@ -18,8 +18,9 @@ import pytest
 
 from reebpose import cli
 from reebpose.config import SceneParams
-from reebpose.core import JOINT_INDEX, JOINT_NAMES, Cylinder, Mesh, Pose, ReebGraph, Voxels
+from reebpose.core import JOINT_INDEX, JOINT_NAMES, Cylinder, FrameResult, Mesh, Pose, ReebGraph, Voxels
 from reebpose.errors import FormatError, InputError
+from reebpose.io.poses import write_poses_json
 from reebpose.viz import scene as scene_mod
 from reebpose.viz.scene import coarse_shell, decimate_mesh, read_scene_dir, read_scene_frame, write_scene_frame
 from reebpose.viz.viewer import export_html, guess_up, make_server, viewer_data, viewer_html
@@ -90,21 +91,17 @@ def stick_graph(pose: Pose) -> ReebGraph:
 
 def write_stick_output(out: Path, frames: int = N_FRAMES, with_scene: bool = True) -> Path:
     """OUT/poses.json (+ OUT/scene/) of the stick figure; frame FAILED_FRAME failed."""
-    records = []
+    results = []
     for i in range(frames):
         if i == FAILED_FRAME:
-            records.append({"index": i, "status": "failed", "error": "no person found: the voxel grid is empty"})
+            results.append(FrameResult(i, "failed", error="no person found: the voxel grid is empty"))
             continue
         pose = stick_pose(i / (frames - 1))
-        records.append({"index": i, "status": "ok", "joints": pose.joints.tolist(), "coverage": pose.coverage,
-                        "cylinders": [{"name": c.name, "start": c.start.tolist(), "end": c.end.tolist(), "radius": c.radius}
-                                      for c in pose.cylinders]})
+        results.append(FrameResult(i, "ok", pose=pose))
         if with_scene:
             voxels = stick_voxels(pose)
             write_scene_frame(out, i, voxels=voxels, mesh=stick_mesh(voxels), graph=stick_graph(pose))
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "poses.json").write_text(json.dumps({"format": "reebpose-poses", "version": 1, "joint_names": list(JOINT_NAMES),
-                                                "fps": 10.0, "frames": records}))
+    write_poses_json(results, out / "poses.json", fps=10.0)
     return out
 
 
@@ -177,13 +174,13 @@ def test_decimate_mesh_keeps_the_shape_of_a_sphere():
 def test_scene_reader_names_the_file_and_what_was_wrong(tmp_path):
     bad = tmp_path / "000000.json"
     bad.write_text(json.dumps({"format": "reebpose-poses", "version": 1}))
-    with pytest.raises(FormatError, match=r"000000\.json.*\"format\": \"reebpose-scene\".*'reebpose-poses'"):
+    with pytest.raises(FormatError, match=r"000000\.json: expected \"format\": \"reebpose-scene\", found \"reebpose-poses\""):
         read_scene_frame(bad)
     bad.write_text(json.dumps({"format": "reebpose-scene", "version": 1, "index": 0, "voxels": {"ijk": [[0, 0, 0]]}}))
-    with pytest.raises(FormatError, match=r"000000\.json: a scene field is missing"):
+    with pytest.raises(FormatError, match=r"000000\.json: not a valid reebpose scene file: KeyError: 'origin'"):
         read_scene_frame(bad)
     bad.write_text("{not json")
-    with pytest.raises(FormatError, match="cannot read a reebpose scene file"):
+    with pytest.raises(FormatError, match=r"000000\.json: malformed JSON at line 1"):
         read_scene_frame(bad)
 
 
@@ -214,7 +211,7 @@ def test_viewer_data_joins_poses_and_scene_frames(stick_out):
     assert failed["joints"] is None and failed["voxels"] is None
     ok = data["frames"][5]
     assert len(ok["cylinders"]) == 11 and ok["coverage"] == pytest.approx(0.88)
-    np.testing.assert_allclose(ok["joints"], stick_joints(1.0))
+    np.testing.assert_allclose(ok["joints"], stick_joints(1.0), atol=5e-5)  # 0.1 mm in the page
     assert ok["graph"]["root"] == 0 and ok["graph"]["leaves"] == [2, 5, 8, 11, 14]
     assert len(ok["mesh"]["faces"]) % 3 == 0 and len(ok["voxels"]["ijk"]) % 3 == 0
     # the raised arms: frame 5's highest voxel is above the head, frame 0's is the head
@@ -258,7 +255,7 @@ def test_missing_or_wrong_poses_json_says_so(tmp_path):
     with pytest.raises(InputError, match=r"no poses\.json here; run 'reebpose estimate"):
         viewer_data(tmp_path)
     (tmp_path / "poses.json").write_text(json.dumps({"format": "reebpose-joints", "frames": []}))
-    with pytest.raises(FormatError, match=r"poses\.json: expected a JSON object with \"format\": \"reebpose-poses\""):
+    with pytest.raises(FormatError, match=r"poses\.json: expected \"format\": \"reebpose-poses\""):
         viewer_data(tmp_path)
 
 

@@ -12,7 +12,7 @@ resumable sequence run can write them frame by frame), every part optional::
      "mesh": {"vertices": [[x, y, z], ...], "faces": [[a, b, c], ...], "source_faces": 80412},
      "graph": {"positions": [[x, y, z], ...], "mu": [...], "mu_range": [[lo, hi], ...],
                "area": [...], "edges": [[a, b], ...], "root": 0, "leaves": [3, 9], "loops": 0},
-     "pose": {"joints": [[x, y, z], ... 15], "coverage": 0.91,
+     "pose": {"index": 7, "status": "ok", "joints": [[x, y, z], ... 15], "coverage": 0.91,
               "cylinders": [{"name": "torso", "start": [...], "end": [...], "radius": 0.12}, ...]}}
 
 - ``voxels``: the SHELL (occupied voxels with an empty 6-neighbour) of the occupancy
@@ -24,16 +24,15 @@ resumable sequence run can write them frame by frame), every part optional::
   triangles (world coordinates, metres).
 - ``graph``: the Reeb graph's nodes (centroids, mean mu, mu interval, area in m^2), its edges,
   root (the waist) and leaves (the tips); ``vertex_node`` is not stored.
-- ``pose``: the frame's joints (``JOINT_NAMES`` order) and cylinders, with the same field names as
-  the frame records of ``poses.json``.
-Coordinates are rounded to ``SceneParams.decimals`` decimals.
+- ``pose``: the frame's pose as a ``poses.json`` frame record (``reebpose.io.poses.frame_record``):
+  joints in ``JOINT_NAMES`` order, coverage, cylinders, extras.
+Coordinates, but the pose's, are rounded to ``SceneParams.decimals`` decimals.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,8 +40,10 @@ import numpy as np
 from scipy import ndimage
 
 from ..config import SceneParams
-from ..core import Cylinder, Mesh, Pose, ReebGraph, Voxels
-from ..errors import FormatError
+from ..core import FrameResult, Mesh, Pose, ReebGraph, Voxels
+from ..io.atomic import atomic_write_text
+from ..io.common import check_header, read_json, reading, to_jsonable
+from ..io.poses import frame_record, result_from_record
 
 FORMAT = "reebpose-scene"
 VERSION = 1
@@ -180,10 +181,8 @@ def write_scene_frame(
     if graph is not None:
         record["graph"] = graph_record(graph, d)
     if pose is not None:
-        record["pose"] = pose_record(pose, d)
-    path = scene_path(out_dir, index)
-    _atomic_write_text(path, json.dumps(record, separators=(",", ":")))
-    return path
+        record["pose"] = frame_record(FrameResult(index=int(index), status="ok", pose=pose))
+    return atomic_write_text(scene_path(out_dir, index), json.dumps(to_jsonable(record), separators=(",", ":")))
 
 
 def graph_record(graph: ReebGraph, decimals: int = 4) -> dict:
@@ -196,59 +195,17 @@ def graph_record(graph: ReebGraph, decimals: int = 4) -> dict:
     }
 
 
-def pose_record(pose: Pose, decimals: int = 4) -> dict:
-    """The JSON object of a pose: joints, coverage (null when unknown), cylinders."""
-    coverage = float(pose.coverage)
-    return {
-        "joints": _round(pose.joints, decimals),
-        "coverage": round(coverage, 6) if np.isfinite(coverage) else None,
-        "cylinders": [{"name": c.name, "start": _round(c.start, decimals), "end": _round(c.end, decimals),
-                       "radius": round(float(c.radius), decimals)} for c in pose.cylinders],
-    }
-
-
 def _round(values, decimals: int):
-    arr = np.round(np.asarray(values, dtype=float), decimals)
-    return arr.tolist()
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    return np.round(np.asarray(values, dtype=float), decimals).tolist()
 
 
 # --- reading ------------------------------------------------------------------------------
-def read_format_json(path: Path, fmt: str, what: str) -> dict:
-    """A JSON object whose "format" is ``fmt``; FormatError naming ``path`` (and ``what`` it should be) otherwise."""
-    try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(f"{path}: cannot read {what}: {exc}") from exc
-    if not isinstance(record, dict) or record.get("format") != fmt:
-        got = record.get("format") if isinstance(record, dict) else type(record).__name__
-        raise FormatError(f"{path}: expected a JSON object with \"format\": \"{fmt}\", got {got!r}")
-    return record
-
-
 def read_scene_frame(path: str | os.PathLike) -> SceneFrame:
     """Read one ``OUT/scene/NNNNNN.json``; raise FormatError naming the file when it does not fit."""
     path = Path(path)
-    record = read_format_json(path, FORMAT, "a reebpose scene file")
-    if record.get("version") != VERSION:
-        raise FormatError(f"{path}: expected \"version\": {VERSION}, got {record.get('version')!r}")
-    try:
+    record = check_header(path, read_json(path, "reebpose scene file"), FORMAT)
+    with reading(path, "reebpose scene file"):
         return _frame_from_record(record)
-    except FormatError as exc:
-        raise FormatError(f"{path}: {exc}") from exc
-    except (KeyError, TypeError, ValueError) as exc:
-        raise FormatError(f"{path}: a scene field is missing or malformed: {exc!r}") from exc
 
 
 def _frame_from_record(record: dict) -> SceneFrame:
@@ -268,20 +225,8 @@ def _frame_from_record(record: dict) -> SceneFrame:
             leaves=tuple(int(n) for n in g["leaves"]), loops=int(g.get("loops", 0)),
         )
     if (p := record.get("pose")) is not None:
-        parts["pose"] = pose_from_record(p)
+        parts["pose"] = result_from_record(p).pose
     return SceneFrame(**parts)
-
-
-def pose_from_record(record: dict) -> Pose:
-    """A Pose from ``{"joints", "coverage", "cylinders"}`` (the scene and poses.json field names)."""
-    cylinders = tuple(
-        Cylinder(name=str(c["name"]), start=np.asarray(c["start"], dtype=float).reshape(3),
-                 end=np.asarray(c["end"], dtype=float).reshape(3), radius=float(c["radius"]))
-        for c in record.get("cylinders") or ()
-    )
-    coverage = record.get("coverage")
-    return Pose(joints=record["joints"], cylinders=cylinders,
-                coverage=float("nan") if coverage is None else float(coverage))
 
 
 def read_scene_dir(out_dir: str | os.PathLike) -> dict[int, SceneFrame]:

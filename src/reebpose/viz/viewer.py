@@ -25,78 +25,51 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES
-from ..errors import FormatError, InputError
-from .scene import SceneFrame, graph_record, read_format_json, read_scene_dir
+from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES, FrameResult
+from ..errors import InputError, ReebposeError
+from ..io.poses import read_poses_json
+from .scene import SceneFrame, graph_record, read_scene_dir
 
-POSES_FORMAT = "reebpose-poses"
 _PLACEHOLDER = re.compile(r"@@(TITLE|CSS|DATA|THREE|VIEWER)@@")
 
 
 # --- the data the page embeds -------------------------------------------------------------
-def read_poses_file(path: str | os.PathLike) -> dict:
-    """``poses.json`` as a dict, checked for the fields the viewer draws."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no poses.json here; run 'reebpose estimate INPUT -o OUT' first")
-    record = read_format_json(path, POSES_FORMAT, "poses.json")
-    if not isinstance(record.get("frames"), list):
-        raise FormatError(f"{path}: expected \"frames\": a list of frame records, got {type(record.get('frames')).__name__}")
-    names = record.get("joint_names", list(JOINT_NAMES))
-    if list(names) != list(JOINT_NAMES):
-        raise FormatError(f"{path}: expected \"joint_names\" {list(JOINT_NAMES)}, got {names!r:.200}")
-    return record
-
-
 def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | None = None) -> dict:
     """Everything the page draws, as one JSON-able dict (compact: flat number lists).
 
     Parameters
     ----------
     out_dir : an output directory with ``poses.json`` (and optionally ``scene/``).
-    up : the world's up axis ("x", "y" or "z"); None = ``poses.json``'s "up" if any, else guessed
-        from the skeleton (pelvis -> head), else "z".
+    up : the world's up axis ("x", "y" or "z"); None = guessed from the skeleton (pelvis -> head),
+        else "z".
     """
     out_dir = Path(out_dir)
-    poses = read_poses_file(out_dir / "poses.json")
+    if not (out_dir / "poses.json").is_file():
+        raise InputError(f"{out_dir / 'poses.json'}: no poses.json here; run 'reebpose estimate INPUT -o OUT' first")
+    fps, results = read_poses_json(out_dir / "poses.json")
     scenes = read_scene_dir(out_dir)
-    frames = []
-    for k, record in enumerate(poses["frames"]):
-        if not isinstance(record, dict):
-            raise FormatError(f"{out_dir / 'poses.json'}: frame {k} must be an object, got {type(record).__name__}")
-        index = int(record.get("index", k))
-        frames.append(_frame_data(record, scenes.get(index), index))
-    up = up or poses.get("up") or guess_up(frames)
+    frames = [_frame_data(r, scenes.get(r.index)) for r in results]
+    up = up or guess_up(frames)
     if up not in UP_AXES:
         raise InputError(f"up axis must be one of {list(UP_AXES)}, got {up!r}")
-    return {"title": title or f"reebpose · {out_dir.resolve().name}", "fps": float(poses.get("fps", 30.0)),
+    return {"title": title or f"reebpose · {out_dir.resolve().name}", "fps": fps,
             "up": up, "joint_names": list(JOINT_NAMES), "frames": frames}
 
 
-def _frame_data(record: dict, scene: SceneFrame | None, index: int) -> dict:
-    ok = record.get("status") == "ok"
-    joints = record.get("joints") if ok else None
-    cylinders = record.get("cylinders") if ok else None
-    if ok and scene is not None and scene.pose is not None:
-        joints = joints or np.round(scene.pose.joints, 4).tolist()
-        cylinders = cylinders or [{"name": c.name, "start": _flat(c.start), "end": _flat(c.end), "radius": c.radius}
-                                  for c in scene.pose.cylinders]
-    coverage = record.get("coverage")
-    frame = {"index": index, "status": str(record.get("status", "failed")), "error": str(record.get("error", "")),
-             "coverage": float(coverage) if isinstance(coverage, (int, float)) and np.isfinite(coverage) else None,
-             "joints": joints, "cylinders": [_cylinder(c) for c in cylinders or ()],
+def _frame_data(result: FrameResult, scene: SceneFrame | None) -> dict:
+    pose = result.pose if result.ok else None
+    if result.ok and scene is not None and scene.pose is not None and (pose is None or not pose.cylinders):
+        pose = scene.pose  # poses.json without cylinders: the scene file may have them
+    coverage = float(pose.coverage) if pose is not None else float("nan")
+    frame = {"index": int(result.index), "status": result.status, "error": result.error,
+             "coverage": coverage if np.isfinite(coverage) else None,
+             "joints": np.round(pose.joints, 4).tolist() if pose is not None else None,
+             "cylinders": [{"name": c.name, "start": _flat(c.start), "end": _flat(c.end), "radius": round(float(c.radius), 4)}
+                           for c in (pose.cylinders if pose is not None else ())],
              "voxels": None, "mesh": None, "graph": None}
     if scene is not None:
         frame.update(_scene_data(scene))
     return frame
-
-
-def _cylinder(c: dict) -> dict:
-    try:
-        return {"name": str(c["name"]), "start": [float(x) for x in c["start"]], "end": [float(x) for x in c["end"]],
-                "radius": float(c["radius"])}
-    except (KeyError, TypeError, ValueError) as exc:
-        raise FormatError(f"poses.json: a cylinder must be {{name, start, end, radius}}, got {c!r:.120}") from exc
 
 
 def _scene_data(scene: SceneFrame) -> dict:
@@ -178,7 +151,7 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
                 return
             try:
                 body = viewer_html(viewer_data(folder, up=up)).encode("utf-8")
-            except (FormatError, InputError) as exc:
+            except ReebposeError as exc:
                 self.send_error(500, str(exc)[:200])
                 return
             self.send_response(200)
