@@ -382,3 +382,35 @@ def test_play_advances_the_frames(browser, stick_out, tmp_path):
     time.sleep(0.35)
     assert browser.execute_script("return window.reebposeViewer.frame") == stopped
     assert browser.find_element("id", "counter").text == f"frame {stopped + 1} / {N_FRAMES}"
+
+
+def test_view_serves_until_ctrl_c(stick_out):
+    import signal
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    proc = subprocess.Popen([sys.executable, "-m", "reebpose.cli", "view", str(stick_out), "--port", "0", "--no-browser"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        line = proc.stdout.readline()
+        url = re.search(r"http://127\.0\.0\.1:\d+/", line)
+        assert url, f"no URL in {line!r} (stderr: {proc.stderr.read() if proc.poll() is not None else ''})"
+        with urllib.request.urlopen(url.group(0), timeout=10) as reply:
+            assert b"reebpose-data" in reply.read()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=10) == 0
+        assert "stopped" in proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_a_taken_port_is_a_clear_error(stick_out):
+    first = make_server(stick_out, port=0)
+    try:
+        with pytest.raises(InputError, match=r"cannot serve on 127\.0\.0\.1:\d+: .*pick another --port"):
+            make_server(stick_out, port=first.server_address[1])
+    finally:
+        first.server_close()

@@ -164,7 +164,10 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
         def log_message(self, format: str, *args) -> None:  # quiet: one line per page load is noise
             pass
 
-    server = ThreadingHTTPServer(("127.0.0.1", int(port)), Handler)
+    try:
+        server = ThreadingHTTPServer(("127.0.0.1", int(port)), Handler)
+    except OSError as exc:
+        raise InputError(f"cannot serve on 127.0.0.1:{port}: {exc.strerror or exc}; pick another --port (0 = any free port)") from exc
     server.daemon_threads = True
     return server
 

@@ -104,6 +104,7 @@
   controls.target.copy(centre);
   controls.enableDamping = false;
   controls.update();
+  controls.saveState();
 
   // the floor: a grid under the lowest point, normal to the up axis
   const low = Math.min(...['x', 'y', 'z'].map((a, i) => (UP.getComponent(i) ? box.min.getComponent(i) : Infinity)));
@@ -336,6 +337,7 @@
     if (e.key === ' ') { e.preventDefault(); play(!playing); }
     else if (e.key === 'ArrowRight') { play(false); setFrame(api.frame + 1); }
     else if (e.key === 'ArrowLeft') { play(false); setFrame(api.frame - 1); }
+    else if (e.key === 'r' || e.key === 'R') { controls.reset(); renderNow(); }
   });
 
   function renderNow() { renderer.render(scene, camera); api.renders = (api.renders || 0) + 1; }
