@@ -35,7 +35,7 @@ def stick_joints(t: float) -> np.ndarray:
     j = {"pelvis": (0, 0, 1.0), "neck": (0, 0, 1.5), "head": (0, 0, 1.78),
          "left_hip": (0, 0.1, 0.95), "left_knee": (0.02, 0.1, 0.52), "left_ankle": (0, 0.1, 0.08),
          "right_hip": (0, -0.1, 0.95), "right_knee": (0.02, -0.1, 0.52), "right_ankle": (0, -0.1, 0.08),
-         "left_shoulder": (0, 0.19, 1.46), "right_shoulder": (0, -0.19, 1.46)}
+         "left_shoulder": (0, 0.17, 1.46), "right_shoulder": (0, -0.17, 1.46)}  # arms overlap the torso
     a = np.radians(150 * t)
     for side, s in (("left", 1), ("right", -1)):
         shoulder = np.array(j[f"{side}_shoulder"])

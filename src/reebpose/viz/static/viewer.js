@@ -20,10 +20,10 @@
   function partColour(name) {
     const n = String(name).toLowerCase();
     const side = /(^|[_\s.-])(left|l)([_\s.-]|$)/.test(n) ? 'left' : /(^|[_\s.-])(right|r)([_\s.-]|$)/.test(n) ? 'right' : null;
-    const leg = /(leg|thigh|shin|calf|knee|foot|ankle|hip)/.test(n);
+    const leg = /(leg|thigh|shin|shank|calf|knee|foot|ankle|hip)/.test(n);
     const arm = /(arm|shoulder|elbow|hand|wrist)/.test(n);
     if (side && (leg || arm)) {
-      const k = /(fore|lower|shin|calf|knee|elbow)/.test(n) ? 1 : /(hand|foot|wrist|ankle)/.test(n) ? 2 : 0;
+      const k = /(fore|lower|shin|shank|calf|knee|elbow)/.test(n) ? 1 : /(hand|foot|wrist|ankle)/.test(n) ? 2 : 0;
       return PALETTE[side + (leg ? '_leg' : '_arm')][k];
     }
     for (const key of ['head', 'neck']) if (n.includes(key)) return PALETTE[key];
