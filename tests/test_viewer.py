@@ -414,3 +414,19 @@ def test_a_taken_port_is_a_clear_error(stick_out):
             make_server(stick_out, port=first.server_address[1])
     finally:
         first.server_close()
+
+
+def test_every_body_part_has_its_own_colour_left_warm_right_cool(browser, stick_out, tmp_path):
+    # the body model's part names (reebpose.body.PART_NAMES) and the joints
+    parts = ["pelvis", "chest", "head", "left_upper_arm", "left_forearm", "right_upper_arm", "right_forearm",
+             "left_thigh", "left_shank", "right_thigh", "right_shank"]
+    _open(browser, export_html(stick_out, tmp_path / "viewer.html"))
+    colours = browser.execute_script("return arguments[0].map((n) => window.reebposeViewer.partColour(n))", parts + list(JOINT_NAMES))
+    part_colours = dict(zip(parts, colours))
+    assert len(set(part_colours.values())) == len(parts)
+    rgb = {name: np.array([int(c[k:k + 2], 16) for k in (1, 3, 5)]) for name, c in zip(parts + list(JOINT_NAMES), colours)}
+    for name, (r, _, b) in rgb.items():
+        if name.startswith("left_"):
+            assert r > b, f"{name} should be warm, got {rgb[name]}"
+        elif name.startswith("right_"):
+            assert b > r, f"{name} should be cool, got {rgb[name]}"

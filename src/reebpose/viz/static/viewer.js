@@ -358,5 +358,6 @@
   api.setFrame = setFrame;
   api.play = play;
   api.renderNow = renderNow;
+  api.partColour = partColour;
   api.ready = true;
 })();
