@@ -23,7 +23,7 @@ from reebpose.errors import FormatError, InputError
 from reebpose.io.poses import write_poses_json
 from reebpose.viz import scene as scene_mod
 from reebpose.viz.scene import coarse_shell, decimate_mesh, read_scene_dir, read_scene_frame, write_scene_frame
-from reebpose.viz.viewer import export_html, guess_up, make_server, viewer_data, viewer_html
+from reebpose.viz.viewer import export_html, guess_up, make_server, pack, unpack, viewer_data, viewer_html
 
 FAILED_FRAME = 3
 N_FRAMES = 6
@@ -213,10 +213,36 @@ def test_viewer_data_joins_poses_and_scene_frames(stick_out):
     assert len(ok["cylinders"]) == 11 and ok["coverage"] == pytest.approx(0.88)
     np.testing.assert_allclose(ok["joints"], stick_joints(1.0), atol=5e-5)  # 0.1 mm in the page
     assert ok["graph"]["root"] == 0 and ok["graph"]["leaves"] == [2, 5, 8, 11, 14]
-    assert len(ok["mesh"]["faces"]) % 3 == 0 and len(ok["voxels"]["ijk"]) % 3 == 0
+    scene = read_scene_frame(scene_mod.scene_path(stick_out, 5))
+    np.testing.assert_array_equal(unpack(ok["voxels"]["ijk"]).reshape(-1, 3), scene.voxel_ijk)
+    assert ok["voxels"]["count"] == len(scene.voxel_ijk) and ok["voxels"]["ijk"]["type"] == "u1"  # a 2 cm grid < 256 a side
+    np.testing.assert_array_equal(unpack(ok["mesh"]["faces"]).reshape(-1, 3), scene.mesh.faces)
+    vertices = np.array(ok["mesh"]["lo"]) + np.array(ok["mesh"]["step"]) * unpack(ok["mesh"]["vertices"]).reshape(-1, 3)
+    assert np.abs(vertices - scene.mesh.vertices).max() < 2e-5  # 16-bit steps over a 2 m box: 0.03 mm
     # the raised arms: frame 5's highest voxel is above the head, frame 0's is the head
-    top = [max(f["voxels"]["origin"][2] + f["voxels"]["size"] * k for k in f["voxels"]["ijk"][2::3]) for f in (data["frames"][0], ok)]
+    top = [read_scene_frame(scene_mod.scene_path(stick_out, i)).voxel_points[:, 2].max() for i in (0, 5)]
     assert top[0] == pytest.approx(1.78 + 0.09, abs=0.03) and top[1] > 1.9
+    # the bounds cover every frame: the raised hands of frame 5 and the feet
+    lo, hi = np.array(data["bounds"])
+    assert hi[2] == pytest.approx(top[1], abs=0.03) and lo[2] == pytest.approx(0.08 - 0.055, abs=0.02)
+
+
+def test_pack_uses_the_smallest_unsigned_type_and_round_trips():
+    for values, kind in (([0, 255, 7], "u1"), ([256, 3], "u2"), ([70000, 1], "u4")):
+        packed = pack(np.array(values))
+        assert packed["type"] == kind
+        np.testing.assert_array_equal(unpack(packed), values)
+
+
+def test_frames_option_picks_a_slice(stick_out, tmp_path):
+    data = viewer_data(stick_out, frames=slice(1, None, 2))
+    assert [f["index"] for f in data["frames"]] == [1, 3, 5]
+    target = tmp_path / "v.html"
+    assert cli.main(["view", str(stick_out), "--frames", "2:4", "--export", str(target)]) == 0
+    frames = json.loads(_DATA_BLOCK.search(target.read_text(encoding="utf-8")).group(1))["frames"]
+    assert [f["index"] for f in frames] == [2, 3]
+    with pytest.raises(SystemExit):
+        cli.main(["view", str(stick_out), "--frames", "1:2:0", "--export", str(target)])
 
 
 def test_the_html_is_self_contained_and_carries_the_data(stick_out, tmp_path):

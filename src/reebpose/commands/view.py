@@ -19,14 +19,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-browser", action="store_true", help="serve without opening a browser")
     parser.add_argument("--export", metavar="FILE", help="write a self-contained viewer.html here and exit")
     parser.add_argument("--up", choices=("x", "y", "z"), help="the world's up axis (default: guessed from the skeleton)")
+    parser.add_argument("--frames", metavar="START:STOP[:STEP]", type=frame_slice,
+                        help="show only these frames of poses.json, as a Python slice (e.g. 0:300:2; default: all)")
+
+
+def frame_slice(text: str) -> slice:
+    """``"START:STOP[:STEP]"`` (any part may be empty) -> slice; a bad one is a usage error."""
+    parts = text.split(":")
+    if not 2 <= len(parts) <= 3:
+        raise argparse.ArgumentTypeError(f"expected START:STOP or START:STOP:STEP, got {text!r}")
+    try:
+        values = [int(p) if p.strip() else None for p in parts]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected integers in START:STOP[:STEP], got {text!r}") from exc
+    if len(values) == 3 and values[2] is not None and values[2] <= 0:
+        raise argparse.ArgumentTypeError(f"STEP must be a positive integer, got {values[2]}")
+    return slice(*values)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..viz.viewer import export_html, serve
 
     if args.export:
-        path = export_html(args.output, args.export, up=args.up)
+        path = export_html(args.output, args.export, up=args.up, frames=args.frames)
         print(f"reebpose view: wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
         return 0
-    serve(args.output, port=args.port, open_browser=not args.no_browser, up=args.up)
+    serve(args.output, port=args.port, open_browser=not args.no_browser, up=args.up, frames=args.frames)
     return 0

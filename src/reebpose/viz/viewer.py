@@ -15,6 +15,7 @@ exposes ``ready``, ``frame``, ``setFrame(i)`` and ``play(on)`` for scripted use 
 
 from __future__ import annotations
 
+import base64
 import html
 import json
 import os
@@ -34,26 +35,40 @@ _PLACEHOLDER = re.compile(r"@@(TITLE|CSS|DATA|THREE|VIEWER)@@")
 
 
 # --- the data the page embeds -------------------------------------------------------------
-def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | None = None) -> dict:
-    """Everything the page draws, as one JSON-able dict (compact: flat number lists).
+def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | None = None,
+                frames: slice | None = None) -> dict:
+    """Everything the page draws, as one JSON-able dict.
 
     Parameters
     ----------
     out_dir : an output directory with ``poses.json`` (and optionally ``scene/``).
     up : the world's up axis ("x", "y" or "z"); None = guessed from the skeleton (pelvis -> head),
         else "z".
+    frames : which of poses.json's frames to show (a slice of its list); None = all.
+
+    Returns
+    -------
+    data : {"title", "fps", "up", "joint_names", "bounds" ([[min xyz], [max xyz]] of everything
+        drawn, or None), "frames": [...]}. Per frame: index, status, error, coverage, joints
+        (15 x 3), cylinders, and (from the scene file) voxels {origin, size, count, ijk: packed},
+        mesh {lo, step, vertices: packed (uint16 steps from lo), faces: packed}, graph {nodes
+        (flat xyz), mu, edges (flat pairs), root, leaves}. "Packed" arrays are
+        {"type": "u1" | "u2" | "u4", "b64": little-endian bytes in base64}: 2-3 times smaller
+        than JSON numbers and decoded straight into typed arrays by the page.
     """
     out_dir = Path(out_dir)
     if not (out_dir / "poses.json").is_file():
         raise InputError(f"{out_dir / 'poses.json'}: no poses.json here; run 'reebpose estimate INPUT -o OUT' first")
     fps, results = read_poses_json(out_dir / "poses.json")
+    results = results[frames] if frames is not None else results
     scenes = read_scene_dir(out_dir)
-    frames = [_frame_data(r, scenes.get(r.index)) for r in results]
-    up = up or guess_up(frames)
+    shown = [(_frame_data(r, scenes.get(r.index)), scenes.get(r.index)) for r in results]
+    frame_list = [f for f, _ in shown]
+    up = up or guess_up(frame_list)
     if up not in UP_AXES:
         raise InputError(f"up axis must be one of {list(UP_AXES)}, got {up!r}")
-    return {"title": title or f"reebpose · {out_dir.resolve().name}", "fps": fps,
-            "up": up, "joint_names": list(JOINT_NAMES), "frames": frames}
+    return {"title": title or f"reebpose · {out_dir.resolve().name}", "fps": fps, "up": up,
+            "joint_names": list(JOINT_NAMES), "bounds": _bounds(shown), "frames": frame_list}
 
 
 def _frame_data(result: FrameResult, scene: SceneFrame | None) -> dict:
@@ -75,14 +90,49 @@ def _frame_data(result: FrameResult, scene: SceneFrame | None) -> dict:
 def _scene_data(scene: SceneFrame) -> dict:
     out: dict = {}
     if scene.voxel_ijk is not None:
-        out["voxels"] = {"origin": _flat(scene.voxel_origin), "size": scene.voxel_size, "ijk": scene.voxel_ijk.ravel().tolist()}
-    if scene.mesh is not None:
-        out["mesh"] = {"vertices": _flat(scene.mesh.vertices), "faces": scene.mesh.faces.ravel().tolist()}
+        out["voxels"] = {"origin": _flat(scene.voxel_origin), "size": scene.voxel_size, "count": len(scene.voxel_ijk),
+                         "ijk": pack(scene.voxel_ijk)}
+    if scene.mesh is not None and len(scene.mesh.vertices):
+        v = scene.mesh.vertices
+        lo = v.min(axis=0)
+        step = np.maximum(v.max(axis=0) - lo, 1e-9) / 65535.0
+        out["mesh"] = {"lo": lo.tolist(), "step": step.tolist(), "vertices": pack(np.round((v - lo) / step), "u2"),
+                       "faces": pack(scene.mesh.faces)}
     if scene.graph is not None:
         g = graph_record(scene.graph)
         out["graph"] = {"nodes": _flat(scene.graph.positions), "mu": g["mu"], "edges": np.ravel(g["edges"]).tolist(),
                         "root": g["root"], "leaves": g["leaves"]}
     return out
+
+
+def pack(values: np.ndarray, kind: str | None = None) -> dict:
+    """Non-negative integers as {"type": "u1"|"u2"|"u4", "b64": little-endian base64}, the smallest type that fits."""
+    arr = np.asarray(values).ravel()
+    top = int(arr.max()) if arr.size else 0
+    kind = kind or ("u1" if top < 2**8 else "u2" if top < 2**16 else "u4")
+    data = np.ascontiguousarray(arr, dtype="<" + kind).tobytes()
+    return {"type": kind, "b64": base64.b64encode(data).decode("ascii")}
+
+
+def unpack(packed: dict) -> np.ndarray:
+    """The inverse of :func:`pack`: a flat integer array."""
+    return np.frombuffer(base64.b64decode(packed["b64"]), dtype="<" + packed["type"])
+
+
+def _bounds(shown: list[tuple[dict, SceneFrame | None]]) -> list[list[float]] | None:
+    """[[min xyz], [max xyz]] over the joints, cylinder ends, voxel centres and surfaces shown."""
+    parts = []
+    for frame, scene in shown:
+        parts += [np.reshape(frame["joints"], (-1, 3))] if frame["joints"] else []
+        parts += [np.array([c["start"], c["end"]]) for c in frame["cylinders"]]
+        if scene is not None and scene.voxel_ijk is not None and len(scene.voxel_ijk):
+            parts.append(scene.voxel_points)
+        if scene is not None and scene.mesh is not None and len(scene.mesh.vertices):
+            parts.append(scene.mesh.vertices)
+    if not parts:
+        return None
+    points = np.concatenate(parts)
+    return [_flat(points.min(axis=0)), _flat(points.max(axis=0))]
 
 
 def _flat(values) -> list[float]:
@@ -121,10 +171,11 @@ def viewer_html(data: dict) -> str:
     return _PLACEHOLDER.sub(lambda m: parts[m.group(1)], static_text("viewer.html"))
 
 
-def export_html(out_dir: str | os.PathLike, path: str | os.PathLike | None = None, up: str | None = None) -> Path:
+def export_html(out_dir: str | os.PathLike, path: str | os.PathLike | None = None, up: str | None = None,
+                frames: slice | None = None) -> Path:
     """Write the viewer of ``out_dir`` to ``path`` (default ``OUT/viewer.html``) and return the path."""
     target = Path(path) if path is not None else Path(out_dir) / "viewer.html"
-    text = viewer_html(viewer_data(out_dir, up=up))
+    text = viewer_html(viewer_data(out_dir, up=up, frames=frames))
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(target.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
@@ -133,7 +184,7 @@ def export_html(out_dir: str | os.PathLike, path: str | os.PathLike | None = Non
 
 
 # --- serving ------------------------------------------------------------------------------
-def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None):
+def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None, frames: slice | None = None):
     """A threaded HTTP server on 127.0.0.1 whose "/" is the viewer of ``out_dir``, rebuilt on each request.
 
     Rebuilding per request means a reload shows frames written since. ``port`` 0 = any free port;
@@ -141,7 +192,7 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
     """
     from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-    viewer_data(out_dir, up=up)  # fail now, with the reason, rather than on the first request
+    viewer_data(out_dir, up=up, frames=frames)  # fail now, with the reason, rather than on the first request
     folder = Path(out_dir)
 
     class Handler(BaseHTTPRequestHandler):
@@ -150,7 +201,7 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
                 self.send_error(404, "only / is served: the viewer page")
                 return
             try:
-                body = viewer_html(viewer_data(folder, up=up)).encode("utf-8")
+                body = viewer_html(viewer_data(folder, up=up, frames=frames)).encode("utf-8")
             except ReebposeError as exc:
                 self.send_error(500, str(exc)[:200])
                 return
@@ -172,9 +223,10 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
     return server
 
 
-def serve(out_dir: str | os.PathLike, port: int = 0, open_browser: bool = True, up: str | None = None) -> None:
+def serve(out_dir: str | os.PathLike, port: int = 0, open_browser: bool = True, up: str | None = None,
+          frames: slice | None = None) -> None:
     """Serve the viewer on http://127.0.0.1:PORT/ until Ctrl-C (optionally opening the system browser)."""
-    server = make_server(out_dir, port=port, up=up)
+    server = make_server(out_dir, port=port, up=up, frames=frames)
     url = f"http://127.0.0.1:{server.server_address[1]}/"
     print(f"reebpose view: serving {Path(out_dir)} at {url} (Ctrl-C stops)", flush=True)
     if open_browser:

@@ -36,23 +36,35 @@
     ['pelvis', 'left_hip'], ['left_hip', 'left_knee'], ['left_knee', 'left_ankle'], ['pelvis', 'right_hip'],
     ['right_hip', 'right_knee'], ['right_knee', 'right_ankle']];
 
+  // --- packed arrays ({type, b64}: little-endian bytes) become typed arrays on a frame's first show ---
+  const TYPES = { u1: Uint8Array, u2: Uint16Array, u4: Uint32Array };
+  function unpack(p) {
+    const bin = atob(p.b64), bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+    return new TYPES[p.type](bytes.buffer);
+  }
+  function decoded(f) {
+    if (f.decoded) return f;
+    if (f.voxels) f.voxels.ijk = unpack(f.voxels.ijk);
+    if (f.mesh) {
+      const q = unpack(f.mesh.vertices), lo = f.mesh.lo, step = f.mesh.step, v = new Float32Array(q.length);
+      for (let i = 0; i < q.length; i++) v[i] = lo[i % 3] + step[i % 3] * q[i];
+      f.mesh.vertices = v;
+      f.mesh.faces = unpack(f.mesh.faces);
+    }
+    f.decoded = true;
+    return f;
+  }
+
   // --- the extent of everything drawn, over all frames: frames the camera and sizes markers ---
   function bounds() {
     const box = new THREE.Box3();
-    const add = (x, y, z) => box.expandByPoint(new THREE.Vector3(x, y, z));
-    for (const f of frames) {
-      (f.joints || []).forEach((p) => add(...p));
-      (f.cylinders || []).forEach((c) => { add(...c.start); add(...c.end); });
-      if (f.voxels) {
-        const v = f.voxels, step = 3 * Math.max(1, Math.floor(v.ijk.length / 3 / 200));
-        for (let i = 0; i < v.ijk.length; i += step) add(...[0, 1, 2].map((a) => v.origin[a] + v.size * v.ijk[i + a]));
-      }
-      if (f.mesh) {
-        const m = f.mesh.vertices, step = 3 * Math.max(1, Math.floor(m.length / 3 / 200));
-        for (let i = 0; i < m.length; i += step) add(m[i], m[i + 1], m[i + 2]);
-      }
+    if (data.bounds) {
+      box.set(new THREE.Vector3(...data.bounds[0]), new THREE.Vector3(...data.bounds[1]));
+    } else {
+      box.set(new THREE.Vector3(-0.5, -0.5, 0), new THREE.Vector3(0.5, 0.5, 1.8)).applyMatrix4(
+        new THREE.Matrix4().makeRotationFromQuaternion(new THREE.Quaternion().setFromUnitVectors(new THREE.Vector3(0, 0, 1), UP)));
     }
-    if (box.isEmpty()) box.set(new THREE.Vector3(-1, -1, 0), new THREE.Vector3(1, 1, 2));
     return box;
   }
 
@@ -122,7 +134,8 @@
     const box = $('layer-' + name);
     box.addEventListener('change', () => { layers[name].visible = box.checked; renderNow(); });
   }
-  const maxVoxels = Math.max(1, ...frames.map((f) => (f.voxels ? f.voxels.ijk.length / 3 : 0)));
+  // one instanced mesh for all frames, with room for the largest
+  const maxVoxels = frames.reduce((m, f) => Math.max(m, f.voxels ? f.voxels.count : 0), 1);
   const voxelMesh = new THREE.InstancedMesh(new THREE.BoxGeometry(1, 1, 1),
     new THREE.MeshStandardMaterial({ color: '#8d9ab4', roughness: 0.9, transparent: true, opacity: 0.28, depthWrite: false }),
     maxVoxels);
@@ -175,7 +188,7 @@
     if (!m) return;
     const g = new THREE.BufferGeometry();
     g.setAttribute('position', new THREE.Float32BufferAttribute(m.vertices, 3));
-    g.setIndex(m.faces);
+    g.setIndex(new THREE.BufferAttribute(m.faces, 1));
     g.computeVertexNormals();
     layers.mesh.add(new THREE.Mesh(g, surfaceMaterial));
   }
@@ -264,7 +277,7 @@
   function setFrame(i) {
     if (!frames.length) { status.textContent = 'no frames in this output'; return; }
     i = Math.max(0, Math.min(frames.length - 1, Math.round(Number(i)) || 0));
-    const f = frames[i], ok = f.status === 'ok';
+    const f = decoded(frames[i]), ok = f.status === 'ok';
     api.frame = i;
     slider.value = String(i);
     drawVoxels(f.voxels);
