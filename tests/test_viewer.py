@@ -321,12 +321,19 @@ CHROMIUM_FLAGS = (
 )
 
 
+def _executable(variable: str, name: str) -> str | None:
+    """$variable if set (None when it is not a file), else ``name`` on PATH or in /usr/bin."""
+    if os.environ.get(variable):
+        return os.environ[variable] if os.path.isfile(os.environ[variable]) else None
+    return shutil.which(name) or (f"/usr/bin/{name}" if os.path.isfile(f"/usr/bin/{name}") else None)
+
+
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory):
-    chromium = shutil.which("chromium") or ("/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None)
-    driver_path = shutil.which("chromedriver") or ("/usr/bin/chromedriver" if os.path.exists("/usr/bin/chromedriver") else None)
+    chromium, driver_path = _executable("REEBPOSE_CHROMIUM", "chromium"), _executable("REEBPOSE_CHROMEDRIVER", "chromedriver")
     if not chromium or not driver_path:
-        pytest.skip("the browser test needs Debian's chromium and chromedriver: apt-get install chromium chromium-driver")
+        pytest.skip(f"the browser test needs Debian's chromium and chromedriver (found {chromium} and {driver_path}): "
+                    "apt-get install chromium chromium-driver, or point REEBPOSE_CHROMIUM / REEBPOSE_CHROMEDRIVER at them")
     webdriver = pytest.importorskip("selenium.webdriver", reason="the browser test needs selenium: pip install 'reebpose[test]'")
     from selenium.webdriver.chrome.service import Service
 
