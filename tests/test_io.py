@@ -1,6 +1,7 @@
 """Every format of formats.md round-trips, and every bad input gives an error naming the file."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from reebpose.core import (
     SequenceInfo,
     Voxels,
 )
+from reebpose.errors import FormatError, InputError, ReebposeError
 from reebpose.io.atomic import atomic_write_bytes, atomic_write_text
 from reebpose.io.sequence import SequenceDir, write_frame_mesh, write_frame_silhouettes, write_frame_voxels
 
@@ -347,3 +349,422 @@ def test_a_failed_atomic_write_keeps_the_old_file(tmp_path, monkeypatch):
         atomic_write_text(tmp_path / "f.txt", "new")
     assert (tmp_path / "f.txt").read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["f.txt"]
+
+
+# --- bad input: every case names the file and what is wrong ----------------------------
+
+
+def _write_json(path, data):
+    path.write_text(json.dumps(data) if not isinstance(data, str) else data)
+    return path
+
+
+def _raises(exc, path, match):
+    """pytest.raises whose message must start with the file's path and then match ``match``."""
+    return pytest.raises(exc, match="^" + re.escape(str(path)) + ": " + match)
+
+
+SEQUENCE_JSON = {"format": "reebpose-sequence", "version": 1, "frames": 3, "fps": 30.0}
+
+
+def test_missing_sequence_json(tmp_path):
+    with _raises(FormatError, tmp_path / "sequence.json", "file not found"):
+        SequenceDir(tmp_path)
+    with pytest.raises(FormatError, match="has no sequence.json"):
+        rio.load(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('{"format": "reebpose-sequence", "version": 1, "frames": 3', "malformed JSON at line 1, column 58"),
+        ("", "malformed JSON at line 1, column 1"),
+        ("[1, 2]", 'expected a JSON object with "format": "reebpose-sequence", got a list'),
+        ("[" * 100000, "malformed JSON"),
+        ('{"format": "reebpose-sequence", "version": 1}', 'missing required field "frames"'),
+        ('{"format": "reebpose-sequence", "version": 1, "frames": -1}', "'frames' must be a non-negative integer, got -1"),
+        ('{"format": "reebpose-sequence", "version": 1, "frames": "3"}', "'frames' must be a non-negative integer, got '3'"),
+        ('{"format": "reebpose-sequence", "version": 1, "frames": 3, "fps": 0}', "'fps' must be a positive number"),
+        ('{"format": "reebpose-sequence", "version": 1, "frames": 3, "up": "-z"}', "'up' must be one of"),
+        ('{"format": "reebpose-sequence", "version": 1, "frames": 3, "bounds": [[0, 0], [1, 1]]}', r"'bounds' must have shape \(2, 3\)"),
+        ('{"format": "reebpose-sequence", "version": 1, "frames": 3, "bounds": "big"}', "'bounds' must be numbers"),
+        ('{"format": "reebpose-sequence", "version": 1, "frames": 3, "voxel_size": -0.01}', "'voxel_size' must be a positive number"),
+    ],
+)
+def test_malformed_sequence_json(tmp_path, text, match):
+    path = _write_json(tmp_path / "sequence.json", text)
+    with _raises(FormatError, path, match):
+        rio.read_sequence_info(path)
+
+
+def test_sequence_json_that_is_not_utf8(tmp_path):
+    path = tmp_path / "sequence.json"
+    path.write_bytes(b"\xff\xfe\x00garbage")
+    with _raises(FormatError, path, "not a valid sequence.json: UnicodeDecodeError"):
+        rio.read_sequence_info(path)
+
+
+@pytest.mark.parametrize(
+    "reader, name, header",
+    [
+        (rio.read_sequence_info, "sequence.json", {"format": "reebpose-sequence", "frames": 1}),
+        (rio.read_ground_truth, "ground_truth.json", {"format": "reebpose-joints", "joint_names": list(JOINT_NAMES), "frames": []}),
+        (rio.read_poses_json, "poses.json", {"format": "reebpose-poses", "joint_names": list(JOINT_NAMES), "fps": 30, "frames": []}),
+    ],
+)
+def test_unknown_format_version_and_wrong_format(tmp_path, reader, name, header):
+    path = tmp_path / name
+    expected = header["format"]
+    _write_json(path, {**header, "version": 1})
+    reader(path)  # the good header reads
+    _write_json(path, {**header, "version": 2})
+    with _raises(FormatError, path, 'unknown format version: expected "version": 1, found 2'):
+        reader(path)
+    _write_json(path, {**header, "version": "1"})
+    with _raises(FormatError, path, 'unknown format version: expected "version": 1, found "1"'):
+        reader(path)
+    _write_json(path, {k: v for k, v in header.items() if k != "format"} | {"version": 1})
+    with _raises(FormatError, path, f'expected "format": "{expected}", found none'):
+        reader(path)
+    _write_json(path, {**header, "format": "other-tool", "version": 1})
+    with _raises(FormatError, path, f'expected "format": "{expected}", found "other-tool"'):
+        reader(path)
+
+
+def test_fewer_voxel_files_than_frames(tmp_path, voxels):
+    _write_json(tmp_path / "sequence.json", {**SEQUENCE_JSON, "frames": 5})
+    for i in (0, 2, 4):
+        write_frame_voxels(tmp_path, i, voxels)
+    with _raises(FormatError, tmp_path, r"2 frame file\(s\) missing, first voxels/000001.npz; sequence.json says \"frames\": 5"):
+        SequenceDir(tmp_path)
+
+
+def test_fewer_silhouette_files_than_frames(tmp_path, cameras):
+    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON)
+    rio.write_cameras(cameras, tmp_path / "cameras.json")
+    for i in range(3):
+        write_frame_silhouettes(tmp_path, i, cameras, _masks(cameras))
+    (tmp_path / "silhouettes" / "cam1" / "000002.png").unlink()
+    with _raises(FormatError, tmp_path, r"1 frame file\(s\) missing, first silhouettes/cam1/000002.png"):
+        SequenceDir(tmp_path)
+
+
+def test_fewer_mesh_files_than_frames(tmp_path):
+    _write_json(tmp_path / "sequence.json", {**SEQUENCE_JSON, "voxel_size": 0.05})
+    box = trimesh.creation.box()
+    write_frame_mesh(tmp_path, 0, Mesh(box.vertices, box.faces), ".off")
+    with _raises(FormatError, tmp_path, r"2 frame file\(s\) missing, first meshes/000001.\(ply\|obj\|off\|stl\)"):
+        SequenceDir(tmp_path)
+
+
+def test_a_sequence_without_frames_directory(tmp_path):
+    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON)
+    with _raises(FormatError, tmp_path, "no frames: expected a voxels/, silhouettes/"):
+        SequenceDir(tmp_path)
+
+
+def test_a_mesh_sequence_needs_a_voxel_size(tmp_path):
+    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON)
+    (tmp_path / "meshes").mkdir()
+    with _raises(FormatError, tmp_path / "sequence.json", 'a sequence of meshes needs "voxel_size"'):
+        SequenceDir(tmp_path)
+
+
+def test_silhouettes_need_cameras_json(tmp_path):
+    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON)
+    (tmp_path / "silhouettes").mkdir()
+    with _raises(FormatError, tmp_path / "cameras.json", "file not found"):
+        SequenceDir(tmp_path)
+
+
+GOOD_CAMERA = {"name": "cam0", "width": 64, "height": 48, "K": [[60, 0, 32], [0, 60, 24], [0, 0, 1]],
+               "R": np.eye(3).tolist(), "t": [0, 0, 3]}
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"K": [[60, 0], [0, 60]]}, r"camera 'cam0': 'K' must have shape \(3, 3\), got \(2, 2\)"),
+        ({"K": [[60, 0, 32], [0, float("nan"), 24], [0, 0, 1]]}, "camera 'cam0': 'K' must be finite"),
+        ({"K": "intrinsics"}, "camera 'cam0': 'K' must be numbers of shape"),
+        ({"R": [[1, 0, 0], [0, 1, 0]]}, r"camera 'cam0': 'R' must have shape \(3, 3\), got \(2, 3\)"),
+        ({"R": [[1, 0, 0], [0, 1, 0], [0, 0, float("inf")]]}, "camera 'cam0': 'R' must be finite"),
+        ({"R": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}, r"camera 'cam0': 'R' must be a rotation matrix \(orthonormal, det \+1\)"),
+        ({"R": [[2, 0, 0], [0, 2, 0], [0, 0, 2]]}, "camera 'cam0': 'R' must be a rotation matrix"),
+        ({"t": [0, 0]}, r"camera 'cam0': 't' must have shape \(3\), got \(2,\)"),
+        ({"t": [0, 0, float("nan")]}, "camera 'cam0': 't' must be finite"),
+        ({"width": 0}, "camera 'cam0': 'width' must be a positive integer, got 0"),
+        ({"height": 480.5}, "camera 'cam0': 'height' must be a positive integer"),
+        ({"dist": [0.1, 0.2]}, r"camera 'cam0': 'dist' must be \[k1, k2, p1, p2, k3\], got 2 numbers"),
+        ({"name": 7}, "camera 0: 'name' must be a non-empty string, got 7"),
+        ({"name": "../../etc"}, "camera name '../../etc' cannot be a directory name"),
+    ],
+)
+def test_bad_camera(tmp_path, change, match):
+    path = _write_json(tmp_path / "cameras.json", json.dumps([{**GOOD_CAMERA, **change}]).replace("NaN", "NaN"))
+    with _raises(FormatError, path, match):
+        _write_json(tmp_path / "sequence.json", SEQUENCE_JSON)
+        (tmp_path / "silhouettes").mkdir(exist_ok=True)
+        SequenceDir(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        ({"cam": GOOD_CAMERA}, "the top level must be a list, got an object"),
+        ([GOOD_CAMERA, 3], r"camera 1 must be an object with \['name'"),
+        ([{k: v for k, v in GOOD_CAMERA.items() if k != "R"}], "camera 0 \\('cam0'\\) missing required field \"R\""),
+        ([], "cameras: the list is empty"),
+        ([GOOD_CAMERA, GOOD_CAMERA], "cameras: names must be unique"),
+    ],
+)
+def test_bad_cameras_json(tmp_path, data, match):
+    path = _write_json(tmp_path / "cameras.json", data)
+    with _raises(FormatError, path, match):
+        rio.read_cameras(path)
+
+
+def test_silhouette_of_the_wrong_size(tmp_path, cameras):
+    seq = _make_sequence(tmp_path, cameras, voxels=Voxels(np.ones((2, 2, 2), bool), [0, 0, 0], 0.1), gt=False)
+    bad = seq / "silhouettes" / "cam1" / "000001.png"
+    rio.write_mask(np.ones((30, 41), bool), bad)
+    sil = SequenceDir(seq, source="silhouettes")
+    sil.frame(0)
+    with _raises(FormatError, bad, r"silhouette is 41x30 pixels, but the image of camera 'cam1' must be 40x30 \(width x height"):
+        sil.frame(1)
+
+
+@pytest.mark.parametrize(
+    "arrays, match",
+    [
+        (dict(occupancy=np.ones((4, 4), bool), origin=np.zeros(3), spacing=0.1), "'occupancy' must be a 3-D bool array, got bool \\(4, 4\\)"),
+        (dict(occupancy=np.ones((2, 2, 2), np.uint8), origin=np.zeros(3), spacing=0.1), "'occupancy' must be a 3-D bool array, got uint8"),
+        (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.zeros(3), spacing=0.0), "'spacing' must be a positive number, got 0.0"),
+        (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.zeros(3), spacing=-0.01), "'spacing' must be a positive number"),
+        (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.zeros(3), spacing=np.ones(2)), "'spacing' must be one positive number"),
+        (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.zeros(2), spacing=0.1), r"'origin' must have shape \(3\), got \(2,\)"),
+        (dict(occupancy=np.ones((2, 2, 2), bool), origin=[0, np.nan, 0], spacing=0.1), "'origin' must be finite"),
+        (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.array(["a", "b", "c"]), spacing=0.1), "'origin' must be numbers"),
+        (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.zeros(3)), r"missing array\(s\) \['spacing'\]"),
+    ],
+)
+def test_bad_voxel_npz(tmp_path, arrays, match):
+    path = tmp_path / "v.npz"
+    np.savez(path, **arrays)
+    with _raises(FormatError, path, match):
+        rio.read_npz(path)
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".npy", ".binvox"])
+def test_an_empty_grid_is_an_input_error(tmp_path, suffix):
+    path = tmp_path / f"empty{suffix}"
+    rio.save(Voxels(np.zeros((3, 3, 3), bool), [0, 0, 0], 0.1), path)
+    with _raises(InputError, path, "no person found: the voxel grid is empty"):
+        rio.load_frame(path, voxel_size=0.1)
+
+
+def test_a_mesh_that_voxelises_to_nothing_is_an_input_error(tmp_path):
+    path = tmp_path / "tiny.ply"
+    box = trimesh.creation.box(extents=(0.001, 0.001, 0.001))
+    rio.save(Mesh(box.vertices + 0.05, box.faces), path)  # between voxel centres
+    with _raises(InputError, path, "no person found"):
+        rio.load_frame(path, voxel_size=0.1)
+
+
+def test_bare_npy_needs_a_voxel_size_and_a_3d_bool_grid(tmp_path):
+    path = tmp_path / "g.npy"
+    np.save(path, np.ones((2, 2, 2), bool))
+    with _raises(FormatError, path, r"a bare .npy grid has no voxel size: give one \(--voxel-size\)"):
+        rio.load_frame(path)
+    with _raises(FormatError, path, "'spacing' must be a positive number"):
+        rio.read_npy(path, -1.0)
+    np.save(path, np.ones((2, 2, 2), np.float32))
+    with _raises(FormatError, path, "'occupancy' must be a 3-D bool array, got float32"):
+        rio.read_npy(path, 0.1)
+    np.save(path, np.array([{"a": 1}], dtype=object))
+    with _raises(FormatError, path, "not a valid bool .npy grid"):
+        rio.read_npy(path, 0.1)
+
+
+def _truncate(path, keep=0.5):
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
+
+
+def _corrupt(path):
+    data = bytearray(path.read_bytes())
+    for i in range(len(data) // 3, len(data), 7):
+        data[i] ^= 0x5A
+    path.write_bytes(bytes(data))
+
+
+def _big_voxels():
+    occ = np.random.default_rng(0).random((30, 30, 30)) > 0.5
+    return Voxels(occ, [0, 0, 0], 0.01)
+
+
+@pytest.mark.parametrize("damage", [_truncate, _corrupt, lambda p: p.write_bytes(b"")])
+@pytest.mark.parametrize(
+    "name, write, read, expected",
+    [
+        ("v.npz", lambda p: rio.write_npz(_big_voxels(), p), rio.read_npz, "voxel .npz"),
+        ("v.npy", lambda p: rio.write_npy(_big_voxels(), p), lambda p: rio.read_npy(p, 0.1), "bool .npy grid"),
+        ("v.binvox", lambda p: rio.write_binvox(_big_voxels(), p), rio.read_binvox, "binvox"),
+        ("m.png", lambda p: rio.write_mask(np.random.default_rng(0).random((200, 300)) > 0.5, p), rio.read_mask, "PNG silhouette image"),
+        ("m.ply", lambda p: rio.write_mesh(Mesh(trimesh.creation.icosphere().vertices, trimesh.creation.icosphere().faces), p), rio.read_mesh, "PLY triangle mesh"),
+        ("m.obj", lambda p: rio.write_mesh(Mesh(trimesh.creation.icosphere().vertices, trimesh.creation.icosphere().faces), p), rio.read_mesh, "OBJ triangle mesh"),
+        ("m.off", lambda p: rio.write_mesh(Mesh(trimesh.creation.icosphere().vertices, trimesh.creation.icosphere().faces), p), rio.read_mesh, "OFF triangle mesh"),
+        ("m.stl", lambda p: rio.write_mesh(Mesh(trimesh.creation.icosphere().vertices, trimesh.creation.icosphere().faces), p), rio.read_mesh, "STL triangle mesh"),
+        ("cameras.json", lambda p: rio.write_cameras(Cameras((_camera(),)), p), rio.read_cameras, "cameras.json"),
+        ("sequence.json", lambda p: rio.write_sequence_info(SequenceInfo(frames=3), p), rio.read_sequence_info, "sequence.json"),
+        ("ground_truth.json", lambda p: rio.write_ground_truth(GroundTruth(np.zeros((3, 15, 3))), p), rio.read_ground_truth, "ground_truth.json"),
+    ],
+)
+def test_truncated_or_corrupt_files(tmp_path, name, write, read, expected, damage):
+    path = tmp_path / name
+    write(path)
+    read(path)  # intact, it reads
+    damage(path)
+    try:
+        read(path)
+    except ReebposeError as exc:
+        assert str(exc).startswith(f"{path}: "), str(exc)
+        assert len(str(exc)) < 1200
+    # some corruptions (a flipped byte inside a float, an OBJ with a cut-off last face) still
+    # parse as a valid file of the same kind: that is fine, as long as no raw exception escapes
+
+
+@pytest.mark.parametrize(
+    "name, content, match",
+    [
+        ("v.npz", b"PK\x03\x04 not really a zip", "not a valid voxel .npz"),
+        ("v.npz", b"\x93NUMPY\x01\x00v\x00{'descr': '|b1', 'fortran_order': False, 'shape': (2, 2, 2), }" + b" " * 50 + b"\n\x01", "not a valid voxel .npz"),
+        ("m.png", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + b"\x00" * 20, "not a valid PNG silhouette image"),
+        ("m.png", b"hello", "not a valid PNG silhouette image: UnidentifiedImageError"),
+        ("m.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n", "not a valid PLY triangle mesh"),
+        ("m.off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n", "not a valid OFF triangle mesh"),
+        ("m.obj", b"v 0 0 0\nv 1 0 0\n", "expected a triangle mesh, found no triangles"),
+        ("m.stl", b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\n", "expected a triangle mesh, found no triangles"),
+        ("v.binvox", b"#binvox 1\ndim 2 2 2\ndata\n\x00\x05", "binvox data holds 5 voxels, but dim 2 2 2 needs 8"),
+        ("v.binvox", b"#binvox 1\ndim 2 2 2\ndata\n\x00\x05\x01", r"binvox data is truncated: an odd number \(3\) of run bytes"),
+        ("v.binvox", b"#binvox 3\ndim 2 2 2\ndata\n\x01\x08", "unknown binvox version: expected 1 or 2, found '3'"),
+        ("v.binvox", b"#binvox 1\ndim 2 2\ndata\n\x01\x08", "binvox header needs a 'dim d w h' line"),
+        ("v.binvox", b"#binvox 1\ndim 99999 99999 99999\ndata\n\x01\x08", "binvox dim must be 3 positive sizes"),
+        ("v.binvox", b"#binvox 1\ndim 2 2 2\nscale -1\ndata\n\x01\x08", "binvox 'translate' must be 3 finite numbers and 'scale' a positive number"),
+        ("v.binvox", b"#binvox 1\ndim two 2 2\ndata\n\x01\x08", "not a valid binvox file: ValueError"),
+        ("v.binvox", b"no header", "not a binvox file"),
+    ],
+)
+def test_corrupt_file_messages(tmp_path, name, content, match):
+    path = tmp_path / name
+    path.write_bytes(content)
+    loader = rio.read_mask if name.endswith(".png") else rio.load
+    with _raises(ReebposeError, path, match):
+        loader(path)
+
+
+def test_missing_single_frame_file(tmp_path):
+    for name in ("v.npz", "v.binvox", "m.ply", "m.png"):
+        with _raises(FormatError, tmp_path / name, "file not found"):
+            rio.load(tmp_path / name)
+
+
+def test_unknown_suffix_and_unknown_json(tmp_path):
+    with pytest.raises(FormatError, match="unknown file type '.xyz'"):
+        rio.load(tmp_path / "a.xyz")
+    path = _write_json(tmp_path / "x.json", {"format": "somebody-else"})
+    with _raises(FormatError, path, "unknown JSON file"):
+        rio.load(path)
+    with pytest.raises(FormatError, match="cannot save a Voxels as '.json'"):
+        rio.save(_big_voxels(), tmp_path / "v.json")
+    with pytest.raises(FormatError, match="not a single-frame input"):
+        rio.load_frame(tmp_path / "poses.json")
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"frames": [[[0, 0, 0]] * 15] * 2, "tips": [[[0, 0]] * 5] * 2, "tip_names": ["head_tip"]}, r'"tip_names" lacks \[\'left_hand_tip\''),
+        ({"joint_names": ["pelvis"]}, r'"joint_names" lacks \[\'neck\''),
+        ({"frames": [[[0, 0]] * 15]}, r'"frames" must have shape \(frames, 15, 3\) to match "joint_names", got \(1, 15, 2\)'),
+        ({"frames": [[[0, 0, "x"]] * 15]}, '"frames" must be frames of'),
+        ({"frames": [[[0, 0, float("nan")]] * 15]}, "ground-truth joints must be finite"),
+        ({"frames": {"0": []}}, '"frames" must be a list, got an object'),
+    ],
+)
+def test_bad_ground_truth(tmp_path, change, match):
+    data = {"format": "reebpose-joints", "version": 1, "joint_names": list(JOINT_NAMES), "frames": [], **change}
+    path = _write_json(tmp_path / "ground_truth.json", data)
+    with _raises(FormatError, path, match):
+        rio.read_ground_truth(path)
+
+
+def test_ground_truth_frame_count_must_match_the_sequence(tmp_path, cameras, voxels):
+    seq = _make_sequence(tmp_path, cameras, voxels, frames=2, gt=False)
+    rio.write_ground_truth(GroundTruth(np.zeros((3, 15, 3))), seq / "ground_truth.json")
+    with _raises(FormatError, seq / "ground_truth.json", 'has 3 frames, but sequence.json says "frames": 2'):
+        _ = SequenceDir(seq).ground_truth
+
+
+@pytest.mark.parametrize(
+    "frame, match",
+    [
+        ({"index": 0}, 'a frame record needs an integer "index" and a string "status"'),
+        ({"index": 0, "status": "ok", "joints": [[0, 0, 0]] * 14}, r"pose joints must have shape \(15, 3\), got \(14, 3\)"),
+        ({"index": 0, "status": "ok", "joints": [[0, 0, 0]] * 15, "coverage": "high"}, 'frame 0: "coverage" must be a number'),
+        ({"index": 0, "status": "ok", "joints": [[0, 0, 0]] * 15, "cylinders": [{"name": "torso"}]}, "frame 0: cylinder must be an object with name, start, end, radius"),
+        ({"index": 0, "status": "failed", "error": 3}, 'frame 0: "error" must be a string'),
+        (7, "a frame record must be an object"),
+    ],
+)
+def test_bad_poses_json(tmp_path, frame, match):
+    data = {"format": "reebpose-poses", "version": 1, "joint_names": list(JOINT_NAMES), "fps": 30, "frames": [frame]}
+    path = _write_json(tmp_path / "poses.json", data)
+    with _raises(FormatError, path, match):
+        rio.read_poses_json(path)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("", "expected the header index,status,coverage,pelvis_x"),
+        ("a,b,c\n", "expected the header index,status,coverage,pelvis_x,...; got a,b,c"),
+        (",".join(rio.poses.CSV_COLUMNS) + "\nx,ok,1" + ",0" * 45 + ",\n", "line 2: column 'index' must be a number, got 'x'"),
+        (",".join(rio.poses.CSV_COLUMNS) + "\n0,ok,1" + ",0" * 44 + ",,\n", "line 2: the joint columns must all be numbers"),
+        (",".join(rio.poses.CSV_COLUMNS) + "\n0,ok,1,abc" + ",0" * 44 + ",\n", "line 2: column 'pelvis_x' must be a number, got 'abc'"),
+    ],
+)
+def test_bad_poses_csv(tmp_path, text, match):
+    path = tmp_path / "poses.csv"
+    path.write_text(text)
+    with _raises(FormatError, path, match):
+        rio.read_poses_csv(path)
+
+
+def test_one_bad_frame_fails_alone_and_is_reported_in_poses_json(tmp_path, cameras, voxels):
+    seq_dir = _make_sequence(tmp_path / "seq", cameras, voxels, frames=4)
+    (seq_dir / "voxels" / "000001.npz").write_bytes(b"PK\x03\x04truncated")
+    write_frame_voxels(seq_dir, 2, Voxels(np.zeros((2, 2, 2), bool), [0, 0, 0], 0.1))
+    seq = SequenceDir(seq_dir)
+    results = []
+    for i in range(len(seq)):  # what the sequence runner does: a ReebposeError fails one frame
+        try:
+            frame = seq.frame(i)
+            results.append(FrameResult(i, "ok", Pose(np.zeros((15, 3)) + frame.voxels.points.mean(axis=0), coverage=1.0)))
+        except ReebposeError as exc:
+            results.append(FrameResult(i, "failed", error=str(exc)))
+    rio.write_poses_json(results, tmp_path / "poses.json", seq.info.fps)
+    frames = json.loads((tmp_path / "poses.json").read_text())["frames"]
+    assert [f["status"] for f in frames] == ["ok", "failed", "failed", "ok"]
+    assert frames[1]["error"].startswith(f"{seq_dir / 'voxels' / '000001.npz'}: not a valid voxel .npz")
+    assert frames[2]["error"] == f"{seq_dir / 'voxels' / '000002.npz'}: no person found: the voxel grid is empty"
+    assert "joints" not in frames[1] and len(frames[3]["joints"]) == 15
+
+
+def test_a_huge_frame_count_is_checked_without_counting_to_it(tmp_path, voxels):
+    _write_json(tmp_path / "sequence.json", {**SEQUENCE_JSON, "frames": 10**12})
+    for i in (0, 1, 3):
+        write_frame_voxels(tmp_path, i, voxels)
+    (tmp_path / "voxels" / "0000002.npz").write_bytes(b"")  # 7 digits: not frame 2's name
+    with _raises(FormatError, tmp_path, r"999999999997 frame file\(s\) missing, first voxels/000002.npz"):
+        SequenceDir(tmp_path)

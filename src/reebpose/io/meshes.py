@@ -7,6 +7,7 @@ each triangle's corners separately: those are merged so the mesh is indexed.
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -33,12 +34,13 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
     path = Path(path)
     suffix = _suffix(path)
     with reading(path, f"{suffix[1:].upper()} triangle mesh"):
-        with open(path, "rb") as f:
+        with open(path, "rb") as f, warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # trimesh casting garbage numbers; checked below
             tm = trimesh.load(f, file_type=suffix[1:], force="mesh", process=False)
-        if not isinstance(tm, trimesh.Trimesh) or len(tm.faces) == 0:
-            raise FormatError(f"{path}: expected a triangle mesh, found no triangles")
-        if suffix == ".stl":
-            tm.merge_vertices()
+            if not isinstance(tm, trimesh.Trimesh) or len(tm.faces) == 0:
+                raise FormatError(f"{path}: expected a triangle mesh, found no triangles")
+            if suffix == ".stl" and np.all(np.isfinite(tm.vertices)):
+                tm.merge_vertices()
         return Mesh(np.asarray(tm.vertices, dtype=float), np.asarray(tm.faces, dtype=np.int64))
 
 

@@ -101,20 +101,20 @@ class SequenceDir:
     def _check_frame_files(self) -> None:
         """Raise, naming the first missing file and how many are missing, unless all frames are there."""
         n = self.info.frames
-        if self.source == "voxels":
-            dirs = {Path("voxels"): ".npz"}
-        elif self.source == "silhouettes":
-            dirs = {Path("silhouettes") / name: ".png" for name in self.cameras.names}  # type: ignore[union-attr]
+        if self.source == "meshes":
+            self._mesh_suffix = _frame_files_in(self.path / "meshes", MESH_SUFFIXES + tuple(s.upper() for s in MESH_SUFFIXES), n)
+            groups = [(Path("meshes"), ".(ply|obj|off|stl)", self._mesh_suffix)]
+        elif self.source == "voxels":
+            groups = [(Path("voxels"), ".npz", _frame_files_in(self.path / "voxels", (".npz",), n))]
         else:
-            self._mesh_suffix = _mesh_suffixes(self.path / "meshes")
-            missing = [i for i in range(n) if i not in self._mesh_suffix]
-            _raise_missing(self.path, [Path("meshes") / frame_name(i, ".(ply|obj|off|stl)") for i in missing], n)
-            return
-        missing = []
-        for rel, suffix in dirs.items():
-            present = set(os.listdir(self.path / rel)) if (self.path / rel).is_dir() else set()
-            missing += [rel / frame_name(i, suffix) for i in range(n) if frame_name(i, suffix) not in present]
-        _raise_missing(self.path, missing, n)
+            rels = [Path("silhouettes") / name for name in self.cameras.names]  # type: ignore[union-attr]
+            groups = [(rel, ".png", _frame_files_in(self.path / rel, (".png",), n)) for rel in rels]
+        gaps = [(n - len(have), rel / frame_name(_first_gap(have), suffix)) for rel, suffix, have in groups if len(have) < n]
+        if gaps:
+            raise FormatError(
+                f"{self.path}: {sum(g[0] for g in gaps)} frame file(s) missing, first {gaps[0][1]}; "
+                f"sequence.json says \"frames\": {n} (files 000000 .. {frame_name(n - 1, '')})"
+            )
 
     def __len__(self) -> int:
         return self.info.frames
@@ -167,23 +167,20 @@ def _check_camera_names(path: Path, cameras: Cameras) -> None:
             raise FormatError(f"{path}: camera name {name!r} cannot be a directory name under silhouettes/")
 
 
-def _mesh_suffixes(directory: Path) -> dict[int, str]:
-    """Frame index -> mesh file suffix, from one directory listing."""
+def _frame_files_in(directory: Path, suffixes: tuple[str, ...], frames: int) -> dict[int, str]:
+    """Frame index -> file suffix of the frame files ``NNNNNN<suffix>`` below ``frames``, from one listing."""
     found: dict[int, str] = {}
     names = sorted(os.listdir(directory)) if directory.is_dir() else []
     for name in names:
         stem, suffix = os.path.splitext(name)
-        if len(stem) == 6 and stem.isdigit() and suffix.lower() in MESH_SUFFIXES:
+        if suffix in suffixes and stem.isdigit() and int(stem) < frames and stem == frame_name(int(stem), ""):
             found.setdefault(int(stem), suffix)
     return found
 
 
-def _raise_missing(root: Path, missing: list[Path], frames: int) -> None:
-    if missing:
-        raise FormatError(
-            f"{root}: {len(missing)} frame file(s) missing, first {missing[0]}; "
-            f"sequence.json says \"frames\": {frames} (files 000000 .. {frame_name(frames - 1, '')})"
-        )
+def _first_gap(have: dict[int, str]) -> int:
+    """The smallest frame index without a file (at most ``len(have)``, so huge frame counts stay cheap)."""
+    return next(i for i in range(len(have) + 1) if i not in have)
 
 
 def write_frame_voxels(seq_dir: str | os.PathLike, i: int, voxels: Voxels) -> Path:
