@@ -768,3 +768,44 @@ def test_a_huge_frame_count_is_checked_without_counting_to_it(tmp_path, voxels):
     (tmp_path / "voxels" / "0000002.npz").write_bytes(b"")  # 7 digits: not frame 2's name
     with _raises(FormatError, tmp_path, r"999999999997 frame file\(s\) missing, first voxels/000002.npz"):
         SequenceDir(tmp_path)
+
+
+def test_cli_check_reports_bad_frames_with_exit_code_1_and_no_traceback(tmp_path, cameras, voxels, capsys):
+    from reebpose import cli
+
+    seq = _make_sequence(tmp_path / "seq", cameras, voxels, frames=3)
+    assert cli.main(["check", str(seq)]) == 0
+    assert "3 frames from voxels/, 0 bad, with ground_truth.json" in capsys.readouterr().out
+    (seq / "silhouettes" / "cam0" / "000001.png").write_bytes(b"\x89PNG\r\n")
+    assert cli.main(["check", str(seq), "--source", "silhouettes"]) == 1
+    out, err = capsys.readouterr()
+    assert f"frame 1: {seq / 'silhouettes' / 'cam0' / '000001.png'}: not a valid PNG silhouette image" in err
+    assert "1 bad" in out and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "setup, match",
+    [
+        (lambda p: _write_json(p / "sequence.json", "{"), "sequence.json: malformed JSON"),
+        (lambda p: _write_json(p / "sequence.json", {**SEQUENCE_JSON, "version": 9}), "unknown format version"),
+        (lambda p: _write_json(p / "sequence.json", SEQUENCE_JSON), "no frames"),
+    ],
+)
+def test_cli_turns_bad_input_into_one_line_and_exit_code_1(tmp_path, capsys, setup, match):
+    from reebpose import cli
+
+    setup(tmp_path)
+    assert cli.main(["check", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("reebpose check: error: ") and match in err and "Traceback" not in err
+    assert err.count("\n") == 1
+
+
+def test_cli_check_a_single_frame(tmp_path, voxels, capsys):
+    from reebpose import cli
+
+    rio.save(voxels, tmp_path / "v.npy")
+    assert cli.main(["check", str(tmp_path / "v.npy")]) == 1
+    assert "give one (--voxel-size)" in capsys.readouterr().err
+    assert cli.main(["check", str(tmp_path / "v.npy"), "--voxel-size", "0.05"]) == 0
+    assert f"ok: {voxels.count} voxels of 0.05 m" in capsys.readouterr().out

@@ -24,8 +24,10 @@ from .core import (  # noqa: E402
     Voxels,
 )
 from .errors import EstimationError, FormatError, InputError, ReebposeError  # noqa: E402
+from .io import load, save  # noqa: E402
 
 __all__ = [
     "JOINT_NAMES", "TIP_NAMES", "Camera", "Cameras", "Cylinder", "FrameResult", "Grid", "Mesh", "Pose",
     "ReebGraph", "SequenceInfo", "Voxels", "EstimationError", "FormatError", "InputError", "ReebposeError",
+    "load", "save",
 ]

@@ -29,7 +29,8 @@ def read_npz(path: str | os.PathLike) -> Voxels:
     """Read a voxel ``.npz``; corrupt or incomplete files raise ``FormatError`` naming the file."""
     path = Path(path)
     with reading(path, "voxel .npz (numpy savez with occupancy, origin, spacing)"):
-        with np.load(path, allow_pickle=False) as data:
+        with open(path, "rb") as f:  # our own handle: np.load leaks its file when the archive is corrupt
+            data = np.load(f, allow_pickle=False)
             if not isinstance(data, np.lib.npyio.NpzFile):
                 raise FormatError(f"{path}: expected a .npz archive with {list(_NPZ_KEYS)}, found a bare .npy array")
             missing = [k for k in _NPZ_KEYS if k not in data.files]
@@ -58,7 +59,8 @@ def read_npy(path: str | os.PathLike, voxel_size: float | None, origin=(0.0, 0.0
     if voxel_size is None:
         raise FormatError(f"{path}: a bare .npy grid has no voxel size: give one (--voxel-size)")
     with reading(path, "bool .npy grid (numpy save)"):
-        occupancy = np.load(path, allow_pickle=False)
+        with open(path, "rb") as f:
+            occupancy = np.load(f, allow_pickle=False)
         if not isinstance(occupancy, np.ndarray):
             raise FormatError(f"{path}: expected a bare .npy array, found a .npz archive")
         return Voxels(occupancy, origin, voxel_size).require_nonempty(str(path))
