@@ -100,18 +100,20 @@ def to_jsonable(value: Any) -> Any:
 
     JSON has no NaN; writing ``null`` keeps the files readable by strict parsers (browsers).
     """
-    if isinstance(value, Mapping):
+    if value is None or isinstance(value, (str, bool, int)):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "biu" or (value.dtype.kind == "f" and np.isfinite(value).all()):
+            return value.tolist()  # the common case, without a Python loop
+        return to_jsonable(value.tolist())
+    if isinstance(value, (dict, Mapping)):
         return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple, set, frozenset)):
         return [to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
     if isinstance(value, np.generic):
         return to_jsonable(value.item())
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if value is None or isinstance(value, (str, int, bool)):
-        return value
     return str(value)
 
 

@@ -30,12 +30,12 @@ from .atomic import atomic_write_text
 from .common import (
     FORMAT_VERSION,
     check_header,
+    dumps,
     read_json,
     reading,
     require_field,
     require_list,
     to_jsonable,
-    write_json,
 )
 
 FORMAT = "reebpose-poses"
@@ -82,7 +82,7 @@ def result_from_record(record: Any, order: Sequence[int] | None = None) -> Frame
     coverage = record.get("coverage")
     if coverage is not None and (isinstance(coverage, bool) or not isinstance(coverage, (int, float))):
         raise FormatError(f"frame {index}: \"coverage\" must be a number, got {coverage!r:.60}")
-    cylinders = tuple(_cylinder(c, index) for c in _list(record.get("cylinders", []), f"frame {index}: \"cylinders\""))
+    cylinders = _cylinders(_list(record.get("cylinders", []), f"frame {index}: \"cylinders\""), index)
     pose = Pose(joints=joints, cylinders=cylinders, coverage=math.nan if coverage is None else float(coverage), extras=extras)
     return FrameResult(index=index, status=status, pose=pose, error=error)
 
@@ -105,15 +105,19 @@ def _points(value: Any, what: str, shape: tuple[int | None, ...]) -> np.ndarray:
     return arr
 
 
-def _cylinder(value: Any, index: int) -> Cylinder:
-    where = f"frame {index}: cylinder"
-    if not isinstance(value, dict) or not all(k in value for k in ("name", "start", "end", "radius")):
-        raise FormatError(f"{where} must be an object with name, start, end, radius, got {str(value)[:60]}")
-    radius = value["radius"]
-    if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not math.isfinite(radius) or radius < 0:
-        raise FormatError(f"{where} {value['name']!r:.30}: \"radius\" must be a non-negative number, got {radius!r:.30}")
-    start, end = (_points(value[k], f"{where} {value['name']!r:.30}: \"{k}\"", (3,)) for k in ("start", "end"))
-    return Cylinder(name=str(value["name"]), start=start, end=end, radius=float(radius))
+def _cylinders(values: list, index: int) -> tuple[Cylinder, ...]:
+    """The fitted cylinders of one record, validated together (one array for all their ends)."""
+    keys = ("name", "start", "end", "radius")
+    for value in values:
+        if not isinstance(value, dict) or not all(k in value for k in keys):
+            raise FormatError(f"frame {index}: cylinder must be an object with name, start, end, radius, got {str(value)[:60]}")
+    if not values:
+        return ()
+    ends = _points([[v["start"], v["end"]] for v in values], f"frame {index}: cylinder \"start\"/\"end\"", (None, 2, 3))
+    radii = [v["radius"] for v in values]
+    if any(isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r < 0 for r in radii):
+        raise FormatError(f"frame {index}: cylinder \"radius\" must be non-negative numbers, got {radii}"[:200])
+    return tuple(Cylinder(str(v["name"]), e[0], e[1], float(r)) for v, e, r in zip(values, ends, radii))
 
 
 def write_poses_json(results: Sequence[FrameResult], path: str | os.PathLike, fps: float) -> Path:
@@ -121,8 +125,8 @@ def write_poses_json(results: Sequence[FrameResult], path: str | os.PathLike, fp
     if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not math.isfinite(fps) or fps <= 0:
         raise FormatError(f"{path}: 'fps' must be a positive number, got {fps!r}")
     data = {"format": FORMAT, "version": FORMAT_VERSION, "joint_names": list(JOINT_NAMES), "fps": float(fps)}
-    data["frames"] = [frame_record(r) for r in results]
-    return write_json(path, data, depth=2)
+    data["frames"] = [frame_record(r) for r in results]  # already plain JSON: skip write_json's conversion
+    return atomic_write_text(path, dumps(data, depth=2) + "\n")
 
 
 def read_poses_json(path: str | os.PathLike) -> tuple[float, list[FrameResult]]:
