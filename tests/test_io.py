@@ -809,3 +809,33 @@ def test_cli_check_a_single_frame(tmp_path, voxels, capsys):
     assert "give one (--voxel-size)" in capsys.readouterr().err
     assert cli.main(["check", str(tmp_path / "v.npy"), "--voxel-size", "0.05"]) == 0
     assert f"ok: {voxels.count} voxels of 0.05 m" in capsys.readouterr().out
+
+
+_READERS_FOR_BYTES = {
+    "v.npz": rio.read_npz, "v.npy": lambda p: rio.read_npy(p, 0.1), "v.binvox": rio.read_binvox,
+    "m.ply": rio.read_mesh, "m.obj": rio.read_mesh, "m.off": rio.read_mesh, "m.stl": rio.read_mesh,
+    "s.png": lambda p: rio.read_mask(p, 4, 3), "cameras.json": rio.read_cameras, "sequence.json": rio.read_sequence_info,
+    "ground_truth.json": rio.read_ground_truth, "poses.json": rio.read_poses_json, "poses.csv": rio.read_poses_csv,
+}
+
+
+@pytest.mark.parametrize("name", sorted(_READERS_FOR_BYTES))
+def test_any_bytes_give_a_result_or_a_reebpose_error(tmp_path, name):
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    path = tmp_path / name
+    header = {"v.npz": b"PK\x03\x04", "v.npy": b"\x93NUMPY\x01\x00", "v.binvox": b"#binvox 1\ndim 2 2 2\ndata\n",
+              "m.ply": b"ply\nformat binary_little_endian 1.0\n", "s.png": b"\x89PNG\r\n\x1a\n",
+              "poses.csv": ",".join(rio.poses.CSV_COLUMNS).encode() + b"\n"}.get(name, b"")
+
+    @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(st.binary(max_size=200))
+    def check(data):
+        path.write_bytes(header + data)
+        try:
+            _READERS_FOR_BYTES[name](path)
+        except ReebposeError as exc:
+            assert str(exc).startswith(str(path))
+
+    check()

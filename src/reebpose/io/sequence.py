@@ -119,6 +119,9 @@ class SequenceDir:
     def __len__(self) -> int:
         return self.info.frames
 
+    def __repr__(self) -> str:
+        return f"SequenceDir({str(self.path)!r}, source={self.source!r}, frames={len(self)})"
+
     def __iter__(self) -> Iterator[FrameInput]:
         return (self.frame(i) for i in range(len(self)))
 
