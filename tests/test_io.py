@@ -277,6 +277,15 @@ def test_frame_record_round_trips(results):
         assert rio.poses.frame_record(rio.poses.result_from_record(record)) == record
 
 
+def test_per_frame_result_files_round_trip(tmp_path, results):
+    for r in results:
+        path = rio.poses.write_frame_result(r, tmp_path / f"{r.index:06d}.json")
+        _assert_results_equal([rio.poses.read_frame_result(path)], [r])
+    path.write_text(path.read_text()[:-5])
+    with _raises(FormatError, path, "malformed JSON"):
+        rio.poses.read_frame_result(path)
+
+
 def test_poses_csv_round_trips(tmp_path, results):
     rio.save(results, tmp_path / "poses.csv")
     header, ok, failed, _ = (tmp_path / "poses.csv").read_text().splitlines()
@@ -291,6 +300,7 @@ def test_a_sequence_directory_round_trips(tmp_path, cameras, voxels):
     opened = rio.load(seq)
     assert isinstance(opened, SequenceDir) and opened.source == "voxels" and len(opened) == 3
     assert opened.ground_truth.frames == 3
+    _assert_cameras_equal(opened.cameras, cameras)  # also read for a voxel sequence, when present
     for frame in opened:
         _assert_voxels_equal(frame.voxels, voxels)
     sil = SequenceDir(seq, source="silhouettes")
@@ -382,6 +392,7 @@ def test_missing_sequence_json(tmp_path):
         ("[1, 2]", 'expected a JSON object with "format": "reebpose-sequence", got a list'),
         ("[" * 100000, "malformed JSON"),
         ('{"format": "reebpose-sequence", "version": 1}', 'missing required field "frames"'),
+        ('{"format": "reebpose-sequence", "version": 1, "frames": null}', "'frames' must be a non-negative integer, got None"),
         ('{"format": "reebpose-sequence", "version": 1, "frames": -1}', "'frames' must be a non-negative integer, got -1"),
         ('{"format": "reebpose-sequence", "version": 1, "frames": "3"}', "'frames' must be a non-negative integer, got '3'"),
         ('{"format": "reebpose-sequence", "version": 1, "frames": 3, "fps": 0}', "'fps' must be a positive number"),
@@ -816,6 +827,7 @@ _READERS_FOR_BYTES = {
     "m.ply": rio.read_mesh, "m.obj": rio.read_mesh, "m.off": rio.read_mesh, "m.stl": rio.read_mesh,
     "s.png": lambda p: rio.read_mask(p, 4, 3), "cameras.json": rio.read_cameras, "sequence.json": rio.read_sequence_info,
     "ground_truth.json": rio.read_ground_truth, "poses.json": rio.read_poses_json, "poses.csv": rio.read_poses_csv,
+    "000001.json": rio.poses.read_frame_result,
 }
 
 

@@ -192,3 +192,16 @@ def _csv_row(path: Path, line: int, row: dict[str, str]) -> FrameResult:
     if not np.all(np.isfinite(joints)):
         raise FormatError(f"{path}: line {line}: the joint columns must all be numbers, or all empty for a failed frame")
     return FrameResult(index=int(index), status=status, pose=Pose(joints, coverage=number("coverage")), error=error)
+
+
+def write_frame_result(result: FrameResult, path: str | os.PathLike) -> Path:
+    """One frame's record as its own JSON file, atomically (a resumable run's per-frame output)."""
+    return atomic_write_text(path, dumps(frame_record(result), depth=1) + "\n")
+
+
+def read_frame_result(path: str | os.PathLike) -> FrameResult:
+    """Read a file of ``write_frame_result``; a truncated or corrupt one raises ``FormatError`` naming it."""
+    path = Path(path)
+    record = read_json(path, "frame record (JSON object)")
+    with reading(path, "frame record"):
+        return result_from_record(record)

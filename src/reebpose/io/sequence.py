@@ -52,7 +52,7 @@ def read_sequence_info(path: str | os.PathLike) -> SequenceInfo:
     data = check_header(path, read_json(path, "sequence.json"), FORMAT)
     require_field(path, data, "frames")
     with reading(path, "sequence.json"):
-        given = {k: data[k] for k in _INFO_FIELDS if k in data and data[k] is not None}
+        given = {k: data[k] for k in _INFO_FIELDS if k in data and (k == "frames" or data[k] is not None)}
         extras = {k: v for k, v in data.items() if k not in _INFO_FIELDS + ("format", "version")}
         return SequenceInfo(**given, extras=extras)
 
@@ -83,10 +83,8 @@ class SequenceDir:
         self.source = source or self._default_source()
         if self.source not in SOURCES:
             raise FormatError(f"{self.path}: unknown frame source {self.source!r}; expected one of {list(SOURCES)}")
-        self.cameras: Cameras | None = None
         if self.source == "silhouettes":
-            self.cameras = read_cameras(self.path / "cameras.json")
-            _check_camera_names(self.path / "cameras.json", self.cameras)
+            _ = self.cameras  # required: read (and checked) at open
         if self.source == "meshes" and self.info.voxel_size is None:
             raise FormatError(f"{self.path / 'sequence.json'}: a sequence of meshes needs \"voxel_size\" to voxelise them")
         self._mesh_suffix: dict[int, str] = {}
@@ -150,6 +148,16 @@ class SequenceDir:
             return FrameInput(index=i, voxels=voxels, mesh=mesh, source=source)
         masks = tuple(read_mask(f, cam.width, cam.height, cam.name) for f, cam in zip(files, self.cameras))  # type: ignore[arg-type]
         return FrameInput(index=i, silhouettes=masks, cameras=self.cameras, source=source)
+
+    @cached_property
+    def cameras(self) -> Cameras | None:
+        """``cameras.json``: read at open for silhouettes, else when first asked for (None if absent)."""
+        path = self.path / "cameras.json"
+        if self.source != "silhouettes" and not path.exists():
+            return None
+        cameras = read_cameras(path)
+        _check_camera_names(path, cameras)
+        return cameras
 
     @cached_property
     def ground_truth(self) -> GroundTruth | None:
