@@ -451,7 +451,7 @@ def test_fewer_voxel_files_than_frames(tmp_path, voxels):
 
 
 def test_fewer_silhouette_files_than_frames(tmp_path, cameras):
-    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON)
+    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON_GRID)
     rio.write_cameras(cameras, tmp_path / "cameras.json")
     for i in range(3):
         write_frame_silhouettes(tmp_path, i, cameras, _masks(cameras))
@@ -481,8 +481,18 @@ def test_a_mesh_sequence_needs_a_voxel_size(tmp_path):
         SequenceDir(tmp_path)
 
 
+def test_silhouettes_need_a_grid(tmp_path):
+    _write_json(tmp_path / "sequence.json", {**SEQUENCE_JSON, "voxel_size": 0.01})
+    (tmp_path / "silhouettes").mkdir()
+    with _raises(FormatError, tmp_path / "sequence.json", 'silhouettes need "voxel_size" and "bounds"'):
+        SequenceDir(tmp_path)
+
+
+SEQUENCE_JSON_GRID = {**SEQUENCE_JSON, "voxel_size": 0.05, "bounds": [[-1, -1, 0], [1, 1, 2]]}
+
+
 def test_silhouettes_need_cameras_json(tmp_path):
-    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON)
+    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON_GRID)
     (tmp_path / "silhouettes").mkdir()
     with _raises(FormatError, tmp_path / "cameras.json", "file not found"):
         SequenceDir(tmp_path)
@@ -514,7 +524,7 @@ GOOD_CAMERA = {"name": "cam0", "width": 64, "height": 48, "K": [[60, 0, 32], [0,
 def test_bad_camera(tmp_path, change, match):
     path = _write_json(tmp_path / "cameras.json", json.dumps([{**GOOD_CAMERA, **change}]).replace("NaN", "NaN"))
     with _raises(FormatError, path, match):
-        _write_json(tmp_path / "sequence.json", SEQUENCE_JSON)
+        _write_json(tmp_path / "sequence.json", SEQUENCE_JSON_GRID)
         (tmp_path / "silhouettes").mkdir(exist_ok=True)
         SequenceDir(tmp_path)
 

@@ -84,6 +84,8 @@ class SequenceDir:
         if self.source not in SOURCES:
             raise FormatError(f"{self.path}: unknown frame source {self.source!r}; expected one of {list(SOURCES)}")
         if self.source == "silhouettes":
+            if self.info.grid is None:
+                raise FormatError(f"{self.path / 'sequence.json'}: silhouettes need \"voxel_size\" and \"bounds\" (the grid to carve them into)")
             _ = self.cameras  # required: read (and checked) at open
         if self.source == "meshes" and self.info.voxel_size is None:
             raise FormatError(f"{self.path / 'sequence.json'}: a sequence of meshes needs \"voxel_size\" to voxelise them")
