@@ -14,6 +14,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class HullParams:
     min_cameras: int = 0  # a voxel is kept when seen inside by all cameras but this many (0 = strict visual hull)
+    crop: bool = True  # return only the grid block around the hull (+1 empty voxel): same voxels, 20 MB less per 1 cm frame
 
 
 # --- surface --------------------------------------------------------------

@@ -1,0 +1,134 @@
+"""Visual hull: calibrated cameras + silhouettes -> Voxels (shape from silhouette).
+
+A voxel is kept when its CENTRE projects inside the silhouette of every camera
+(all but ``HullParams.min_cameras`` of them). The projection is
+``core.Camera.project`` (pinhole, plus OpenCV distortion when the camera has
+``dist``); the projected point (u, v) falls in the pixel of row ``floor(v + 0.5)``
+and column ``floor(u + 0.5)`` (pixel centres at integers, ``formats.md``).
+A centre that projects outside an image, or lies behind a camera, counts as
+outside that camera's silhouette: the person is assumed fully in view of every
+camera, so a studio whose cameras crop the person carves the cropped parts away.
+
+``carve`` gives exactly the voxels of ``carve_naive`` (which projects every voxel
+centre), but fast: an octree of cells is carved coarse to fine. A cell's voxel
+centres project into a pixel box bounded analytically (tight per-axis bounds for
+the pinhole, a Lipschitz bound of the distortion polynomial on top); a summed-area
+table of the silhouette counts the silhouette pixels in that box, so a cell is
+decided for one camera when the box holds no silhouette pixel (all out) or only
+silhouette pixels (all in). Only cells still undecided are split, and each child
+re-tests only the cameras its parent left undecided; single voxels take the exact
+per-centre test.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from . import hull_kernels as kernels
+from .config import HullParams
+from .core import Camera, Cameras, Grid, Voxels
+from .errors import FormatError
+
+_TOP_CELLS = 10  # the coarsest level has about this many cells along the grid's longest axis
+
+
+def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, params: HullParams = HullParams()) -> Voxels:
+    """The visual hull of ``silhouettes`` seen by ``cameras``, carved into ``grid``.
+
+    Parameters
+    ----------
+    cameras : the calibrated cameras, in the order of ``silhouettes``.
+    silhouettes : one (H, W) bool mask per camera (True = person), the size its camera declares.
+    grid : the voxel grid to carve (``Grid.from_bounds(bounds, voxel_size)``).
+    params : ``min_cameras``: a voxel survives when at most this many cameras see it outside;
+        ``crop``: return only the block of ``grid`` around the hull (see ``assemble``).
+
+    Returns
+    -------
+    Voxels on ``grid``'s lattice, the same voxels as ``carve_naive``.
+    """
+    masks = check_silhouettes(cameras, silhouettes)
+    boxes, tables = zip(*(kernels.silhouette_table(mask) for mask in masks))
+    starts = np.cumsum([0] + [t.size for t in tables[:-1]])
+    cams, ints = kernels.camera_tables(list(cameras), boxes, starts)
+    flat = np.concatenate([t.ravel() for t in tables])
+    shape = np.array(grid.shape, dtype=np.int64)
+    top = max(0, int(np.ceil(np.log2(max(grid.shape) / _TOP_CELLS))))
+    cells = np.indices(-(-shape // (1 << top))).reshape(3, -1).T.astype(np.int64)
+    undecided = np.ones((len(cells), len(cams)), dtype=bool)
+    outs = np.zeros(len(cells), dtype=np.int64)
+    kept = []
+    for level in range(top, -1, -1):
+        size = 1 << level
+        centres = grid.origin + grid.spacing * (cells * size + (size - 1) / 2.0)
+        kernels.carve_level(centres, grid.spacing * (size - 1) / 2.0, undecided, outs, params.min_cameras, cams, ints, flat)
+        full, cells, undecided, outs = kernels.next_level(cells, undecided, outs, params.min_cameras, shape, size)
+        kept.append((full, size))
+    return assemble(kept, grid, params.crop)
+
+
+def carve_naive(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, params: HullParams = HullParams()) -> Voxels:
+    """The reference hull: project every voxel centre into every camera (slow; for tests and small grids)."""
+    masks = check_silhouettes(cameras, silhouettes)
+    cells = np.indices(grid.shape).reshape(3, -1).T
+    points = grid.origin + grid.spacing * cells
+    outs = np.zeros(len(points), dtype=np.int64)
+    for cam, mask in zip(cameras, masks):
+        outs += ~inside_silhouette(cam, mask, points)
+    return assemble([(cells[outs <= params.min_cameras], 1)], grid, params.crop)
+
+
+def assemble(kept: Sequence[tuple[np.ndarray, int]], grid: Grid, crop: bool) -> Voxels:
+    """Voxels from kept cubes ``(cells (N, 3) int, edge in voxels)``, on ``grid`` or cropped from it.
+
+    Cropped, the result is the block of ``grid`` holding the hull plus one empty voxel
+    on every side where the grid has room (a (1, 1, 1) empty block at voxel 0 when
+    nothing is kept); its ``origin`` is that block's first voxel centre.
+    """
+    shape = np.array(grid.shape, dtype=np.int64)
+    kept = [(cells, size) for cells, size in kept if len(cells)]
+    lo, hi = np.zeros(3, np.int64), shape.copy()
+    if crop:
+        lo, hi = np.zeros(3, np.int64), np.ones(3, np.int64)
+        if kept:
+            lo = np.min([c.min(axis=0) * s for c, s in kept], axis=0)
+            hi = np.max([c.max(axis=0) * s + s for c, s in kept], axis=0)
+            lo, hi = np.maximum(lo - 1, 0), np.minimum(hi + 1, shape)
+    occ = np.zeros(tuple(hi - lo), dtype=bool)
+    for cells, size in kept:
+        kernels.fill(occ, lo, cells, size)
+    return Voxels(occ, grid.origin + grid.spacing * lo, grid.spacing)
+
+
+def check_silhouettes(cameras: Cameras, silhouettes: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """One 2-D bool mask per camera, each of its camera's size, or a FormatError saying which is wrong."""
+    masks = list(silhouettes)
+    if len(masks) != len(cameras):
+        raise FormatError(f"hull: {len(cameras)} cameras {cameras.names} need {len(cameras)} silhouettes, got {len(masks)}")
+    out = []
+    for cam, mask in zip(cameras, masks):
+        mask = np.asarray(mask)
+        if mask.shape != (cam.height, cam.width):
+            got = "x".join(map(str, mask.shape[::-1])) if mask.ndim == 2 else f"of shape {mask.shape}"
+            raise FormatError(
+                f"hull: camera {cam.name!r} is {cam.width}x{cam.height} (width x height) but its silhouette is {got}; "
+                f"a (H, W) = ({cam.height}, {cam.width}) mask is expected"
+            )
+        out.append(mask if mask.dtype == np.bool_ else mask != 0)
+    return out
+
+
+def inside_silhouette(camera: Camera, mask: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(N,) bool: the exact test, each point's pixel (``Camera.project``) is a silhouette pixel.
+
+    A point behind the camera or projecting outside the image is outside.
+    """
+    uv, front = camera.project(points)
+    col = np.floor(np.clip(uv[:, 0], -2.0, camera.width + 2.0) + 0.5).astype(np.int64)
+    row = np.floor(np.clip(uv[:, 1], -2.0, camera.height + 2.0) + 0.5).astype(np.int64)
+    ok = front & (col >= 0) & (col < camera.width) & (row >= 0) & (row < camera.height)
+    hit = np.zeros(len(points), dtype=bool)
+    hit[ok] = mask[row[ok], col[ok]]
+    return hit
