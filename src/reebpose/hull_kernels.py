@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .core import distort
+
 # Columns of the float table: R (row-major), t, K (fx, s, cx, fy, cy), dist (k1 k2 p1 p2 k3), |R row 2|_1, distorted.
 CAM_R, CAM_T, CAM_K, CAM_DIST, CAM_SPREAD, CAM_DISTORTED, CAM_COLUMNS = 0, 9, 12, 17, 22, 23, 24
 # Columns of the int table: width, height, row0, row1, col0, col1 (the silhouette's box, exclusive ends), table start.
@@ -21,14 +23,12 @@ Z_MIN = 1e-9  # as Camera.project: a point is in front of a camera when its dept
 SLACK_PX = 1e-6  # widens every box so float rounding never makes a bound too tight
 
 
+_distort_xy = njit(cache=True, nogil=True)(distort)  # the very formula of Camera.project, compiled
+
+
 @njit(cache=True, nogil=True)
 def _distort(cam, x, y):
-    k1, k2, p1, p2, k3 = cam[CAM_DIST], cam[CAM_DIST + 1], cam[CAM_DIST + 2], cam[CAM_DIST + 3], cam[CAM_DIST + 4]
-    r2 = x * x + y * y
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return xd, yd
+    return _distort_xy(x, y, cam[CAM_DIST : CAM_DIST + 5])
 
 
 @njit(cache=True, nogil=True)
