@@ -20,18 +20,25 @@ class HullParams:
 @dataclass(frozen=True)
 class SurfaceParams:
     min_component_share: float = 0.0  # 0 = keep only the largest connected part (the person)
+    fill_cavities: bool = True  # closed holes inside the body would add an inner surface with its own mu
+    mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged): mu is smooth, and 1 cm bodies would give 4x the vertices
 
 
 # --- geodesic -------------------------------------------------------------
 @dataclass(frozen=True)
 class GeodesicParams:
-    base_points: int = 150  # Hilaga et al. 2001 use ~150 well-spread base points
+    base_points: int = 24  # measured (README, bench_reeb.mu_accuracy): mu's error vs exact is flat from 16 up; Hilaga et al. used 150. 0 = every vertex
+    cluster_size: float = 0.0  # metres; > 0 runs Dijkstra on vertex clusters of this size (faster, coarser)
+    graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured to halve the graph's metric error
 
 
 # --- reeb -----------------------------------------------------------------
 @dataclass(frozen=True)
 class ReebParams:
-    levels: int = 32  # mu ranges of the finest resolution (aMRG-style)
+    levels: int = 32  # mu ranges (aMRG-style; a power of 2 so L/2 is the parent resolution): ~3 cm bands along a limb
+    smooth_iterations: int = 3  # 1-ring averages of mu before cutting it into ranges: graph distances are jagged, and jagged mu cuts bands into specks
+    min_region_area: float = 0.002  # m^2 (20 cm^2, ~6 vertices at 2 cm): smaller regions are specks of a band edge, absorbed by a neighbour
+    prune_mu: float = 0.06  # a tip branch rising less than this in mu above its junction is noise (2 ranges); the head rises ~0.2
 
 
 # --- fit ------------------------------------------------------------------

@@ -1,0 +1,78 @@
+"""The surface cut into mu bands: the pieces from which the Reeb graph's regions are made.
+
+mu is linear inside each triangle, so the part of a triangle whose mu lies
+in one range [l / L, (l + 1) / L) is one convex piece. Two pieces of one
+range touch when their triangles share an edge whose mu passes through the
+range; a connected set of pieces is a region. Working with pieces rather than
+with the vertices' own ranges keeps a band connected where it is narrower
+than a mesh edge (at 2 cm cells and 32 ranges a band is 1-2 edges wide), and
+never loses a band that no vertex falls in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .core import Mesh
+from .halfedges import half_edges, twins
+
+
+@dataclass(frozen=True, eq=False)
+class Bands:
+    """Triangle pieces, one per (face, mu range) the face's mu passes through."""
+
+    level: np.ndarray  # (P,) int range index l, the piece's mu lies in [l / L, (l + 1) / L)
+    face: np.ndarray  # (P,) int the triangle it is cut from
+    area: np.ndarray  # (P,) m^2, the face's area shared by the length of mu range inside the piece
+    centroid: np.ndarray  # (P, 3) metres, the face's centroid
+    mu: np.ndarray  # (P,) the middle of the face's mu interval inside the range
+    top: np.ndarray  # (P,) the largest mu inside the piece
+    same: np.ndarray  # (S, 2) pieces of one range that touch across a mesh edge
+    step: np.ndarray  # (T, 2) pieces of one face in consecutive ranges (they touch along a level line)
+    vertex_piece: np.ndarray  # (V,) a piece holding each vertex (all of a vertex's pieces join one region)
+
+
+def cut_bands(mesh: Mesh, mu: np.ndarray, levels: int) -> Bands:
+    """Cut ``mesh`` into pieces by ``levels`` equal ranges of ``mu`` (V,) in [0, 1]."""
+    vlevel = np.minimum((mu * levels).astype(np.int64), levels - 1)
+    fmu = mu[mesh.faces]
+    flo, fhi = vlevel[mesh.faces].min(axis=1), vlevel[mesh.faces].max(axis=1)
+    counts = fhi - flo + 1
+    start = np.r_[0, np.cumsum(counts)[:-1]]
+    face = np.repeat(np.arange(len(mesh.faces)), counts)
+    level = flo[face] + np.arange(len(face)) - start[face]
+    lo_mu = np.maximum(fmu.min(axis=1)[face], level / levels)
+    hi_mu = np.minimum(fmu.max(axis=1)[face], (level + 1) / levels)
+    span = np.maximum(fmu.max(axis=1) - fmu.min(axis=1), 1e-12)[face]
+    share = np.where(counts[face] == 1, 1.0, np.clip(hi_mu - lo_mu, 0.0, None) / span)
+    centroid = mesh.vertices[mesh.faces].mean(axis=1)[face]
+    step = np.stack([np.arange(len(face) - 1), np.arange(1, len(face))], axis=1)
+    step = step[face[step[:, 0]] == face[step[:, 1]]]
+    vertex_piece = _vertex_pieces(mesh, vlevel, start, flo)
+    return Bands(level=level, face=face, area=mesh.face_areas[face] * share, centroid=centroid,
+                 mu=(lo_mu + hi_mu) / 2, top=hi_mu, same=_same_range_pairs(mesh, vlevel, start, flo),
+                 step=step, vertex_piece=vertex_piece)
+
+
+def _same_range_pairs(mesh: Mesh, vlevel: np.ndarray, start: np.ndarray, flo: np.ndarray) -> np.ndarray:
+    """(S, 2) pieces (f, l) and (g, l) for every edge shared by faces f, g and every range l the edge passes."""
+    src, dst, _ = half_edges(mesh.faces)
+    twin = twins(src, dst, len(mesh.vertices))
+    h = np.flatnonzero(twin > np.arange(len(twin)))  # each interior edge once
+    f, g = h // 3, twin[h] // 3
+    elo = np.minimum(vlevel[src[h]], vlevel[dst[h]])
+    ecount = np.abs(vlevel[src[h]] - vlevel[dst[h]]) + 1
+    edge = np.repeat(np.arange(len(h)), ecount)
+    lvl = elo[edge] + np.arange(len(edge)) - np.r_[0, np.cumsum(ecount)[:-1]][edge]
+    ef, eg = f[edge], g[edge]
+    return np.stack([start[ef] + lvl - flo[ef], start[eg] + lvl - flo[eg]], axis=1)
+
+
+def _vertex_pieces(mesh: Mesh, vlevel: np.ndarray, start: np.ndarray, flo: np.ndarray) -> np.ndarray:
+    """(V,) the piece of one face around each vertex, in the vertex's own range."""
+    corner_face = np.repeat(np.arange(len(mesh.faces)), 3)
+    vertex_face = np.zeros(len(mesh.vertices), dtype=np.int64)
+    vertex_face[mesh.faces.ravel()] = corner_face
+    return start[vertex_face] + vlevel - flo[vertex_face]

@@ -1,0 +1,153 @@
+"""Mesh -> the normalised integral geodesic mu (paper eq. 1; Hilaga et al. 2001).
+
+mu(v) = integral over p in S of g(v, p) dS, with g the geodesic distance.
+As Hilaga et al. do it, the integral is a sum over well-spread base points
+b_i, each weighted by the area s_i of the surface it stands for (its
+geodesic Voronoi cell): mu(v) = sum_i s_i g(v, b_i). The base points are
+chosen by geodesic farthest-point sampling, so each Dijkstra run both places
+the next base point and gives one row of distances; nothing is computed twice.
+
+Geodesic distances are shortest paths on the mesh's edge graph augmented
+with the diagonal of every pair of adjacent triangles ("quad diagonals"):
+the measurement in ``reebpose.bench_reeb.mu_accuracy`` shows it halves the
+graph's overestimate of geodesic distance at about twice the cost of the
+plain edge graph, and costs far less than the heat method for the same
+accuracy of mu.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from .config import GeodesicParams
+from .core import Mesh
+from .errors import InputError
+from .halfedges import half_edges, twins
+
+#: The graphs ``GeodesicParams.graph`` may name.
+GRAPHS: tuple[str, ...] = ("edges", "diagonals")
+
+
+def integral_geodesic(mesh: Mesh, params: GeodesicParams = GeodesicParams()) -> np.ndarray:
+    """Normalised integral geodesic mu (paper eq. 1; Hilaga et al. 2001).
+
+    Parameters
+    ----------
+    mesh : one connected surface, metres (``surface.extract_surface``).
+    params : base-point count and the distance graph.
+
+    Returns
+    -------
+    mu : (V,) float in [0, 1]; 0 at the body's geodesic centre, 1 at the farthest tip.
+    """
+    raw = integral_geodesic_raw(mesh, params)
+    return normalise(raw)
+
+
+def integral_geodesic_raw(mesh: Mesh, params: GeodesicParams = GeodesicParams()) -> np.ndarray:
+    """(V,) the unnormalised sum_i s_i g(v, b_i), in m^3 (area times distance)."""
+    if len(mesh.faces) == 0:
+        raise InputError("integral_geodesic: the mesh has no faces")
+    if params.cluster_size > 0:
+        label, points, areas, graph = cluster_graph(mesh, params.cluster_size)
+    else:
+        label, points, areas, graph = None, mesh.vertices, mesh.vertex_areas, geodesic_graph(mesh, params.graph)
+    count = len(points) if params.base_points <= 0 else params.base_points
+    _, dist = farthest_point_distances(graph, count)
+    if not np.all(np.isfinite(dist)):
+        raise InputError("integral_geodesic: the mesh is not connected; pass it through surface.largest_component")
+    mu = voronoi_areas(dist, areas) @ dist
+    return mu if label is None else mu[label]
+
+
+def cluster_graph(mesh: Mesh, size: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, csr_matrix]:
+    """Vertex clustering: the mesh's connected patches inside each cube of side ``size`` (metres).
+
+    Splitting a cube's vertices by connectivity keeps two surfaces that pass
+    through one cube (two legs a few cm apart) apart.
+
+    Returns
+    -------
+    label : (V,) cluster of each vertex.  points : (C, 3) area-weighted centroids, metres.
+    areas : (C,) surface area of each cluster, m^2.  graph : (C, C) centroid distances of touching clusters.
+    """
+    v = mesh.vertices
+    cell = np.floor((v - v.min(axis=0)) / size).astype(np.int64)
+    dims = cell.max(axis=0) + 1
+    cell_id = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
+    src, dst = mesh.faces.ravel(), mesh.faces[:, [1, 2, 0]].ravel()
+    same = cell_id[src] == cell_id[dst]
+    n = len(v)
+    inside = csr_matrix((np.ones(int(same.sum()), dtype=np.int8), (src[same], dst[same])), shape=(n, n))
+    count, label = connected_components(inside, directed=False)
+    w = mesh.vertex_areas
+    areas = np.bincount(label, weights=w, minlength=count)
+    points = np.stack([np.bincount(label, weights=w * v[:, k], minlength=count) for k in range(3)], axis=1)
+    points /= np.maximum(areas, 1e-300)[:, None]
+    return label, points, areas, _length_graph(points, label[src[~same]], label[dst[~same]], count)
+
+
+def normalise(mu: np.ndarray) -> np.ndarray:
+    """Scale to [0, 1] (Hilaga et al.: scale independence); a constant mu becomes all zeros."""
+    lo, hi = float(mu.min()), float(mu.max())
+    return (mu - lo) / (hi - lo) if hi > lo else np.zeros_like(mu)
+
+
+def geodesic_graph(mesh: Mesh, kind: str = "diagonals") -> csr_matrix:
+    """(V, V) sparse directed graph of Euclidean edge lengths (metres), symmetric.
+
+    ``kind`` = "edges": the triangle edges; "diagonals": plus, for each edge, the
+    segment joining the two vertices opposite it (the diagonal of the two triangles' quad).
+    """
+    if kind not in GRAPHS:
+        raise InputError(f"geodesic graph must be one of {list(GRAPHS)}, got {kind!r}")
+    n = len(mesh.vertices)
+    src, dst, opposite = half_edges(mesh.faces)
+    if kind == "diagonals":
+        twin = twins(src, dst, n)
+        ok = twin >= 0
+        src, dst = np.concatenate([src, opposite[ok]]), np.concatenate([dst, opposite[twin[ok]]])
+    return _length_graph(mesh.vertices, src, dst, len(mesh.vertices))
+
+
+def _length_graph(points: np.ndarray, src: np.ndarray, dst: np.ndarray, n: int) -> csr_matrix:
+    """(n, n) graph of Euclidean lengths; a pair given twice (a non-manifold edge) keeps its length."""
+    keep = src != dst
+    src, dst = src[keep], dst[keep]
+    w = np.maximum(np.linalg.norm(points[src] - points[dst], axis=1), 1e-12)
+    graph = csr_matrix((w, (src, dst)), shape=(n, n))
+    times = csr_matrix((np.ones_like(w), (src, dst)), shape=(n, n))
+    graph.data /= times.data  # duplicates were summed; every copy has the same length
+    return graph
+
+
+def farthest_point_distances(graph: csr_matrix, count: int, start: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Geodesic farthest-point sampling of ``count`` base points.
+
+    Returns
+    -------
+    bases : (K,) vertex indices, K = min(count, V).
+    dist : (K, V) graph distances from each base point, metres.
+    """
+    n = graph.shape[0]
+    k = min(int(count), n)
+    if k == n:
+        return np.arange(n), dijkstra(graph, directed=True)
+    bases = np.empty(k, dtype=np.int64)
+    dist = np.empty((k, n))
+    nearest = np.full(n, np.inf)
+    current = start
+    for i in range(k):
+        bases[i] = current
+        dist[i] = dijkstra(graph, directed=True, indices=current)
+        np.minimum(nearest, dist[i], out=nearest)
+        current = int(np.argmax(nearest))
+    return bases, dist
+
+
+def voronoi_areas(dist: np.ndarray, vertex_areas: np.ndarray) -> np.ndarray:
+    """(K,) the area (m^2) of each base point's geodesic Voronoi cell: Hilaga's s_i."""
+    owner = np.argmin(dist, axis=0)
+    return np.bincount(owner, weights=vertex_areas, minlength=dist.shape[0])

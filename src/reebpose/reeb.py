@@ -1,0 +1,255 @@
+"""Mesh + mu -> the Reeb graph of mu: the body's skeleton graph (paper section 2.1.1).
+
+In the spirit of aMRG (Tung & Schmitt 2005, after Hilaga et al. 2001) the
+range [0, 1] of mu is cut into ``ReebParams.levels`` equal ranges; the
+surface is cut into regions, one per connected piece of the surface whose
+vertices' mu fall in one range. A coarser resolution (half the levels) is the
+same construction with ranges merged pairwise, so ``reeb_graph(mesh, mu,
+ReebParams(levels=L // 2))`` is the parent resolution of ``levels=L``.
+
+What a node is
+    One region: a connected set of mesh vertices (``vertex_node`` maps every
+    vertex to its node) whose mu lies in one range (``mu_range``; a pruned
+    branch widens its junction's range). ``positions`` is the area-weighted
+    centroid of the region's surface: for a band around a limb or the trunk it
+    lies on the part's axis, inside the body; for a tip's cap it lies inside
+    the cap, a few cm under the tip. ``mu`` is the region's area-weighted mean
+    mu, ``area`` its surface area (m^2).
+
+What an edge is
+    Two regions that touch: some mesh edge joins a vertex of one to a vertex
+    of the other. Along a limb the graph is a chain of nodes of rising mu.
+
+Root, leaves, loops
+    ``root`` is the node of lowest mean mu: a band around the trunk near the
+    navel (mu is flat around the pelvis, so no single vertex would do).
+    ``leaves`` are the nodes none of whose neighbours has a higher mean mu
+    (the tips: crown, hands, feet). ``loops`` is the graph's first Betti
+    number E - N + C; touching limbs (a hand on a hip) make real loops and
+    they are kept; ``stats["cycles"]`` lists one node cycle per loop.
+    A tip branch whose mu rises less than ``ReebParams.prune_mu`` above its
+    junction is noise: its regions are merged into the junction node.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from .bands import Bands, cut_bands
+from .config import ReebParams
+from .core import Mesh, ReebGraph
+from .errors import InputError
+
+
+def reeb_graph(mesh: Mesh, mu: np.ndarray, params: ReebParams = ReebParams()) -> ReebGraph:
+    """The Reeb graph of ``mu`` over ``mesh`` (module docstring: what nodes and edges mean).
+
+    Parameters
+    ----------
+    mesh : (V vertices) a connected surface in metres.
+    mu : (V,) the normalised integral geodesic, in [0, 1].
+    params : number of mu ranges, smoothing, speck size and the noise-branch threshold.
+
+    Returns
+    -------
+    ReebGraph with positions (N, 3) m, mu (N,), mu_range (N, 2), area (N,) m^2,
+    edges (E, 2), root, leaves, loops, vertex_node (V,), stats.
+    """
+    mu = _check_mu(mesh, mu)
+    src, dst = _mesh_edges(mesh)
+    bands = cut_bands(mesh, _normalise(smooth(mu, src, dst, params.smooth_iterations)), params.levels)
+    a, b = np.concatenate([bands.same, bands.step]).T
+    area = bands.area + 1e-12  # a piece cut on a level line has no area but must still weigh something
+    same = coo_matrix((np.ones(len(bands.same), dtype=np.int8), tuple(bands.same.T)), shape=(len(area),) * 2)
+    region = connected_components(same, directed=False)[1]
+    region = _absorb_specks(region, a, b, area, params.min_region_area)
+    node, merges = _prune(region, bands.mu, bands.top, a, b, area, params.prune_mu)
+    return _assemble(bands, area, node, a, b, params, merges)
+
+
+def _check_mu(mesh: Mesh, mu: np.ndarray) -> np.ndarray:
+    mu = np.asarray(mu, dtype=float)
+    if mu.shape != (len(mesh.vertices),):
+        raise InputError(f"reeb_graph: mu must have one value per mesh vertex, shape ({len(mesh.vertices)},), got {mu.shape}")
+    if not np.all(np.isfinite(mu)) or mu.min() < -1e-9 or mu.max() > 1 + 1e-9:
+        raise InputError(f"reeb_graph: mu must be finite and in [0, 1] (geodesic.integral_geodesic), got {mu.min():.3g}..{mu.max():.3g}")
+    return np.clip(mu, 0.0, 1.0)
+
+
+def _normalise(values: np.ndarray) -> np.ndarray:
+    lo, hi = float(values.min()), float(values.max())
+    return (values - lo) / (hi - lo) if hi > lo else np.zeros_like(values)
+
+
+def _mesh_edges(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Each undirected mesh edge once (as the half-edge going from the smaller index)."""
+    src = mesh.faces.ravel()
+    dst = mesh.faces[:, [1, 2, 0]].ravel()
+    one = src < dst
+    return src[one], dst[one]
+
+
+def _absorb_specks(region: np.ndarray, a: np.ndarray, b: np.ndarray, areas: np.ndarray, min_area: float) -> np.ndarray:
+    """Merge each region smaller than ``min_area`` (m^2) into the neighbour it shares most mesh edges with."""
+    for _ in range(8):  # a speck inside a speck needs a second pass; a few passes always suffice
+        count = int(region.max()) + 1
+        area = np.bincount(region, weights=areas, minlength=count)
+        ra, rb = region[a], region[b]
+        cross = ra != rb
+        pairs = np.concatenate([np.stack([ra[cross], rb[cross]], 1), np.stack([rb[cross], ra[cross]], 1)])
+        pairs = pairs[area[pairs[:, 0]] < min_area]
+        if len(pairs) == 0:
+            break
+        key, shared = np.unique(pairs[:, 0] * count + pairs[:, 1], return_counts=True)
+        small, other = key // count, key % count
+        # prefer the neighbour sharing most edges, then the larger one
+        order = np.lexsort((area[other], shared, small))
+        target = np.arange(count)
+        target[small[order]] = other[order]  # the last write per speck is its best neighbour
+        # two specks pointing at each other: let the smaller index win, so no cycle is left
+        swap = target[target] == np.arange(count)
+        target[swap & (target > np.arange(count))] = np.flatnonzero(swap & (target > np.arange(count)))
+        region = np.unique(_find_roots(target)[region], return_inverse=True)[1]
+    return region
+
+
+def smooth(values: np.ndarray, a: np.ndarray, b: np.ndarray, iterations: int) -> np.ndarray:
+    """Average each vertex with its 1-ring neighbours ``iterations`` times (uniform weights)."""
+    if iterations <= 0:
+        return values
+    n = len(values)
+    ring = csr_matrix((np.ones(2 * len(a) + n), (np.r_[a, b, np.arange(n)], np.r_[b, a, np.arange(n)])), shape=(n, n))
+    ring = csr_matrix(ring.multiply(1.0 / np.asarray(ring.sum(axis=1))))
+    for _ in range(iterations):
+        values = ring @ values
+    return values
+
+
+def _node_graph(label: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(E, 2) unique label pairs joined by a mesh edge, smaller first."""
+    la, lb = label[a], label[b]
+    cross = la != lb
+    pairs = np.sort(np.stack([la[cross], lb[cross]], axis=1), axis=1)
+    return np.unique(pairs, axis=0) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
+
+
+def _region_means(label: np.ndarray, values: np.ndarray, weights: np.ndarray, count: int) -> np.ndarray:
+    total = np.bincount(label, weights=weights, minlength=count)
+    return np.bincount(label, weights=weights * values, minlength=count) / np.maximum(total, 1e-300)
+
+
+def _prune(region, mu, piece_top, a, b, areas, prune_mu: float) -> tuple[np.ndarray, int]:
+    """Merge noise tip branches into their junctions; returns the (P,) node label and the merge count."""
+    count = int(region.max()) + 1
+    node_mu = _region_means(region, mu, areas, count)
+    top = np.full(count, -np.inf)
+    np.maximum.at(top, region, piece_top)
+    adj = [set() for _ in range(count)]
+    for p, q in _node_graph(region, a, b):
+        adj[p].add(int(q))
+        adj[q].add(int(p))
+    parent = np.arange(count)
+    merges = 0
+    while (branch := _weakest_branch(adj, node_mu, top, prune_mu)) is not None:
+        nodes, junction = branch
+        for n in nodes:
+            parent[n] = junction
+            for m in adj[n] - nodes - {junction}:
+                adj[m].discard(n)
+                adj[m].add(junction)
+                adj[junction].add(m)
+            adj[n] = set()
+        adj[junction] -= nodes
+        top[junction] = max(top[junction], max(top[n] for n in nodes))
+        merges += 1
+    alive = np.flatnonzero(parent == np.arange(count))
+    new_id = np.full(count, -1)
+    new_id[alive] = np.arange(len(alive))
+    return new_id[_find_roots(parent)][region], merges
+
+
+def _find_roots(parent: np.ndarray) -> np.ndarray:
+    root = parent.copy()
+    while True:
+        nxt = root[root]
+        if np.array_equal(nxt, root):
+            return root
+        root = nxt
+
+
+def _weakest_branch(adj, node_mu, top, prune_mu: float):
+    """The tip branch of least persistence below ``prune_mu``: (its nodes, its junction), or None.
+
+    A tip branch runs from a leaf of degree 1 through nodes of degree 2 to a
+    junction (degree >= 3); its persistence is how far mu rises above the junction.
+    """
+    best = None
+    for leaf in range(len(adj)):
+        if len(adj[leaf]) != 1 or node_mu[next(iter(adj[leaf]))] > node_mu[leaf]:
+            continue
+        chain, prev, cur = [leaf], leaf, next(iter(adj[leaf]))
+        while len(adj[cur]) == 2:
+            chain.append(cur)
+            prev, cur = cur, next(m for m in adj[cur] if m != prev)
+        if len(adj[cur]) < 3:
+            continue  # the whole graph is one chain (a capsule): no junction to merge into
+        persistence = top[leaf] - node_mu[cur]
+        if persistence < prune_mu and (best is None or persistence < best[0]):
+            best = (persistence, set(chain), cur)
+    return None if best is None else best[1:]
+
+
+def _assemble(bands: Bands, area: np.ndarray, node, a, b, params: ReebParams, merges: int) -> ReebGraph:
+    """The ReebGraph of the final (P,) node label of each piece."""
+    count = int(node.max()) + 1
+    node_area = np.bincount(node, weights=area, minlength=count)
+    positions = np.stack([_region_means(node, bands.centroid[:, k], area, count) for k in range(3)], axis=1)
+    node_mu = _region_means(node, bands.mu, area, count)
+    lo = np.full(count, params.levels)
+    hi = np.zeros(count, dtype=np.int64)
+    np.minimum.at(lo, node, bands.level)
+    np.maximum.at(hi, node, bands.level)
+    edges = _node_graph(node, a, b)
+    adj = [[] for _ in range(count)]
+    for p, q in edges:
+        adj[p].append(int(q))
+        adj[q].append(int(p))
+    leaves = tuple(i for i in range(count) if adj[i] and all(node_mu[m] < node_mu[i] for m in adj[i]))
+    components = connected_components(
+        coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(count, count)), directed=False)[0]
+    stats = {"levels": params.levels, "nodes": count, "edges": int(len(edges)), "pruned_branches": merges,
+             "cycles": cycle_basis(adj, edges)}
+    return ReebGraph(positions=positions, mu=node_mu, mu_range=np.stack([lo, hi + 1], axis=1) / params.levels,
+                     area=node_area, edges=edges, root=int(np.argmin(node_mu)), leaves=leaves,
+                     loops=int(len(edges) - count + components), vertex_node=node[bands.vertex_piece], stats=stats)
+
+
+def cycle_basis(adj: list[list[int]], edges: np.ndarray) -> list[list[int]]:
+    """One node cycle per independent loop: each edge off a BFS spanning tree closes one."""
+    n = len(adj)
+    parent = np.full(n, -1)
+    depth = np.full(n, -1)
+    for start in range(n):
+        if depth[start] >= 0:
+            continue
+        depth[start] = 0
+        queue = [start]
+        for cur in queue:
+            for m in adj[cur]:
+                if depth[m] < 0:
+                    depth[m], parent[m] = depth[cur] + 1, cur
+                    queue.append(m)
+    cycles = []
+    for p, q in edges:
+        if parent[p] == q or parent[q] == p:
+            continue
+        left, right = [int(p)], [int(q)]
+        while left[-1] != right[-1]:
+            if depth[left[-1]] >= depth[right[-1]]:
+                left.append(int(parent[left[-1]]))
+            else:
+                right.append(int(parent[right[-1]]))
+        cycles.append(left + right[-2::-1])
+    return cycles

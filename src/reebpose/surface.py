@@ -1,0 +1,121 @@
+"""Voxels -> the person's surface as a triangle mesh (marching cubes, world coordinates).
+
+The paper's mu lives on the surface S of the voxel shape (section 2.1.1).
+Only the person is kept: the largest face-connected part of the voxels, with
+enclosed cavities filled, so specks of carving noise and small holes inside
+the body give no extra surface. When the voxels are finer than
+``SurfaceParams.mesh_spacing`` the occupancy is block-averaged first: mu is
+smooth, a 2 cm surface holds the body's topology (a forearm is 4 cells
+across) and it keeps the later steps inside their time budget.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from .config import SurfaceParams
+from .core import Mesh, Voxels
+from .errors import InputError
+
+
+def extract_surface(voxels: Voxels, params: SurfaceParams = SurfaceParams()) -> Mesh:
+    """The surface of the largest connected part of ``voxels``.
+
+    Parameters
+    ----------
+    voxels : the occupied voxels; ``origin`` is voxel [0, 0, 0]'s centre, ``spacing`` in metres.
+    params : component filter, cavity filling and the mesh resolution.
+
+    Returns
+    -------
+    Mesh in world coordinates (metres), faces counter-clockwise seen from outside,
+    one connected piece. Vertices lie on the 0.5 level of the (block-averaged) occupancy.
+
+    Raises
+    ------
+    InputError if the grid holds no occupied voxel.
+    """
+    occ, offset = person_occupancy(voxels.require_nonempty("extract_surface").occupancy, params)
+    factor = coarsening_factor(voxels.spacing, params.mesh_spacing)
+    field, before = _block_mean(occ, factor)
+    # a block's centre sits (factor - 1) / 2 fine voxels past its first voxel's centre
+    origin = voxels.origin + voxels.spacing * (offset - before + (factor - 1) / 2.0)
+    mesh = marching_cubes(field, origin, voxels.spacing * factor)
+    return largest_component(mesh, params.min_component_share)
+
+
+def coarsening_factor(voxel_spacing: float, mesh_spacing: float) -> int:
+    """How many voxels per side go into one marching-cubes cell (1 = no coarsening)."""
+    if mesh_spacing <= 0:
+        return 1
+    return max(1, int(round(mesh_spacing / voxel_spacing)))
+
+
+def person_occupancy(occupancy: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray, np.ndarray]:
+    """The largest face-connected part, cavities filled, cropped and padded by one empty voxel.
+
+    Returns
+    -------
+    occ : (X', Y', Z') bool, the cropped grid.
+    offset : (3,) index of occ[0, 0, 0] in the input grid (may be -1: the padding).
+    """
+    labels, n = ndimage.label(occupancy)
+    sizes = np.bincount(labels.ravel())[1:]
+    keep = sizes >= max(1, params.min_component_share * sizes.max())
+    keep[np.argmax(sizes)] = True
+    box = ndimage.find_objects(labels)
+    lo = np.min([[s.start for s in box[i]] for i in np.flatnonzero(keep)], axis=0)
+    hi = np.max([[s.stop for s in box[i]] for i in np.flatnonzero(keep)], axis=0)
+    crop = labels[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
+    occ = np.isin(crop, np.flatnonzero(keep) + 1) if n > 1 else crop > 0
+    if params.fill_cavities:
+        occ = ndimage.binary_fill_holes(occ)
+    return np.pad(occ, 1), lo - 1
+
+
+def _block_mean(occ: np.ndarray, factor: int) -> tuple[np.ndarray, int]:
+    """The share of occupied voxels in each factor^3 block, as float32.
+
+    Returns the coarse field and how many fine voxels before ``occ[0, 0, 0]`` its first block starts.
+    """
+    if factor == 1:
+        return occ.astype(np.float32), 0
+    # whole blocks plus one empty block all round, so the coarse surface stays closed
+    shape = [(-(-s // factor) + 2) * factor for s in occ.shape]
+    padded = np.zeros(shape, dtype=np.float32)
+    padded[factor:factor + occ.shape[0], factor:factor + occ.shape[1], factor:factor + occ.shape[2]] = occ
+    blocks = padded.reshape(shape[0] // factor, factor, shape[1] // factor, factor, shape[2] // factor, factor)
+    return blocks.mean(axis=(1, 3, 5)), factor
+
+
+def marching_cubes(field: np.ndarray, origin: np.ndarray, spacing: float, level: float = 0.5) -> Mesh:
+    """The ``level`` iso-surface of a 3-D field whose [0, 0, 0] sample is at ``origin`` (metres)."""
+    from skimage import measure
+
+    data = np.ascontiguousarray(field, dtype=np.float32)
+    if data.max() < level:
+        raise InputError(f"extract_surface: no surface at level {level}: the shape is thinner than one cell of {spacing} m")
+    verts, faces, _, _ = measure.marching_cubes(data, level, allow_degenerate=False)
+    # skimage orders faces clockwise seen from outside for a field that is high inside: flip to CCW
+    world = np.asarray(origin, dtype=float) + spacing * verts.astype(float)
+    return Mesh(world, faces[:, ::-1].astype(np.int64))
+
+
+def largest_component(mesh: Mesh, min_share: float = 0.0) -> Mesh:
+    """The connected piece of largest area, plus any piece of at least ``min_share`` of its area."""
+    faces = mesh.faces
+    n = len(mesh.vertices)
+    adj = coo_matrix((np.ones(2 * len(faces)), (faces[:, [0, 1]].ravel(), faces[:, [1, 2]].ravel())), shape=(n, n))
+    count, labels = connected_components(adj, directed=False)
+    if count == 1:
+        return mesh
+    area = np.bincount(labels[faces[:, 0]], weights=mesh.face_areas, minlength=count)
+    keep = (area >= min_share * area.max()) if min_share > 0 else np.zeros(count, bool)
+    keep[np.argmax(area)] = True
+    used = keep[labels]
+    new_index = np.cumsum(used) - 1
+    kept_faces = faces[used[faces[:, 0]]]
+    return Mesh(mesh.vertices[used], new_index[kept_faces])
