@@ -131,8 +131,9 @@ def _node_graph(label: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(E, 2) unique label pairs joined by a mesh edge, smaller first."""
     la, lb = label[a], label[b]
     cross = la != lb
-    pairs = np.sort(np.stack([la[cross], lb[cross]], axis=1), axis=1)
-    return np.unique(pairs, axis=0) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
+    lo, hi = np.minimum(la[cross], lb[cross]), np.maximum(la[cross], lb[cross])
+    key = np.unique(lo * (int(label.max()) + 1) + hi)
+    return np.stack(np.divmod(key, int(label.max()) + 1), axis=1).astype(np.int64)
 
 
 def _region_means(label: np.ndarray, values: np.ndarray, weights: np.ndarray, count: int) -> np.ndarray:
