@@ -79,16 +79,20 @@ def test_free_stick_figure_finds_the_five_tips_and_the_waist():
     assert np.linalg.norm(graph.positions[graph.root] - points["pelvis"]) < 0.15
 
 
-def test_hands_on_hips_close_two_loops():
-    voxels, points = shapes.stick_figure(0.02, hands_on_hips=True)
+@pytest.mark.parametrize("spacing", [0.02, 0.01])
+def test_hands_on_hips_close_two_loops(spacing):
+    voxels, points = shapes.stick_figure(spacing, hands_on_hips=True)
     _, _, graph = skeleton(voxels)
     assert graph.loops == 2 and len(graph.stats["cycles"]) == 2
     # the loops run hip - forearm - (elbow) - chest - trunk: both forearms lie on a cycle
     on_cycles = graph.positions[sorted({n for c in graph.stats["cycles"] for n in c})]
     forearms = [(points[f"{s}_elbow"] + points[f"{s}_hand"]) / 2 for s in "lr"]
     assert np.all(nearest(on_cycles, forearms) < 0.05)
-    # the elbows, farthest from the waist along the loops, are leaves (the paper's section 2.1.2 trouble)
-    assert np.all(nearest(graph.positions[list(graph.leaves)], [points["l_elbow"], points["r_elbow"]]) < 0.08)
+    # the hands are no tips any more; the crown and the feet still are
+    tips = [points[n] for n in ("head_tip", "left_foot_tip", "right_foot_tip")]
+    assert np.all(nearest(graph.positions[list(graph.leaves)], tips) < 0.08)
+    hands = [points[n] for n in ("left_hand_tip", "right_hand_tip")]
+    assert np.all(nearest(graph.positions[list(graph.leaves)], hands) > 0.1)
 
 
 def test_a_small_bump_is_pruned_and_kept_without_pruning():

@@ -97,7 +97,7 @@ def stick_figure(spacing: float = 0.02, hands_on_hips: bool = False) -> tuple[Vo
     for side, s in (("l", 1.0), ("r", -1.0)):
         if hands_on_hips:
             p[f"{side}_elbow"] = p[f"{side}_shoulder"] + (s * 0.2, 0.0, -0.2)
-            p[f"{side}_hand"] = np.array([s * 0.19, 0.0, 0.98])
+            p[f"{side}_hand"] = np.array([s * 0.155, 0.0, 0.98])  # 1.5 cm into the trunk
         else:
             p[f"{side}_elbow"] = p[f"{side}_shoulder"] + (s * 0.25, 0.0, -0.12)
             p[f"{side}_hand"] = p[f"{side}_elbow"] + (s * 0.25, 0.0, -0.12)
