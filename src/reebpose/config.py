@@ -46,6 +46,8 @@ class FitParams:
 class SequenceParams:
     workers: int = 0  # 0 = all cores
     retries: int = 1  # a frame whose worker died is retried this many times
+    start_method: str = "forkserver"  # local workers start from a clean server process: safe when the parent has threads, unlike fork
+    assemble_every: float = 30.0  # seconds between rewrites of poses.json/csv/bvh during a run, so they can be read mid-run (0 = at the end only)
 
 
 # --- synth ----------------------------------------------------------------

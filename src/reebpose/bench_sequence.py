@@ -1,0 +1,212 @@
+"""Benchmark of the sequence runner: frames per second on 1 and 2 local workers and on a
+2-worker Dask cluster, and the peak memory of every worker over a long sequence.
+
+The per-frame cost is the frame task's: pass the pipeline's task as ``frame_fn``.
+Without one, a synthetic workload stands in (``voxel_workload``): it reads a
+person-sized voxel frame lazily and runs a Euclidean distance transform over it.
+It measures the runner, not pose estimation, and says so in its results.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Iterator
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from .config import SequenceParams
+from .core import JOINT_NAMES, Pose
+from .sequence import RUN_KEY, FrameStore, FrameTask, run_sequence
+
+#: Where each joint sits relative to the voxels' centroid in the synthetic workload (metres).
+WORKLOAD_OFFSETS = np.linspace([-0.3, -0.2, -0.7], [0.3, 0.2, 0.7], len(JOINT_NAMES))
+
+_GRID = (60, 40, 200)  # a 0.6 x 0.4 x 2.0 m capture volume at 1 cm
+
+
+def box_of_frame(index: int, shape: tuple[int, int, int] = _GRID) -> tuple[np.ndarray, np.ndarray]:
+    """The occupied box of synthetic frame ``index``: voxel index ranges [lo, hi) per axis, swaying along x."""
+    nx, ny, nz = shape
+    shift = int(round(nx / 6 * np.sin(index / 10.0)))
+    lo = np.array([nx // 3 + shift, ny // 4, nz // 10])
+    hi = np.array([2 * nx // 3 + shift, 3 * ny // 4, 9 * nz // 10])
+    return lo, hi
+
+
+def expected_centroid(index: int, voxel_size: float, shape: tuple[int, int, int] = _GRID) -> np.ndarray:
+    """(3,) the exact centroid of synthetic frame ``index``'s voxels, in metres."""
+    lo, hi = box_of_frame(index, shape)
+    return voxel_size * (lo + hi - 1) / 2.0
+
+
+def write_synthetic_sequence(seq_dir: str | Path, frames: int, voxel_size: float = 0.01, empty: tuple[int, ...] = (),
+                             fps: float = 30.0) -> Path:
+    """A sequence directory of ``frames`` voxel frames (formats.md): one swaying box each; ``empty`` frames have none."""
+    seq_dir = Path(seq_dir)
+    (seq_dir / "voxels").mkdir(parents=True, exist_ok=True)
+    shape = tuple(int(round(s * 0.01 / voxel_size)) for s in _GRID)
+    for index in range(frames):
+        occ = np.zeros(shape, bool)
+        if index not in empty:
+            lo, hi = box_of_frame(index, shape)
+            occ[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] = True
+        np.savez_compressed(seq_dir / "voxels" / f"{index:06d}.npz", occupancy=occ, origin=np.zeros(3), spacing=voxel_size)
+    doc = {"format": "reebpose-sequence", "version": 1, "frames": frames, "fps": fps, "voxel_size": voxel_size}
+    (seq_dir / "sequence.json").write_text(json.dumps(doc))
+    return seq_dir
+
+
+def voxel_workload(source: str, index: int, passes: int = 1) -> Pose:
+    """The synthetic frame task: read the frame's voxels, ``passes`` distance transforms, joints at the centroid + offsets.
+
+    Raises ``InputError`` on an empty frame, as the pipeline does.
+    """
+    from scipy import ndimage
+
+    voxels = _read_voxels(Path(source) / "voxels" / f"{index:06d}.npz").require_nonempty(f"frame {index}")
+    depth = None
+    for _ in range(passes):
+        depth = ndimage.distance_transform_edt(voxels.occupancy)
+    centre = voxels.points.mean(axis=0)
+    coverage = float((depth > 1).mean()) if depth is not None else float("nan")
+    return Pose(joints=centre + WORKLOAD_OFFSETS, coverage=coverage)
+
+
+def _read_voxels(path: Path):
+    try:
+        from .io.voxels import read_npz
+    except ImportError:  # until reebpose.io.voxels lands on main
+        from .core import Voxels
+
+        with np.load(path) as data:
+            return Voxels(data["occupancy"], data["origin"], float(data["spacing"]))
+    return read_npz(path)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def dask_cluster(workers: int = 2, nthreads: int = 1, log_dir: str | Path | None = None,
+                 timeout: float = 60.0) -> Iterator[tuple[str, list[subprocess.Popen]]]:
+    """A real Dask cluster on loopback: ``dask scheduler`` and ``workers`` x ``dask worker`` processes.
+
+    Yields (scheduler address, the worker processes); stops them all on exit. Workers
+    run without a nanny, so killing one kills it for good (as a crashed machine would).
+    """
+    distributed = __import__("distributed")
+    log_dir = Path(log_dir or tempfile.mkdtemp(prefix="reebpose-dask-"))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(Path(__file__).parents[1]), os.environ.get("PYTHONPATH")])))
+    address = f"tcp://127.0.0.1:{free_port()}"
+    dask = [sys.executable, "-m", "dask"]
+    procs: list[subprocess.Popen] = []
+
+    def start(name: str, *args: str) -> subprocess.Popen:
+        log = open(log_dir / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
+        procs.append(subprocess.Popen([*dask, *args], env=env, stdout=log, stderr=subprocess.STDOUT))
+        log.close()
+        return procs[-1]
+
+    try:
+        start("scheduler", "scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1], "--no-dashboard")
+        worker_procs = [start(f"worker{i}", "worker", address, "--nthreads", str(nthreads), "--no-dashboard", "--no-nanny",
+                              "--host", "127.0.0.1", "--death-timeout", "30") for i in range(workers)]
+        with distributed.Client(address, timeout=timeout, set_as_default=False) as client:
+            client.wait_for_workers(workers, timeout=timeout)
+        yield address, worker_procs
+    finally:
+        for proc in reversed(procs):
+            proc.terminate()
+        for proc in procs:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
+
+
+def memory_per_worker(out_dir: str | Path, frames: int) -> dict[str, dict[str, float]]:
+    """Per worker (host:pid): frames run, peak RSS (MB) after its first tenth of frames and at the end."""
+    store = FrameStore(out_dir)
+    seen: dict[str, list[tuple[int, float]]] = defaultdict(list)
+    for result in store.collect(range(frames)):
+        run = result.extras.get(RUN_KEY, {})
+        if "worker" in run:
+            seen[run["worker"]].append((result.index, run["peak_rss_mb"]))
+    report = {}
+    for worker, rows in seen.items():
+        rows.sort()
+        early = rows[: max(1, len(rows) // 10)]
+        report[worker] = {"frames": len(rows), "peak_rss_mb_first_tenth": max(r for _, r in early),
+                          "peak_rss_mb_end": max(r for _, r in rows)}
+    return report
+
+
+def _measure(label: str, frame_fn: FrameTask, seq: Path, out: Path, frames: int, **kw) -> dict:
+    summary = run_sequence(seq, out, frame_fn, progress=False, **kw)
+    memory = memory_per_worker(out, frames)
+    return {"run": label, "frames": summary.frames, "done": summary.done, "failed": summary.failed,
+            "seconds": round(summary.seconds, 2), "frames_per_second": round(summary.frames_per_second, 2),
+            "workers": memory}
+
+
+def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float = 0.01, workers: tuple[int, ...] = (1, 2),
+        dask_workers: int = 2, seq_dir: str | Path | None = None, work_dir: str | Path | None = None) -> dict:
+    """Frames per second of the runner on 1..N local workers and a Dask cluster, and memory per worker.
+
+    ``seq_dir`` defaults to a synthetic sequence of ``frames`` frames written into ``work_dir``
+    (a temporary directory by default); ``frame_fn`` to ``voxel_workload``.
+    """
+    work = Path(work_dir or tempfile.mkdtemp(prefix="reebpose-bench-"))
+    seq = Path(seq_dir) if seq_dir else write_synthetic_sequence(work / "sequence", frames, voxel_size)
+    frame_fn = frame_fn or partial(voxel_workload, passes=1)
+    name = getattr(frame_fn, "func", frame_fn)
+    report = {"frame_fn": f"{name.__module__}.{name.__qualname__}", "frames": frames, "voxel_size": voxel_size,
+              "cpu_count": os.cpu_count(), "runs": []}
+    for n in workers:
+        params = SequenceParams(workers=n, assemble_every=0)
+        report["runs"].append(_measure(f"local, {n} worker(s)", frame_fn, seq, work / f"out-local-{n}", frames, params=params))
+    if dask_workers:
+        with dask_cluster(dask_workers, log_dir=work) as (address, _):
+            report["runs"].append(_measure(f"dask, {dask_workers} worker(s)", frame_fn, seq, work / "out-dask", frames,
+                                           params=SequenceParams(assemble_every=0), scheduler=address))
+    fps = {r["run"]: r["frames_per_second"] for r in report["runs"]}
+    if len(workers) >= 2:
+        report["speedup"] = round(fps[f"local, {workers[-1]} worker(s)"] / fps[f"local, {workers[0]} worker(s)"], 2)
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m reebpose.bench_sequence", description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=1000)
+    parser.add_argument("--voxel-size", type=float, default=0.01)
+    parser.add_argument("--passes", type=int, default=1, help="distance transforms per frame of the synthetic workload")
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--dask-workers", type=int, default=2, help="0 = skip the Dask run")
+    parser.add_argument("--work-dir", default=None)
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    report = run(partial(voxel_workload, passes=args.passes), args.frames, args.voxel_size, tuple(args.workers),
+                 args.dask_workers, work_dir=args.work_dir)
+    report["bench_seconds"] = round(time.perf_counter() - started, 1)
+    print(json.dumps(report, indent=1))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

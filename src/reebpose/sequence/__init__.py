@@ -1,0 +1,141 @@
+"""Many frames: every frame is solved on its own, so a sequence runs frame-parallel.
+
+``run_sequence`` hands frame indices to a local pool of supervised processes
+(``local.py``) or to a Dask cluster (``cluster.py``), writes each result to its
+own file as it arrives (``store.py``) and assembles poses.json, poses.csv and
+poses.bvh from those files. It knows nothing of the algorithm: it is given a
+picklable per-frame task ``task(source, index)`` that reads its own frame.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..config import SequenceParams
+from ..errors import InputError
+from .cluster import run_dask
+from .local import default_workers, run_local
+from .store import FrameStore, read_info
+from .task import RUN_KEY, FrameTask, run_frame
+
+__all__ = ["RUN_KEY", "FrameStore", "FrameTask", "RunSummary", "run_frame", "run_sequence", "assemble_outputs"]
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a sequence run did."""
+
+    frames: int  # frames asked for
+    done: int  # estimated in this run
+    failed: int  # failed in this run (their reasons in ``failures``)
+    skipped: int  # already done before, skipped by resume
+    seconds: float  # wall time
+    out_dir: Path
+    failures: dict[int, str] = field(default_factory=dict)
+    outputs: tuple[Path, ...] = ()
+    notes: tuple[str, ...] = ()
+
+    @property
+    def frames_per_second(self) -> float:
+        return (self.done + self.failed) / self.seconds if self.seconds > 0 else float("nan")
+
+    def format(self, max_failures: int = 10) -> str:
+        lines = [f"{self.frames} frames: {self.done} done, {self.failed} failed, {self.skipped} skipped (resume), "
+                 f"{self.seconds:.1f} s ({self.frames_per_second:.2f} frames/s) -> {self.out_dir}"]
+        for index in sorted(self.failures)[:max_failures]:
+            lines.append(f"  frame {index} failed: {self.failures[index]}")
+        if len(self.failures) > max_failures:
+            lines.append(f"  ... and {len(self.failures) - max_failures} more failed frames (see poses.json)")
+        lines.extend(f"  note: {note}" for note in self.notes)
+        return "\n".join(lines)
+
+
+def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, params: SequenceParams = SequenceParams(),
+                 scheduler: str | None = None, resume: bool = False, progress: bool = True,
+                 frames: Iterable[int] | None = None) -> RunSummary:
+    """Run ``frame_fn(source, i)`` on every frame of the sequence directory ``source``; write ``out_dir``.
+
+    Parameters
+    ----------
+    source : a sequence directory (``sequence.json``); only its path reaches the workers.
+    out_dir : gets ``frames/NNNNNN.json`` (one per frame, written as it finishes), ``poses.json``,
+        ``poses.csv`` and, when the BVH exporter is present, ``poses.bvh``.
+    frame_fn : picklable ``(source: str, index: int) -> FrameResult | Pose``; it reads frame
+        ``index`` itself, inside the worker. Exceptions fail only their frame.
+    params : workers (0 = all cores), retries after a worker died, process start method.
+    scheduler : a Dask scheduler address (``tcp://host:8786``) to run on that cluster instead.
+    resume : keep the frames ``out_dir`` already holds as done and run only the rest.
+    progress : a progress bar on stderr (when it is a terminal) and the summary at the end.
+    frames : a subset of frame indices (default: all).
+    """
+    if not callable(frame_fn):
+        raise InputError(f"frame_fn must be callable as frame_fn(source, index), got {type(frame_fn).__name__}")
+    start = time.perf_counter()
+    source = str(Path(source).resolve())
+    info = read_info(source)
+    indices = _indices(frames, info.frames, source)
+    store = FrameStore(out_dir)
+    store.start(source, info.frames, resume)
+    skipped = store.done(indices) if resume else set()
+    todo = (i for i in indices if i not in skipped)
+    if scheduler:
+        results = run_dask(frame_fn, source, todo, scheduler, retries=params.retries)
+    else:
+        results = run_local(frame_fn, source, todo, min(default_workers(params.workers), max(1, len(indices) - len(skipped))),
+                            retries=params.retries, start_method=params.start_method)
+    done, failures = _consume(results, store, indices, info.fps, len(skipped), params.assemble_every, progress)
+    outputs, notes = store.assemble(indices, info.fps)
+    summary = RunSummary(frames=len(indices), done=done, failed=len(failures), skipped=len(skipped),
+                         seconds=time.perf_counter() - start, out_dir=Path(out_dir), failures=failures,
+                         outputs=tuple(outputs), notes=tuple(notes))
+    if progress:
+        print(summary.format(), file=sys.stderr)
+    return summary
+
+
+def _indices(frames: Iterable[int] | None, count: int, source: str) -> list[int]:
+    if frames is None:
+        return list(range(count))
+    indices = sorted(set(int(i) for i in frames))
+    bad = [i for i in indices if not 0 <= i < count]
+    if bad:
+        raise InputError(f"{source}: frames {bad[:5]} are outside the sequence's 0..{count - 1}")
+    return indices
+
+
+def _consume(results, store: FrameStore, indices: Sequence[int], fps: float, skipped: int,
+             assemble_every: float, progress: bool) -> tuple[int, dict[int, str]]:
+    """Write each result as it arrives; count them; keep only the failures' reasons."""
+    from tqdm import tqdm
+
+    done, failures = 0, {}
+    last_assembly = time.monotonic()
+    enabled = progress and sys.stderr.isatty()
+    with tqdm(total=len(indices), initial=skipped, unit="frame", file=sys.stderr, disable=not enabled,
+              dynamic_ncols=True, smoothing=0.1) as bar:
+        for result in results:
+            store.write(result)
+            if result.ok:
+                done += 1
+            else:
+                failures[result.index] = result.error
+                bar.set_postfix(failed=len(failures), refresh=False)
+            bar.update(1)
+            if assemble_every > 0 and time.monotonic() - last_assembly > assemble_every:
+                store.assemble(indices, fps)
+                last_assembly = time.monotonic()
+    return done, failures
+
+
+def assemble_outputs(out_dir: str | Path) -> tuple[list[Path], list[str]]:
+    """(Re)write poses.json/csv/bvh of ``out_dir`` from its frame files, e.g. while a run goes on."""
+    store = FrameStore(out_dir)
+    manifest = store.manifest()
+    if manifest is None:
+        raise InputError(f"{out_dir}: not the output of a sequence run (no {store.out_dir / 'run.json'})")
+    info = read_info(manifest["source"])
+    return store.assemble(range(manifest["frames"]), info.fps)

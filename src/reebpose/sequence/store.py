@@ -1,0 +1,133 @@
+"""The output directory of a run: one small file per finished frame, and the poses assembled from them.
+
+``OUT/frames/NNNNNN.json`` holds one frame record, written atomically as soon
+as the frame is done, so a crash never leaves half a file and ``--resume``
+knows exactly what is left. ``OUT/run.json`` says which sequence the frames
+belong to, so a resume never mixes two inputs. ``poses.json``, ``poses.csv``
+and ``poses.bvh`` are assembled from the frame files, at the end or at any
+time during the run.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from ..core import FrameResult, SequenceInfo
+from ..errors import FormatError, InputError
+
+try:  # the io developer's writers, once they land on main
+    from ..io.atomic import atomic_write_text
+    from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
+except ImportError:  # pragma: no cover - until then, writers that follow formats.md
+    from ._interim_poses import (
+        atomic_write_text,
+        frame_record,
+        result_from_record,
+        write_poses_csv,
+        write_poses_json,
+    )
+
+MANIFEST = "run.json"
+
+
+def read_info(source: str | Path) -> SequenceInfo:
+    """The ``sequence.json`` of a sequence directory."""
+    try:
+        from ..io.sequence import read_sequence_info
+    except ImportError:  # pragma: no cover - until reebpose.io.sequence lands
+        return _interim_read_info(Path(source))
+    return read_sequence_info(source)
+
+
+def _interim_read_info(source: Path) -> SequenceInfo:
+    path = source / "sequence.json"
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError as exc:
+        raise InputError(f"{source}: a sequence directory needs a sequence.json; none found") from exc
+    except (OSError, ValueError) as exc:
+        raise FormatError(f"{path}: not readable JSON: {exc}") from exc
+    if not isinstance(doc, dict) or "frames" not in doc:
+        raise FormatError(f"{path}: expected an object with 'frames', got {str(doc)[:80]}")
+    return SequenceInfo(frames=doc["frames"], fps=doc.get("fps", 30.0), up=doc.get("up"),
+                        voxel_size=doc.get("voxel_size"), bounds=doc.get("bounds"))
+
+
+class FrameStore:
+    """The per-frame files of one output directory."""
+
+    def __init__(self, out_dir: str | Path) -> None:
+        self.out_dir = Path(out_dir)
+        self.frames_dir = self.out_dir / "frames"
+
+    def path(self, index: int) -> Path:
+        return self.frames_dir / f"{index:06d}.json"
+
+    def start(self, source: str, frames: int, resume: bool) -> None:
+        """Prepare the directory; on resume, check it holds frames of this same sequence."""
+        self.frames_dir.mkdir(parents=True, exist_ok=True)
+        manifest = {"source": source, "frames": frames}
+        old = self.manifest()
+        if resume and old is not None and old != manifest:
+            raise InputError(f"{self.out_dir}: cannot resume: it holds a run of {old.get('source')!r} "
+                             f"({old.get('frames')} frames), not of {source!r} ({frames} frames)")
+        if not resume:
+            for stale in self.frames_dir.glob("[0-9]*.json"):
+                stale.unlink()
+        atomic_write_text(self.out_dir / MANIFEST, json.dumps(manifest, indent=1))
+
+    def manifest(self) -> dict | None:
+        try:
+            return json.loads((self.out_dir / MANIFEST).read_text())
+        except (OSError, ValueError):
+            return None
+
+    def write(self, result: FrameResult) -> None:
+        atomic_write_text(self.path(result.index), json.dumps(frame_record(result), separators=(",", ":")))
+
+    def read(self, index: int) -> FrameResult | None:
+        """The frame's stored result, or None when it has none (yet)."""
+        try:
+            return result_from_record(json.loads(self.path(index).read_text()))
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError, FormatError):
+            return None  # unreadable: treated as not done, so a resume runs it again
+
+    def done(self, indices: Iterable[int]) -> set[int]:
+        """The frames already estimated successfully (failed ones are tried again on resume)."""
+        found = set()
+        for index in indices:
+            result = self.read(index) if self.path(index).exists() else None
+            if result is not None and result.ok:
+                found.add(index)
+        return found
+
+    def collect(self, indices: Sequence[int]) -> list[FrameResult]:
+        """One result per frame, in order; a frame with no file yet is failed as not estimated."""
+        results = []
+        for index in indices:
+            result = self.read(index)
+            if result is None:
+                result = FrameResult(index=index, status="failed", error="not estimated: the run stopped before this frame")
+            results.append(result)
+        return results
+
+    def assemble(self, indices: Sequence[int], fps: float) -> tuple[list[Path], list[str]]:
+        """Write poses.json, poses.csv and poses.bvh from the frame files; return (written, notes)."""
+        results = self.collect(indices)
+        written = [self.out_dir / "poses.json", self.out_dir / "poses.csv"]
+        write_poses_json(results, written[0], fps)
+        write_poses_csv(results, written[1])
+        notes = []
+        try:
+            from ..io.bvh_export import write_bvh
+        except ImportError:
+            notes.append("poses.bvh not written: the BVH exporter (reebpose.io.bvh_export) is not installed in this build")
+        else:
+            path = self.out_dir / "poses.bvh"
+            write_bvh(results, path, fps)
+            written.append(path)
+        return written, notes

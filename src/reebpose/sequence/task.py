@@ -1,0 +1,81 @@
+"""The worker side of a sequence run: call the per-frame task, never let it escape.
+
+Whatever the task does (returns a pose, raises, runs out of patience), the
+worker hands back a ``FrameResult``; only a dying process loses a frame, and
+the runner deals with that. Local workers and Dask workers share this code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import resource
+import socket
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+
+from ..core import FrameResult, Pose
+from ..errors import ReebposeError
+
+#: The per-frame task: ``task(source, index)`` reads frame ``index`` of the sequence directory
+#: ``source`` itself (lazily, inside the worker) and returns its ``FrameResult`` or ``Pose``.
+#: It must be picklable (a module-level function or a ``functools.partial`` of one).
+FrameTask = Callable[[str, int], FrameResult | Pose]
+
+#: The key of ``FrameResult.extras`` where the runner records how the frame ran (timings, worker).
+RUN_KEY = "run"
+
+
+def run_frame(task: FrameTask, source: str, index: int) -> FrameResult:
+    """Run ``task(source, index)`` and return its result, or a failed result saying why.
+
+    A ``ReebposeError`` fails the frame with its message; any other exception with
+    its type, message and the line that raised it, so one bad frame never stops others.
+    ``extras["run"]`` records the seconds taken, the worker (host:pid) and its peak memory.
+    """
+    start = time.perf_counter()
+    try:
+        result = _as_result(task(source, index), index)
+    except ReebposeError as exc:
+        result = FrameResult(index=index, status="failed", error=str(exc))
+    except Exception as exc:  # noqa: BLE001 - the frame's failure is recorded, the run goes on
+        result = FrameResult(index=index, status="failed", error=describe_exception(exc))
+    run = {"seconds": round(time.perf_counter() - start, 6), "worker": f"{socket.gethostname()}:{os.getpid()}",
+           "peak_rss_mb": peak_rss_mb(), "rss_mb": rss_mb()}
+    return dataclasses.replace(result, extras={**result.extras, RUN_KEY: run})
+
+
+def _as_result(value: FrameResult | Pose, index: int) -> FrameResult:
+    if isinstance(value, Pose):
+        return FrameResult(index=index, status="ok", pose=value)
+    if isinstance(value, FrameResult):
+        if value.index != index:
+            raise ReebposeError(f"the frame task was asked for frame {index} but returned frame {value.index}")
+        return value
+    raise ReebposeError(f"the frame task must return a FrameResult or a Pose, got {type(value).__name__}")
+
+
+def describe_exception(exc: BaseException) -> str:
+    """``"TypeName: message (at file.py:12 in func)"``: enough to find an unexpected error."""
+    where = ""
+    frames = traceback.extract_tb(exc.__traceback__)
+    if frames:
+        last = frames[-1]
+        where = f" (at {Path(last.filename).name}:{last.lineno} in {last.name})"
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory so far, in MB (Linux reports KB)."""
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
+
+
+def rss_mb() -> float | None:
+    """This process's resident memory now, in MB, where /proc tells it."""
+    try:
+        pages = int(Path("/proc/self/statm").read_text().split()[1])
+    except (OSError, IndexError, ValueError):  # pragma: no cover - not Linux
+        return None
+    return round(pages * os.sysconf("SC_PAGE_SIZE") / 2**20, 1)
