@@ -31,10 +31,15 @@ from .sequence import RUN_KEY, FrameStore, FrameTask, run_sequence
 #: Where each joint sits relative to the voxels' centroid in the synthetic workload (metres).
 WORKLOAD_OFFSETS = np.linspace([-0.3, -0.2, -0.7], [0.3, 0.2, 0.7], len(JOINT_NAMES))
 
-_GRID = (60, 40, 200)  # a 0.6 x 0.4 x 2.0 m capture volume at 1 cm
+_VOLUME = (0.6, 0.4, 2.0)  # metres: the capture volume of the synthetic sequence
 
 
-def box_of_frame(index: int, shape: tuple[int, int, int] = _GRID) -> tuple[np.ndarray, np.ndarray]:
+def grid_shape(voxel_size: float) -> tuple[int, int, int]:
+    """The voxel grid covering the synthetic capture volume at ``voxel_size``."""
+    return tuple(int(round(extent / voxel_size)) for extent in _VOLUME)  # type: ignore[return-value]
+
+
+def box_of_frame(index: int, shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
     """The occupied box of synthetic frame ``index``: voxel index ranges [lo, hi) per axis, swaying along x."""
     nx, ny, nz = shape
     shift = int(round(nx / 6 * np.sin(index / 10.0)))
@@ -43,9 +48,9 @@ def box_of_frame(index: int, shape: tuple[int, int, int] = _GRID) -> tuple[np.nd
     return lo, hi
 
 
-def expected_centroid(index: int, voxel_size: float, shape: tuple[int, int, int] = _GRID) -> np.ndarray:
+def expected_centroid(index: int, voxel_size: float) -> np.ndarray:
     """(3,) the exact centroid of synthetic frame ``index``'s voxels, in metres."""
-    lo, hi = box_of_frame(index, shape)
+    lo, hi = box_of_frame(index, grid_shape(voxel_size))
     return voxel_size * (lo + hi - 1) / 2.0
 
 
@@ -54,7 +59,7 @@ def write_synthetic_sequence(seq_dir: str | Path, frames: int, voxel_size: float
     """A sequence directory of ``frames`` voxel frames (formats.md): one swaying box each; ``empty`` frames have none."""
     seq_dir = Path(seq_dir)
     (seq_dir / "voxels").mkdir(parents=True, exist_ok=True)
-    shape = tuple(int(round(s * 0.01 / voxel_size)) for s in _GRID)
+    shape = grid_shape(voxel_size)
     for index in range(frames):
         occ = np.zeros(shape, bool)
         if index not in empty:

@@ -34,23 +34,27 @@ def run_dask(task: FrameTask, source: str, indices: Iterable[int], address: str,
     try:
         window = 2 * max(1, sum(client.nthreads().values()))
         todo = iter(indices)
-        pending = distributed.as_completed()
         frame_of = {}
 
-        def submit() -> None:
+        def submit():
             index = next(todo, None)
-            if index is not None:
-                future = client.submit(run_frame, task, source, index, key=f"reebpose-frame-{index:06d}-{run_id}",
-                                       retries=retries, pure=False)
-                frame_of[future.key] = index
-                pending.add(future)
+            if index is None:
+                return None
+            future = client.submit(run_frame, task, source, index, key=f"reebpose-frame-{index:06d}-{run_id}",
+                                   retries=retries, pure=False)
+            frame_of[future.key] = index
+            return future
 
-        for _ in range(window):
-            submit()
+        first = [f for f in (submit() for _ in range(window)) if f is not None]
+        if not first:
+            return
+        pending = distributed.as_completed(first, loop=client.loop)
         for future in pending:
             yield _result(future, frame_of.pop(future.key))
             future.release()
-            submit()
+            following = submit()
+            if following is not None:
+                pending.add(following)
     finally:
         client.close()
 

@@ -1,0 +1,168 @@
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reebpose.bench_sequence import WORKLOAD_OFFSETS, dask_cluster, expected_centroid, write_synthetic_sequence
+from reebpose.commands.sequence_flags import add_sequence_arguments, sequence_options
+from reebpose.config import SequenceParams
+from reebpose.errors import InputError
+from reebpose.sequence import RUN_KEY, RunSummary, run_sequence
+from sequence_tasks import frame_task
+
+SRC = Path(__file__).parents[1] / "src"
+TESTS = Path(__file__).parent
+FAST = SequenceParams(workers=2, assemble_every=0)
+
+
+@pytest.fixture(scope="module")
+def seq(tmp_path_factory):
+    """12 voxel frames of a swaying box at 2 cm; frame 4 is empty."""
+    return write_synthetic_sequence(tmp_path_factory.mktemp("seq") / "walk", 12, voxel_size=0.02, empty=(4,))
+
+
+def poses_without_timings(out: Path) -> list[dict]:
+    doc = json.loads((out / "poses.json").read_text())
+    frames = doc["frames"]
+    for frame in frames:
+        frame.get("extras", {}).pop(RUN_KEY, None)
+    return frames
+
+
+def test_parallel_run_equals_serial_and_finds_the_known_centroids(seq, tmp_path):
+    serial = run_sequence(seq, tmp_path / "serial", frame_task, SequenceParams(workers=1, assemble_every=0), progress=False)
+    parallel = run_sequence(seq, tmp_path / "parallel", frame_task, FAST, progress=False)
+    assert (serial.done, serial.failed, parallel.done, parallel.failed) == (11, 1, 11, 1)
+    frames = poses_without_timings(tmp_path / "parallel")
+    assert frames == poses_without_timings(tmp_path / "serial")
+    assert [f["index"] for f in frames] == list(range(12))
+    for f in frames:
+        if f["index"] != 4:
+            np.testing.assert_allclose(f["joints"], expected_centroid(f["index"], 0.02) + WORKLOAD_OFFSETS, atol=1e-9)
+    assert frames[4]["status"] == "failed" and "no person found" in frames[4]["error"]
+    workers = {json.loads(p.read_text())["extras"][RUN_KEY]["worker"] for p in (tmp_path / "parallel" / "frames").glob("*.json")}
+    assert len(workers) == 2 and str(os.getpid()) not in {w.split(":")[1] for w in workers}
+
+
+def test_csv_has_one_row_per_frame_with_the_joints(seq, tmp_path):
+    run_sequence(seq, tmp_path, frame_task, FAST, progress=False)
+    rows = (tmp_path / "poses.csv").read_text().splitlines()
+    assert rows[0].startswith("index,status,coverage,pelvis_x,pelvis_y,pelvis_z,neck_x")
+    assert len(rows) == 13 and rows[5].startswith("4,failed,")
+    pelvis = [float(v) for v in rows[1].split(",")[3:6]]
+    np.testing.assert_allclose(pelvis, expected_centroid(0, 0.02) + WORKLOAD_OFFSETS[0], atol=1e-6)
+
+
+def test_a_frame_with_a_bug_fails_alone_with_type_message_and_line(seq, tmp_path):
+    summary = run_sequence(seq, tmp_path, partial(frame_task, raise_on=(2,)), FAST, progress=False)
+    assert sorted(summary.failures) == [2, 4] and summary.done == 10
+    assert summary.failures[2].startswith("KeyError: 'no such key 2' (at sequence_tasks.py:")
+
+
+def test_a_killed_worker_costs_only_its_frame_which_is_retried(seq, tmp_path):
+    task = partial(frame_task, kill_once=(3, 7), marker_dir=str(tmp_path))
+    summary = run_sequence(seq, tmp_path / "out", task, FAST, progress=False)
+    assert sorted(summary.failures) == [4] and summary.done == 11
+    assert (tmp_path / "killed-3").exists() and (tmp_path / "killed-7").exists()
+    rerun = json.loads((tmp_path / "out" / "frames" / "000003.json").read_text())
+    assert rerun["extras"][RUN_KEY]["worker"].split(":")[1] != (tmp_path / "killed-3").read_text()
+
+
+def test_a_frame_whose_worker_dies_twice_is_failed_with_the_reason(seq, tmp_path):
+    summary = run_sequence(seq, tmp_path, partial(frame_task, kill_always=(5,)), FAST, progress=False)
+    assert sorted(summary.failures) == [4, 5] and summary.done == 10
+    assert summary.failures[5] == ("the worker process died running this frame, 2 times "
+                                   "(last: killed by signal 9 (SIGKILL: killed, or out of memory))")
+
+
+def _wait_for_files(directory: Path, count: int, timeout: float, proc: subprocess.Popen | None = None) -> None:
+    deadline = time.monotonic() + timeout
+    while len(list(directory.glob("[0-9]*.json"))) < count:
+        if time.monotonic() > deadline or (proc is not None and proc.poll() is not None):
+            raise AssertionError(f"{directory}: fewer than {count} frame files after {timeout} s")
+        time.sleep(0.02)
+
+
+def test_a_run_killed_part_way_resumes_to_the_same_poses(seq, tmp_path):
+    run_sequence(seq, tmp_path / "whole", frame_task, FAST, progress=False)
+    out = tmp_path / "crashed"
+    script = ("import sys; from functools import partial; from sequence_tasks import frame_task; "
+              "from reebpose.config import SequenceParams; from reebpose.sequence import run_sequence; "
+              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2), progress=False)")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC), str(TESTS)]))
+    proc = subprocess.Popen([sys.executable, "-c", script, str(seq), str(out)], env=env, start_new_session=True)
+    try:
+        _wait_for_files(out / "frames", 4, timeout=30, proc=proc)
+        os.killpg(proc.pid, signal.SIGKILL)  # the run and its workers, at once: as a power cut would
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    kept = len(list((out / "frames").glob("[0-9]*.json")))
+    assert 4 <= kept < 12 and not list((out / "frames").glob(".*"))  # no half-written file left behind
+    summary = run_sequence(seq, out, frame_task, FAST, resume=True, progress=False)
+    assert summary.skipped + summary.done + summary.failed == 12 and summary.skipped >= kept - 1
+    assert poses_without_timings(out) == poses_without_timings(tmp_path / "whole")
+
+
+def test_resume_refuses_an_output_of_another_sequence(seq, tmp_path):
+    other = write_synthetic_sequence(tmp_path / "other", 3, voxel_size=0.02)
+    run_sequence(other, tmp_path / "out", frame_task, FAST, progress=False)
+    with pytest.raises(InputError, match=r"cannot resume: it holds a run of .*other. \(3 frames\)"):
+        run_sequence(seq, tmp_path / "out", frame_task, FAST, resume=True, progress=False)
+
+
+def test_a_task_that_cannot_start_in_a_worker_is_an_error_not_failed_frames(seq, tmp_path):
+    with pytest.raises(InputError, match="must be picklable"):
+        run_sequence(seq, tmp_path, lambda source, index: None, FAST, progress=False)
+
+
+def test_summary_says_what_happened_and_that_no_bvh_was_written(seq, tmp_path):
+    summary = run_sequence(seq, tmp_path, frame_task, FAST, progress=False, frames=[0, 4, 5])
+    assert (summary.frames, summary.done, summary.failed, summary.skipped) == (3, 2, 1, 0)
+    text = summary.format()
+    assert text.startswith("3 frames: 2 done, 1 failed, 0 skipped (resume), ")
+    assert "frame 4 failed: frame 4: no person found" in text
+    if not any(p.name == "poses.bvh" for p in summary.outputs):
+        assert "poses.bvh not written" in text
+    assert [f["index"] for f in json.loads((tmp_path / "poses.json").read_text())["frames"]] == [0, 4, 5]
+
+
+def test_the_flags_build_the_run_options():
+    parser = argparse.ArgumentParser()
+    add_sequence_arguments(parser)
+    opts = sequence_options(parser.parse_args(["--workers", "3", "--scheduler", "tcp://127.0.0.1:8786", "--resume"]))
+    assert opts == {"params": SequenceParams(workers=3), "scheduler": "tcp://127.0.0.1:8786", "resume": True, "progress": True}
+    assert sequence_options(parser.parse_args([]))["params"] == SequenceParams()
+
+
+def test_a_dask_cluster_losing_a_worker_mid_run_gets_every_frame(seq, tmp_path, monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(SRC), str(TESTS)]))
+    with dask_cluster(workers=2, log_dir=tmp_path) as (address, workers):
+        out = tmp_path / "out"
+        killer = threading.Thread(target=_kill_after, args=(out / "frames", 3, workers[0]), daemon=True)
+        killer.start()
+        task = partial(frame_task, delay=0.2, started_dir=str(tmp_path))
+        summary = run_sequence(seq, out, task, FAST, scheduler=address, progress=False)
+        killer.join(timeout=30)
+        assert workers[0].poll() == -signal.SIGKILL
+    assert isinstance(summary, RunSummary) and sorted(summary.failures) == [4] and summary.done == 11
+    ran_on = {int(p.stem): json.loads(p.read_text())["extras"][RUN_KEY]["worker"].split(":")[1] for p in (out / "frames").glob("*.json")}
+    killed = str(workers[0].pid)
+    lost = [int(p.name.split("-")[1]) for p in tmp_path.glob(f"started-*-{killed}")]
+    assert killed in ran_on.values()  # the killed worker had finished frames before
+    assert any(ran_on[i] != killed for i in lost)  # ... and the frame it was running was done by the other one
+
+
+def _kill_after(frames_dir: Path, count: int, proc: subprocess.Popen) -> None:
+    _wait_for_files(frames_dir, count, timeout=60)
+    proc.send_signal(signal.SIGKILL)
