@@ -34,7 +34,7 @@ def poses_without_timings(out: Path) -> list[dict]:
     doc = json.loads((out / "poses.json").read_text())
     frames = doc["frames"]
     for frame in frames:
-        frame.get("extras", {}).pop(RUN_KEY, None)
+        frame.pop(RUN_KEY, None)
     return frames
 
 
@@ -49,23 +49,25 @@ def test_parallel_run_equals_serial_and_finds_the_known_centroids(seq, tmp_path)
         if f["index"] != 4:
             np.testing.assert_allclose(f["joints"], expected_centroid(f["index"], 0.02) + WORKLOAD_OFFSETS, atol=1e-9)
     assert frames[4]["status"] == "failed" and "no person found" in frames[4]["error"]
-    workers = {json.loads(p.read_text())["extras"][RUN_KEY]["worker"] for p in (tmp_path / "parallel" / "frames").glob("*.json")}
+    workers = {json.loads(p.read_text())[RUN_KEY]["worker"] for p in (tmp_path / "parallel" / "frames").glob("*.json")}
     assert len(workers) == 2 and str(os.getpid()) not in {w.split(":")[1] for w in workers}
-
-
-def test_csv_has_one_row_per_frame_with_the_joints(seq, tmp_path):
-    run_sequence(seq, tmp_path, frame_task, FAST, progress=False)
-    rows = (tmp_path / "poses.csv").read_text().splitlines()
+    rows = (tmp_path / "parallel" / "poses.csv").read_text().splitlines()
     assert rows[0].startswith("index,status,coverage,pelvis_x,pelvis_y,pelvis_z,neck_x")
     assert len(rows) == 13 and rows[5].startswith("4,failed,")
     pelvis = [float(v) for v in rows[1].split(",")[3:6]]
     np.testing.assert_allclose(pelvis, expected_centroid(0, 0.02) + WORKLOAD_OFFSETS[0], atol=1e-6)
 
 
-def test_a_frame_with_a_bug_fails_alone_with_type_message_and_line(seq, tmp_path):
-    summary = run_sequence(seq, tmp_path, partial(frame_task, raise_on=(2,)), FAST, progress=False)
-    assert sorted(summary.failures) == [2, 4] and summary.done == 10
+def test_a_frame_with_a_bug_fails_alone_and_the_summary_says_so(seq, tmp_path):
+    summary = run_sequence(seq, tmp_path, partial(frame_task, raise_on=(2,)), FAST, progress=False, frames=[0, 2, 4, 5])
+    assert (summary.frames, summary.done, summary.failed, summary.skipped) == (4, 2, 2, 0)
     assert summary.failures[2].startswith("KeyError: 'no such key 2' (at sequence_tasks.py:")
+    text = summary.format()
+    assert text.startswith("4 frames: 2 done, 2 failed, 0 skipped (resume), ")
+    assert "frame 4 failed: " in text and "000004.npz: no person found" in text
+    if not any(p.name == "poses.bvh" for p in summary.outputs):
+        assert "poses.bvh not written" in text
+    assert [f["index"] for f in json.loads((tmp_path / "poses.json").read_text())["frames"]] == [0, 2, 4, 5]
 
 
 def test_a_killed_worker_costs_only_its_frame_which_is_retried(seq, tmp_path):
@@ -74,7 +76,7 @@ def test_a_killed_worker_costs_only_its_frame_which_is_retried(seq, tmp_path):
     assert sorted(summary.failures) == [4] and summary.done == 11
     assert (tmp_path / "killed-3").exists() and (tmp_path / "killed-7").exists()
     rerun = json.loads((tmp_path / "out" / "frames" / "000003.json").read_text())
-    assert rerun["extras"][RUN_KEY]["worker"].split(":")[1] != (tmp_path / "killed-3").read_text()
+    assert rerun[RUN_KEY]["worker"].split(":")[1] != (tmp_path / "killed-3").read_text()
 
 
 def test_a_frame_whose_worker_dies_twice_is_failed_with_the_reason(seq, tmp_path):
@@ -125,17 +127,6 @@ def test_a_task_that_cannot_start_in_a_worker_is_an_error_not_failed_frames(seq,
         run_sequence(seq, tmp_path, lambda source, index: None, FAST, progress=False)
 
 
-def test_summary_says_what_happened_and_that_no_bvh_was_written(seq, tmp_path):
-    summary = run_sequence(seq, tmp_path, frame_task, FAST, progress=False, frames=[0, 4, 5])
-    assert (summary.frames, summary.done, summary.failed, summary.skipped) == (3, 2, 1, 0)
-    text = summary.format()
-    assert text.startswith("3 frames: 2 done, 1 failed, 0 skipped (resume), ")
-    assert "frame 4 failed: frame 4: no person found" in text
-    if not any(p.name == "poses.bvh" for p in summary.outputs):
-        assert "poses.bvh not written" in text
-    assert [f["index"] for f in json.loads((tmp_path / "poses.json").read_text())["frames"]] == [0, 4, 5]
-
-
 def test_the_flags_build_the_run_options():
     parser = argparse.ArgumentParser()
     add_sequence_arguments(parser)
@@ -156,7 +147,7 @@ def test_a_dask_cluster_losing_a_worker_mid_run_gets_every_frame(seq, tmp_path, 
         killer.join(timeout=30)
         assert workers[0].poll() == -signal.SIGKILL
     assert isinstance(summary, RunSummary) and sorted(summary.failures) == [4] and summary.done == 11
-    ran_on = {int(p.stem): json.loads(p.read_text())["extras"][RUN_KEY]["worker"].split(":")[1] for p in (out / "frames").glob("*.json")}
+    ran_on = {int(p.stem): json.loads(p.read_text())[RUN_KEY]["worker"].split(":")[1] for p in (out / "frames").glob("*.json")}
     killed = str(workers[0].pid)
     lost = [int(p.name.split("-")[1]) for p in tmp_path.glob(f"started-*-{killed}")]
     assert killed in ran_on.values()  # the killed worker had finished frames before

@@ -25,7 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from .config import SequenceParams
-from .core import JOINT_NAMES, Pose
+from .core import JOINT_NAMES, Pose, SequenceInfo, Voxels
+from .io.sequence import frame_name, write_frame_voxels, write_sequence_info
+from .io.voxels import read_npz
 from .sequence import RUN_KEY, FrameStore, FrameTask, run_sequence
 
 #: Where each joint sits relative to the voxels' centroid in the synthetic workload (metres).
@@ -58,16 +60,14 @@ def write_synthetic_sequence(seq_dir: str | Path, frames: int, voxel_size: float
                              fps: float = 30.0) -> Path:
     """A sequence directory of ``frames`` voxel frames (formats.md): one swaying box each; ``empty`` frames have none."""
     seq_dir = Path(seq_dir)
-    (seq_dir / "voxels").mkdir(parents=True, exist_ok=True)
     shape = grid_shape(voxel_size)
     for index in range(frames):
         occ = np.zeros(shape, bool)
         if index not in empty:
             lo, hi = box_of_frame(index, shape)
             occ[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] = True
-        np.savez_compressed(seq_dir / "voxels" / f"{index:06d}.npz", occupancy=occ, origin=np.zeros(3), spacing=voxel_size)
-    doc = {"format": "reebpose-sequence", "version": 1, "frames": frames, "fps": fps, "voxel_size": voxel_size}
-    (seq_dir / "sequence.json").write_text(json.dumps(doc))
+        write_frame_voxels(seq_dir, index, Voxels(occ, np.zeros(3), voxel_size))
+    write_sequence_info(SequenceInfo(frames=frames, fps=fps, voxel_size=voxel_size), seq_dir)
     return seq_dir
 
 
@@ -78,24 +78,13 @@ def voxel_workload(source: str, index: int, passes: int = 1) -> Pose:
     """
     from scipy import ndimage
 
-    voxels = _read_voxels(Path(source) / "voxels" / f"{index:06d}.npz").require_nonempty(f"frame {index}")
+    voxels = read_npz(Path(source) / "voxels" / frame_name(index, ".npz"))  # raises InputError when empty
     depth = None
     for _ in range(passes):
         depth = ndimage.distance_transform_edt(voxels.occupancy)
     centre = voxels.points.mean(axis=0)
     coverage = float((depth > 1).mean()) if depth is not None else float("nan")
     return Pose(joints=centre + WORKLOAD_OFFSETS, coverage=coverage)
-
-
-def _read_voxels(path: Path):
-    try:
-        from .io.voxels import read_npz
-    except ImportError:  # until reebpose.io.voxels lands on main
-        from .core import Voxels
-
-        with np.load(path) as data:
-            return Voxels(data["occupancy"], data["origin"], float(data["spacing"]))
-    return read_npz(path)
 
 
 def free_port() -> int:
@@ -148,7 +137,7 @@ def memory_per_worker(out_dir: str | Path, frames: int) -> dict[str, dict[str, f
     store = FrameStore(out_dir)
     seen: dict[str, list[tuple[int, float]]] = defaultdict(list)
     for result in store.collect(range(frames)):
-        run = result.extras.get(RUN_KEY, {})
+        run = (result.pose.extras if result.pose is not None else result.extras).get(RUN_KEY, {})
         if "worker" in run:
             seen[run["worker"]].append((result.index, run["peak_rss_mb"]))
     report = {}

@@ -19,7 +19,7 @@ from multiprocessing.connection import wait
 
 from ..core import FrameResult
 from ..errors import InputError
-from .task import FrameTask, describe_exception, run_frame
+from .task import RUN_KEY, FrameTask, describe_exception, run_frame
 
 
 def _worker_loop(conn, task: FrameTask, source: str) -> None:
@@ -182,7 +182,7 @@ def _died(lost: tuple[int, str], attempts: int) -> FrameResult:
     index, how = lost
     return FrameResult(index=index, status="failed",
                        error=f"the worker process died running this frame, {attempts} times (last: {how})",
-                       extras={"run": {"worker_deaths": attempts}})
+                       extras={RUN_KEY: {"worker_deaths": attempts}})
 
 
 def default_workers(workers: int) -> int:

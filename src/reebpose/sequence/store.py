@@ -16,43 +16,16 @@ from pathlib import Path
 
 from ..core import FrameResult, SequenceInfo
 from ..errors import FormatError, InputError
-
-try:  # the io developer's writers, once they land on main
-    from ..io.atomic import atomic_write_text
-    from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
-except ImportError:  # pragma: no cover - until then, writers that follow formats.md
-    from ._interim_poses import (
-        atomic_write_text,
-        frame_record,
-        result_from_record,
-        write_poses_csv,
-        write_poses_json,
-    )
+from ..io.atomic import atomic_write_text
+from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
+from ..io.sequence import read_sequence_info
 
 MANIFEST = "run.json"
 
 
 def read_info(source: str | Path) -> SequenceInfo:
     """The ``sequence.json`` of a sequence directory."""
-    try:
-        from ..io.sequence import read_sequence_info
-    except ImportError:  # pragma: no cover - until reebpose.io.sequence lands
-        return _interim_read_info(Path(source))
     return read_sequence_info(source)
-
-
-def _interim_read_info(source: Path) -> SequenceInfo:
-    path = source / "sequence.json"
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError as exc:
-        raise InputError(f"{source}: a sequence directory needs a sequence.json; none found") from exc
-    except (OSError, ValueError) as exc:
-        raise FormatError(f"{path}: not readable JSON: {exc}") from exc
-    if not isinstance(doc, dict) or "frames" not in doc:
-        raise FormatError(f"{path}: expected an object with 'frames', got {str(doc)[:80]}")
-    return SequenceInfo(frames=doc["frames"], fps=doc.get("fps", 30.0), up=doc.get("up"),
-                        voxel_size=doc.get("voxel_size"), bounds=doc.get("bounds"))
 
 
 class FrameStore:

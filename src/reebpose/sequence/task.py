@@ -24,8 +24,9 @@ from ..errors import ReebposeError
 #: It must be picklable (a module-level function or a ``functools.partial`` of one).
 FrameTask = Callable[[str, int], FrameResult | Pose]
 
-#: The key of ``FrameResult.extras`` where the runner records how the frame ran (timings, worker).
-RUN_KEY = "run"
+#: The ``FrameResult.extras`` field where the runner records how the frame ran (seconds, worker, memory);
+#: in poses.json it is a field of the frame's record, and reading puts it in ``Pose.extras`` of ok frames.
+RUN_KEY = "runner"
 
 
 def run_frame(task: FrameTask, source: str, index: int) -> FrameResult:
@@ -33,7 +34,7 @@ def run_frame(task: FrameTask, source: str, index: int) -> FrameResult:
 
     A ``ReebposeError`` fails the frame with its message; any other exception with
     its type, message and the line that raised it, so one bad frame never stops others.
-    ``extras["run"]`` records the seconds taken, the worker (host:pid) and its peak memory.
+    ``extras["runner"]`` records the seconds taken, the worker (host:pid) and its peak memory.
     """
     start = time.perf_counter()
     try:
