@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from reebpose.bench_sequence import voxel_workload
+from reebpose.sequence import read_frame
 
 
 def frame_task(source: str, index: int, delay: float = 0.0, raise_on: tuple[int, ...] = (),
@@ -30,4 +31,4 @@ def frame_task(source: str, index: int, delay: float = 0.0, raise_on: tuple[int,
             os.kill(os.getpid(), signal.SIGKILL)
     if delay:
         time.sleep(delay)
-    return voxel_workload(source, index, passes=0)
+    return voxel_workload(read_frame(source, index), passes=0)

@@ -12,11 +12,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reebpose.bench_sequence import WORKLOAD_OFFSETS, dask_cluster, expected_centroid, write_synthetic_sequence
+from reebpose.bench_sequence import (
+    WORKLOAD_OFFSETS,
+    dask_cluster,
+    expected_centroid,
+    voxel_workload,
+    write_synthetic_sequence,
+)
 from reebpose.commands.sequence_flags import add_sequence_arguments, sequence_options
 from reebpose.config import SequenceParams
-from reebpose.errors import InputError
-from reebpose.sequence import RUN_KEY, RunSummary, run_sequence
+from reebpose.errors import FormatError, InputError
+from reebpose.sequence import RUN_KEY, OnFrameInput, RunSummary, assemble_outputs, run_sequence
 from sequence_tasks import frame_task
 
 SRC = Path(__file__).parents[1] / "src"
@@ -39,7 +45,8 @@ def poses_without_timings(out: Path) -> list[dict]:
 
 
 def test_parallel_run_equals_serial_and_finds_the_known_centroids(seq, tmp_path):
-    serial = run_sequence(seq, tmp_path / "serial", frame_task, SequenceParams(workers=1, assemble_every=0), progress=False)
+    on_frames = OnFrameInput(partial(voxel_workload, passes=0))  # the same work, as a function of one FrameInput
+    serial = run_sequence(seq, tmp_path / "serial", on_frames, SequenceParams(workers=1, assemble_every=0), progress=False)
     parallel = run_sequence(seq, tmp_path / "parallel", frame_task, FAST, progress=False)
     assert (serial.done, serial.failed, parallel.done, parallel.failed) == (11, 1, 11, 1)
     frames = poses_without_timings(tmp_path / "parallel")
@@ -120,6 +127,23 @@ def test_resume_refuses_an_output_of_another_sequence(seq, tmp_path):
     run_sequence(other, tmp_path / "out", frame_task, FAST, progress=False)
     with pytest.raises(InputError, match=r"cannot resume: it holds a run of .*other. \(3 frames\)"):
         run_sequence(seq, tmp_path / "out", frame_task, FAST, resume=True, progress=False)
+
+
+def test_missing_frame_files_stop_the_run_before_it_starts(tmp_path):
+    seq = write_synthetic_sequence(tmp_path / "seq", 3, voxel_size=0.02)
+    (seq / "voxels" / "000001.npz").unlink()
+    with pytest.raises(FormatError, match=r"1 frame file\(s\) missing, first voxels/000001.npz"):
+        run_sequence(seq, tmp_path / "out", frame_task, FAST, progress=False)
+    assert not (tmp_path / "out" / "frames").exists()
+
+
+def test_outputs_assembled_mid_run_list_the_frames_not_done_yet(seq, tmp_path):
+    run_sequence(seq, tmp_path, frame_task, FAST, progress=False, frames=[0, 1])
+    (tmp_path / "frames" / "000001.json").unlink()  # as if frame 1 were still running
+    written, _ = assemble_outputs(tmp_path)
+    frames = json.loads(written[0].read_text())["frames"]
+    assert [(f["index"], f["status"]) for f in frames[:3]] == [(0, "ok"), (1, "failed"), (2, "failed")]
+    assert frames[1]["error"] == "not estimated: the run stopped before this frame" and len(frames) == 12
 
 
 def test_a_task_that_cannot_start_in_a_worker_is_an_error_not_failed_frames(seq, tmp_path):

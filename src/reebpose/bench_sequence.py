@@ -25,10 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from .config import SequenceParams
-from .core import JOINT_NAMES, Pose, SequenceInfo, Voxels
-from .io.sequence import frame_name, write_frame_voxels, write_sequence_info
-from .io.voxels import read_npz
-from .sequence import RUN_KEY, FrameStore, FrameTask, run_sequence
+from .core import JOINT_NAMES, FrameInput, Pose, SequenceInfo, Voxels
+from .io.sequence import write_frame_voxels, write_sequence_info
+from .sequence import RUN_KEY, FrameStore, FrameTask, OnFrameInput, run_sequence
 
 #: Where each joint sits relative to the voxels' centroid in the synthetic workload (metres).
 WORKLOAD_OFFSETS = np.linspace([-0.3, -0.2, -0.7], [0.3, 0.2, 0.7], len(JOINT_NAMES))
@@ -71,14 +70,14 @@ def write_synthetic_sequence(seq_dir: str | Path, frames: int, voxel_size: float
     return seq_dir
 
 
-def voxel_workload(source: str, index: int, passes: int = 1) -> Pose:
-    """The synthetic frame task: read the frame's voxels, ``passes`` distance transforms, joints at the centroid + offsets.
+def voxel_workload(frame: FrameInput, passes: int = 1) -> Pose:
+    """The synthetic per-frame work: ``passes`` distance transforms of the voxels; joints at the centroid + offsets.
 
-    Raises ``InputError`` on an empty frame, as the pipeline does.
+    Not pose estimation: it stands in for the pipeline's cost when measuring the runner.
     """
     from scipy import ndimage
 
-    voxels = read_npz(Path(source) / "voxels" / frame_name(index, ".npz"))  # raises InputError when empty
+    voxels = frame.voxels.require_nonempty(frame.source)
     depth = None
     for _ in range(passes):
         depth = ndimage.distance_transform_edt(voxels.occupancy)
@@ -166,8 +165,10 @@ def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float
     """
     work = Path(work_dir or tempfile.mkdtemp(prefix="reebpose-bench-"))
     seq = Path(seq_dir) if seq_dir else write_synthetic_sequence(work / "sequence", frames, voxel_size)
-    frame_fn = frame_fn or partial(voxel_workload, passes=1)
-    name = getattr(frame_fn, "func", frame_fn)
+    frame_fn = frame_fn or OnFrameInput(partial(voxel_workload, passes=1))
+    name = frame_fn
+    while hasattr(name, "func") or hasattr(name, "fn"):  # partial / OnFrameInput: name the function inside
+        name = getattr(name, "func", None) or name.fn
     report = {"frame_fn": f"{name.__module__}.{name.__qualname__}", "frames": frames, "voxel_size": voxel_size,
               "cpu_count": os.cpu_count(), "runs": []}
     for n in workers:
@@ -195,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work-dir", default=None)
     args = parser.parse_args(argv)
     started = time.perf_counter()
-    report = run(partial(voxel_workload, passes=args.passes), args.frames, args.voxel_size, tuple(args.workers),
+    report = run(OnFrameInput(partial(voxel_workload, passes=args.passes)), args.frames, args.voxel_size, tuple(args.workers),
                  args.dask_workers, work_dir=args.work_dir)
     report["bench_seconds"] = round(time.perf_counter() - started, 1)
     print(json.dumps(report, indent=1))

@@ -19,10 +19,13 @@ from ..config import SequenceParams
 from ..errors import InputError
 from .cluster import run_dask
 from .local import default_workers, run_local
-from .store import FrameStore, read_info
-from .task import RUN_KEY, FrameTask, run_frame
+from .store import FrameStore
+from .task import RUN_KEY, FrameTask, OnFrameInput, open_sequence, read_frame, run_frame
 
-__all__ = ["RUN_KEY", "FrameStore", "FrameTask", "RunSummary", "run_frame", "run_sequence", "assemble_outputs"]
+__all__ = [
+    "RUN_KEY", "FrameStore", "FrameTask", "OnFrameInput", "RunSummary", "assemble_outputs", "read_frame", "run_frame",
+    "run_sequence",
+]
 
 
 @dataclass(frozen=True)
@@ -65,7 +68,8 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     out_dir : gets ``frames/NNNNNN.json`` (one per frame, written as it finishes), ``poses.json``,
         ``poses.csv`` and, when the BVH exporter is present, ``poses.bvh``.
     frame_fn : picklable ``(source: str, index: int) -> FrameResult | Pose``; it reads frame
-        ``index`` itself, inside the worker. Exceptions fail only their frame.
+        ``index`` itself, inside the worker (``read_frame``). ``OnFrameInput(fn)`` makes one of a
+        ``fn(FrameInput) -> FrameResult | Pose``. Exceptions fail only their frame.
     params : workers (0 = all cores), retries after a worker died, process start method.
     scheduler : a Dask scheduler address (``tcp://host:8786``) to run on that cluster instead.
     resume : keep the frames ``out_dir`` already holds as done and run only the rest.
@@ -76,13 +80,15 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
         raise InputError(f"frame_fn must be callable as frame_fn(source, index), got {type(frame_fn).__name__}")
     start = time.perf_counter()
     source = str(Path(source).resolve())
-    info = read_info(source)
+    info = open_sequence(source).info  # fails now, not once per frame, when frame files are missing
     indices = _indices(frames, info.frames, source)
     store = FrameStore(out_dir)
     store.start(source, info.frames, resume)
     skipped = store.done(indices) if resume else set()
     todo = (i for i in indices if i not in skipped)
-    if scheduler:
+    if len(skipped) == len(indices):
+        results = iter(())
+    elif scheduler:
         results = run_dask(frame_fn, source, todo, scheduler, retries=params.retries)
     else:
         results = run_local(frame_fn, source, todo, min(default_workers(params.workers), max(1, len(indices) - len(skipped))),
@@ -117,7 +123,7 @@ def _consume(results, store: FrameStore, indices: Sequence[int], fps: float, ski
     enabled = progress and sys.stderr.isatty()
     with tqdm(total=len(indices), initial=skipped, unit="frame", file=sys.stderr, disable=not enabled,
               dynamic_ncols=True, smoothing=0.1) as bar:
-        for result in results:
+        for result in _closing(results):
             store.write(result)
             if result.ok:
                 done += 1
@@ -131,11 +137,20 @@ def _consume(results, store: FrameStore, indices: Sequence[int], fps: float, ski
     return done, failures
 
 
+def _closing(results):
+    """Iterate ``results`` and close the generator however the loop ends, so workers stop at once."""
+    try:
+        yield from results
+    finally:
+        close = getattr(results, "close", None)
+        if close is not None:
+            close()
+
+
 def assemble_outputs(out_dir: str | Path) -> tuple[list[Path], list[str]]:
     """(Re)write poses.json/csv/bvh of ``out_dir`` from its frame files, e.g. while a run goes on."""
     store = FrameStore(out_dir)
     manifest = store.manifest()
     if manifest is None:
         raise InputError(f"{out_dir}: not the output of a sequence run (no {store.out_dir / 'run.json'})")
-    info = read_info(manifest["source"])
-    return store.assemble(range(manifest["frames"]), info.fps)
+    return store.assemble(range(manifest["frames"]), open_sequence(manifest["source"]).info.fps)

@@ -14,18 +14,12 @@ import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from ..core import FrameResult, SequenceInfo
+from ..core import FrameResult
 from ..errors import FormatError, InputError
 from ..io.atomic import atomic_write_text
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
-from ..io.sequence import read_sequence_info
 
 MANIFEST = "run.json"
-
-
-def read_info(source: str | Path) -> SequenceInfo:
-    """The ``sequence.json`` of a sequence directory."""
-    return read_sequence_info(source)
 
 
 class FrameStore:

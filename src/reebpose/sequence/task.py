@@ -8,6 +8,7 @@ the runner deals with that. Local workers and Dask workers share this code.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import resource
 import socket
@@ -16,7 +17,7 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from ..core import FrameResult, Pose
+from ..core import FrameInput, FrameResult, Pose
 from ..errors import ReebposeError
 
 #: The per-frame task: ``task(source, index)`` reads frame ``index`` of the sequence directory
@@ -46,6 +47,32 @@ def run_frame(task: FrameTask, source: str, index: int) -> FrameResult:
     run = {"seconds": round(time.perf_counter() - start, 6), "worker": f"{socket.gethostname()}:{os.getpid()}",
            "peak_rss_mb": peak_rss_mb(), "rss_mb": rss_mb()}
     return dataclasses.replace(result, extras={**result.extras, RUN_KEY: run})
+
+
+@functools.lru_cache(maxsize=4)
+def open_sequence(source: str):
+    """The ``SequenceDir`` at ``source``, opened once per process (opening lists every frame file)."""
+    from ..io.sequence import SequenceDir
+
+    return SequenceDir(source)
+
+
+def read_frame(source: str, index: int) -> FrameInput:
+    """Frame ``index`` of the sequence directory ``source``, read now (lazily, in the worker)."""
+    return open_sequence(source).frame(index)
+
+
+@dataclasses.dataclass(frozen=True)
+class OnFrameInput:
+    """A frame task made of a function of one frame: ``OnFrameInput(fn)(source, i) = fn(read_frame(source, i))``.
+
+    ``fn(frame: FrameInput) -> FrameResult | Pose`` must be picklable; so is this wrapper.
+    """
+
+    fn: Callable[[FrameInput], FrameResult | Pose]
+
+    def __call__(self, source: str, index: int) -> FrameResult | Pose:
+        return self.fn(read_frame(source, index))
 
 
 def _as_result(value: FrameResult | Pose, index: int) -> FrameResult:
