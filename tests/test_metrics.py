@@ -1,0 +1,97 @@
+"""metrics.py against hand-computed answers on a simple standing skeleton."""
+
+import numpy as np
+import pytest
+
+from reebpose import metrics
+from reebpose.core import JOINT_INDEX, JOINT_NAMES, FrameResult, Pose
+from reebpose.errors import FormatError
+
+# z up, person's left at +x. Upper arm 0.30, forearm 0.25, thigh 0.45, shank 0.45, torso 0.5, head 0.25 (m).
+STANDING = {
+    "pelvis": (0, 0, 1.0), "neck": (0, 0, 1.5), "head": (0, 0, 1.75),
+    "left_shoulder": (0.2, 0, 1.5), "left_elbow": (0.2, 0, 1.2), "left_wrist": (0.2, 0, 0.95),
+    "right_shoulder": (-0.2, 0, 1.5), "right_elbow": (-0.2, 0, 1.2), "right_wrist": (-0.2, 0, 0.95),
+    "left_hip": (0.1, 0, 1.0), "left_knee": (0.1, 0, 0.55), "left_ankle": (0.1, 0, 0.1),
+    "right_hip": (-0.1, 0, 1.0), "right_knee": (-0.1, 0, 0.55), "right_ankle": (-0.1, 0, 0.1),
+}
+TRUTH = np.array([STANDING[n] for n in JOINT_NAMES], dtype=float)
+
+
+def frames(*poses):
+    return np.stack(poses)
+
+
+def test_a_pose_off_by_a_known_offset():
+    truth = frames(TRUTH)
+    ev = metrics.evaluate(truth + [0.036, 0.048, 0.0], truth)  # |offset| = 60 mm exactly
+    assert ev.mpjpe_mm == pytest.approx(60.0)
+    assert all(v == pytest.approx(60.0) for v in ev.per_joint_mm.values())
+    assert ev.pck == {"50mm": 0.0, "100mm": 1.0, "150mm": 1.0}
+    # every limb's ends are 60 mm off; the shortest limb (head, 0.25 m) allows 125 mm
+    assert ev.pcp == 1.0 and ev.failed == 0
+    assert ev.swapped == {"arms": 0, "legs": 0}
+
+
+def test_one_joint_off_counts_in_its_joint_and_its_limb():
+    pred = TRUTH.copy()
+    pred[JOINT_INDEX["left_wrist"]] += [0, 0.3, 0]  # 300 mm
+    ev = metrics.evaluate(frames(pred), frames(TRUTH))
+    assert ev.mpjpe_mm == pytest.approx(300.0 / 15)
+    assert ev.per_joint_mm["left_wrist"] == pytest.approx(300.0)
+    assert ev.per_joint_mm["left_elbow"] == 0.0
+    assert ev.pck["150mm"] == pytest.approx(14 / 15)
+    # forearm: mean end error 150 mm > half of 250 mm; every other limb is exact
+    assert ev.per_limb_pcp["left_forearm"] == 0.0
+    assert ev.pcp == pytest.approx(0.9)
+
+
+def test_a_left_right_swap_is_detected_and_scored():
+    ev = metrics.evaluate(frames(metrics.swap_left_right(TRUTH)), frames(TRUTH))
+    assert ev.swapped == {"arms": 1, "legs": 1}
+    # arm joints 0.4 m off (shoulders 0.4 apart), leg joints 0.2 m, the 3 mid joints 0
+    assert ev.mpjpe_mm == pytest.approx((6 * 400 + 6 * 200) / 15)
+    # legs: 200 mm mean end error <= 225 mm (half of 0.45 m) pass; arms fail; torso and head pass
+    assert ev.per_limb_pcp["left_thigh"] == 1.0 and ev.per_limb_pcp["left_upper_arm"] == 0.0
+    assert ev.pcp == pytest.approx(0.6)
+
+
+def test_a_swapped_arm_pair_only_flags_the_arms():
+    pred = TRUTH.copy()
+    arms = [JOINT_INDEX[f"{s}_{j}"] for s in ("left", "right") for j in ("shoulder", "elbow", "wrist")]
+    pred[arms] = metrics.swap_left_right(TRUTH)[arms]
+    assert metrics.detect_swaps(frames(pred), frames(TRUTH)).tolist() == [[True, False]]
+
+
+def test_a_failed_frame_counts_as_wrong_but_not_in_mpjpe():
+    pred = frames(TRUTH + [0, 0, 0.01], np.full_like(TRUTH, np.nan), TRUTH)
+    ev = metrics.evaluate(pred, frames(TRUTH, TRUTH, TRUTH), coverage=[0.8, np.nan, 0.9], indices=[10, 11, 12])
+    assert ev.failed == 1
+    assert ev.mpjpe_mm == pytest.approx(10.0 / 2)  # frames 10 (10 mm) and 12 (0 mm)
+    assert ev.pck["50mm"] == pytest.approx(2 / 3)
+    assert ev.pcp == pytest.approx(2 / 3)
+    assert np.isnan(ev.worst[0]["error_mm"])
+    assert [w["index"] for w in ev.worst] == [11, 10, 12]
+    assert ev.coverage_min == pytest.approx(0.8) and ev.coverage_median == pytest.approx(0.85)
+    d = ev.to_dict()
+    assert d["worst"][0]["error_mm"] is None and d["frame_error_mm"][1] is None
+    assert d["frame_error_mm"][0] == pytest.approx(10.0)
+
+
+def test_stack_results_marks_failed_frames_with_nan():
+    results = [FrameResult(0, "ok", Pose(TRUTH, coverage=0.7)), FrameResult(1, "failed", error="empty grid")]
+    pred, cov = metrics.stack_results(results)
+    assert np.array_equal(pred[0], TRUTH) and np.isnan(pred[1]).all()
+    assert cov[0] == 0.7 and np.isnan(cov[1])
+
+
+def test_mismatched_shapes_say_what_came():
+    with pytest.raises(FormatError, match=r"\(frames, 15, 3\), got \(2, 15, 3\) and \(1, 15, 3\)"):
+        metrics.joint_errors(frames(TRUTH, TRUTH), frames(TRUTH))
+
+
+def test_swap_order_is_an_involution_that_keeps_the_middle():
+    order = metrics.SWAP_ORDER
+    assert np.array_equal(order[order], np.arange(15))
+    assert [JOINT_NAMES[i] for i in order[:3]] == ["pelvis", "neck", "head"]
+    assert JOINT_NAMES[order[JOINT_INDEX["left_knee"]]] == "right_knee"
