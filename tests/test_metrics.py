@@ -3,19 +3,10 @@
 import numpy as np
 import pytest
 
+from _poses import TRUTH
 from reebpose import metrics
 from reebpose.core import JOINT_INDEX, JOINT_NAMES, FrameResult, Pose
 from reebpose.errors import FormatError
-
-# z up, person's left at +x. Upper arm 0.30, forearm 0.25, thigh 0.45, shank 0.45, torso 0.5, head 0.25 (m).
-STANDING = {
-    "pelvis": (0, 0, 1.0), "neck": (0, 0, 1.5), "head": (0, 0, 1.75),
-    "left_shoulder": (0.2, 0, 1.5), "left_elbow": (0.2, 0, 1.2), "left_wrist": (0.2, 0, 0.95),
-    "right_shoulder": (-0.2, 0, 1.5), "right_elbow": (-0.2, 0, 1.2), "right_wrist": (-0.2, 0, 0.95),
-    "left_hip": (0.1, 0, 1.0), "left_knee": (0.1, 0, 0.55), "left_ankle": (0.1, 0, 0.1),
-    "right_hip": (-0.1, 0, 1.0), "right_knee": (-0.1, 0, 0.55), "right_ankle": (-0.1, 0, 0.1),
-}
-TRUTH = np.array([STANDING[n] for n in JOINT_NAMES], dtype=float)
 
 
 def frames(*poses):
