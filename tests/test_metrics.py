@@ -86,3 +86,14 @@ def test_swap_order_is_an_involution_that_keeps_the_middle():
     assert np.array_equal(order[order], np.arange(15))
     assert [JOINT_NAMES[i] for i in order[:3]] == ["pelvis", "neck", "head"]
     assert JOINT_NAMES[order[JOINT_INDEX["left_knee"]]] == "right_knee"
+
+
+def test_evaluate_results_matches_frames_by_index():
+    from reebpose.core import GroundTruth
+
+    truth = GroundTruth(np.stack([TRUTH, TRUTH + [0, 0, 0.5], TRUTH]))
+    results = [FrameResult(1, "ok", Pose(TRUTH + [0, 0, 0.52])), FrameResult(2, "failed", error="x")]
+    ev = metrics.evaluate_results(results, truth)
+    assert ev.frames == 2 and ev.failed == 1 and ev.mpjpe_mm == pytest.approx(20.0)
+    with pytest.raises(FormatError, match=r"frames \[3\] that the ground truth \(frames 0..2\) lacks"):
+        metrics.evaluate_results([FrameResult(3, "ok", Pose(TRUTH))], truth)

@@ -41,6 +41,13 @@ class FitParams:
     search_half_angle_deg: float = 15.0  # paper eqs. 9-10: +-delta_eps around v_t
 
 
+# --- export (poses.bvh) ------------------------------------------------------
+@dataclass(frozen=True)
+class BvhParams:
+    up: str = "y"  # the file's up axis: Blender's BVH importer expects Y up by default
+    units: str = "m"  # m, cm, mm or in; Blender's importer (scale 1.0) reads metres
+
+
 # --- sequence -------------------------------------------------------------
 @dataclass(frozen=True)
 class SequenceParams:

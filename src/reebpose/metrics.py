@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .core import JOINT_INDEX, JOINT_NAMES, FrameResult
+from .core import JOINT_INDEX, JOINT_NAMES, FrameResult, GroundTruth
 from .errors import FormatError
 
 #: The 10 limbs of PCP: (name, near joint, far joint).
@@ -228,3 +228,13 @@ def evaluate(pred: np.ndarray, truth: np.ndarray, coverage: np.ndarray | None = 
         worst=[{"index": indices[i], "error_mm": _mm(fe[i])} for i in worst_frames(fe, worst)],
         frame_error_mm=[_mm(e) for e in fe],
     )
+
+
+def evaluate_results(results: Sequence[FrameResult], truth: GroundTruth, worst: int = 5) -> Evaluation:
+    """``evaluate`` for a sequence's results; each result is compared with truth frame ``result.index``."""
+    indices = [r.index for r in results]
+    outside = [i for i in indices if not 0 <= i < truth.frames]
+    if outside:
+        raise FormatError(f"the poses have frames {outside[:5]} that the ground truth (frames 0..{truth.frames - 1}) lacks")
+    pred, cov = stack_results(results)
+    return evaluate(pred, truth.joints[indices], cov, indices=indices, worst=worst)

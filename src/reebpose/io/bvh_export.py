@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import BvhParams
 from ..core import JOINT_INDEX, UP_AXES, FrameResult
 from ..errors import EstimationError, FormatError
 
@@ -246,7 +247,7 @@ def bvh_text(joints: np.ndarray, fps: float, world_up: str = "z", up: str = "y",
 
 
 def write_poses_bvh(results: Sequence[FrameResult], path: str | Path, fps: float, world_up: str | None = "z",
-                    up: str = "y", units: str = "m") -> BvhExport:
+                    params: BvhParams = BvhParams()) -> BvhExport:
     """Write ``poses.bvh``: one BVH frame per result, failed frames filled with the nearest good pose.
 
     Parameters
@@ -254,11 +255,12 @@ def write_poses_bvh(results: Sequence[FrameResult], path: str | Path, fps: float
     results : the frames in order (``FrameResult.pose.joints`` (15, 3), metres, are the cylinders' ends).
     fps : frames per second of the sequence.
     world_up : the up axis of the poses' world ("x", "y", "z"; None = "z", the studio default).
-    up : the up axis of the file; "y" is what Blender's importer expects by default.
-    units : "m" (Blender's default scale), "cm", "mm" or "in".
+    params : the file's up axis and units (``BvhParams``: Y up and metres suit Blender's defaults).
+
+    Returns what was written; ``filled`` says which failed frames copy which good one, for poses.json.
     """
     joints, filled = fill_failed(results)
-    text, fk_error, lengths = bvh_text(joints, fps, world_up or "z", up, units)
+    text, fk_error, lengths = bvh_text(joints, fps, world_up or "z", params.up, params.units)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)  # TODO: reebpose.io.atomic.atomic_write_text once it lands on main

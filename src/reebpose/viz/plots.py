@@ -1,0 +1,131 @@
+"""Figures of a sequence: error per frame, coverage per frame (the paper's Fig. 11), fitted frames (Fig. 10).
+
+Each function draws one PNG with matplotlib's Agg backend (no display needed) to ``path`` (a file
+name, or an open binary file such as ``io.BytesIO``) and returns ``path``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..core import JOINT_INDEX, Cylinder
+
+#: Bones drawn between joints when a pose has no cylinders.
+BONES: tuple[tuple[str, str], ...] = (
+    ("pelvis", "neck"), ("neck", "head"),
+    ("neck", "left_shoulder"), ("left_shoulder", "left_elbow"), ("left_elbow", "left_wrist"),
+    ("neck", "right_shoulder"), ("right_shoulder", "right_elbow"), ("right_elbow", "right_wrist"),
+    ("pelvis", "left_hip"), ("left_hip", "left_knee"), ("left_knee", "left_ankle"),
+    ("pelvis", "right_hip"), ("right_hip", "right_knee"), ("right_knee", "right_ankle"),
+)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no display on servers and CI
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path):
+    """Save as PNG to a path (parents created) or to an open binary file (``io.BytesIO``)."""
+    if not hasattr(path, "write"):
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100, format="png")
+    _pyplot().close(fig)
+    return path
+
+
+def _failed_marks(ax, x: np.ndarray, failed: np.ndarray, top: float) -> None:
+    if failed.any():
+        ax.scatter(x[failed], np.full(int(failed.sum()), top), marker="x", color="tab:red",
+                   label=f"failed ({int(failed.sum())})", zorder=3)
+
+
+def plot_error_per_frame(frame_error_mm: Sequence[float | None], path: str | Path,
+                         indices: Sequence[int] | None = None, title: str = "") -> Path:
+    """Mean joint error (mm) of each frame; failed frames (None or NaN) as red crosses at the top."""
+    plt = _pyplot()
+    err = np.array([np.nan if e is None else e for e in frame_error_mm], dtype=float)
+    x = np.arange(len(err)) if indices is None else np.asarray(indices)
+    failed = ~np.isfinite(err)
+    top = float(np.nanmax(err)) * 1.05 if (~failed).any() else 1.0
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    ax.plot(x, err, color="tab:blue", marker=".", label="mean joint error")
+    _failed_marks(ax, x, failed, top)
+    ax.set(xlabel="frame", ylabel="error (mm)", title=title or "Error per frame", ylim=(0, top * 1.08))
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_coverage_per_frame(coverage: Sequence[float], path: str | Path, indices: Sequence[int] | None = None,
+                            title: str = "") -> Path:
+    """E_f = V_f / V of each frame (paper eq. 11, Fig. 11); failed frames (NaN) as red crosses."""
+    plt = _pyplot()
+    cov = np.asarray(coverage, dtype=float)
+    x = np.arange(len(cov)) if indices is None else np.asarray(indices)
+    failed = ~np.isfinite(cov)
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    ax.plot(x, cov, color="tab:green", marker=".", label="E_f")
+    ax.axhspan(0.8, 0.9, color="0.85", label="paper's range (0.8-0.9)", zorder=0)
+    _failed_marks(ax, x, failed, 1.0)
+    ax.set(xlabel="frame", ylabel="E_f = V_f / V", title=title or "Coverage per frame", ylim=(0, 1.05))
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _draw_pose(ax, joints: np.ndarray | None, cylinders: Sequence[Cylinder], points: np.ndarray | None,
+               truth: np.ndarray | None) -> None:
+    if points is not None and len(points):
+        step = max(1, len(points) // 4000)  # a few thousand voxels show the shape
+        p = points[::step]
+        ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=1, color="0.6", alpha=0.25)
+    segments = [(c.start, c.end, c.radius) for c in cylinders]
+    if not segments and joints is not None:
+        segments = [(joints[JOINT_INDEX[a]], joints[JOINT_INDEX[b]], 0.03) for a, b in BONES]
+    for start, end, radius in segments:
+        s, e = np.asarray(start), np.asarray(end)
+        ax.plot(*np.stack([s, e]).T, color="tab:orange", linewidth=max(1.5, radius * 120), alpha=0.8)
+    if joints is not None:
+        ax.scatter(*joints.T, s=12, color="tab:red", depthshade=False)
+    if truth is not None:
+        ax.scatter(*np.asarray(truth).T, s=12, color="tab:blue", marker="^", depthshade=False)
+
+
+def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path:
+    """Several frames side by side, as the paper's Fig. 10: voxels (grey), cylinders, joints (red).
+
+    Each item of ``frames`` is a dict with ``index`` and any of ``joints`` (15, 3), ``cylinders``,
+    ``points`` (N, 3) voxel centres, ``truth`` (15, 3) true joints (blue triangles), ``failed`` (bool).
+    """
+    plt = _pyplot()
+    fig = plt.figure(figsize=(3.0 * max(1, len(frames)), 3.6))
+    for k, item in enumerate(frames):
+        ax = fig.add_subplot(1, max(1, len(frames)), k + 1, projection="3d")
+        joints = None if item.get("joints") is None else np.asarray(item["joints"])
+        _draw_pose(ax, joints, item.get("cylinders", ()), item.get("points"), item.get("truth"))
+        _equal_axes(ax, [a for a in (joints, item.get("points"), item.get("truth")) if a is not None])
+        label = f"frame {item['index']}" + (" (failed)" if item.get("failed") else "")
+        ax.set_title(label, fontsize=9)
+        ax.view_init(elev=10, azim=-70, vertical_axis=up)
+        ax.set_xticklabels([]), ax.set_yticklabels([]), ax.set_zticklabels([])
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _equal_axes(ax, arrays: list) -> None:
+    pts = np.concatenate([np.asarray(a).reshape(-1, 3) for a in arrays]) if arrays else np.zeros((1, 3))
+    centre, half = pts.mean(axis=0), max(0.5 * float(np.ptp(pts, axis=0).max()), 0.5)
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)

@@ -1,0 +1,66 @@
+"""report.html is one self-contained file that carries the figures and the numbers of the sequence."""
+
+import base64
+import io
+import re
+
+import numpy as np
+from PIL import Image
+
+from _poses import moving_poses
+from reebpose.core import JOINT_INDEX, Cylinder, FrameResult, GroundTruth, Pose, Voxels
+from reebpose.viz import plots
+from reebpose.viz.plots import BONES
+from reebpose.viz.report import write_report
+
+
+def _results(joints, failed=(), offset=(0.0, 0.0, 0.0)):
+    out = []
+    for i, j in enumerate(joints):
+        if i in failed:
+            out.append(FrameResult(i, "failed", error="no person found: the voxel grid is empty"))
+            continue
+        fitted = j + offset
+        cyl = tuple(Cylinder(f"{a}-{b}", fitted[JOINT_INDEX[a]], fitted[JOINT_INDEX[b]], 0.05) for a, b in BONES)
+        out.append(FrameResult(i, "ok", Pose(fitted, cyl, coverage=0.80 + 0.01 * i)))
+    return out
+
+
+def _images(page: str) -> list[Image.Image]:
+    uris = re.findall(r'<img src="([^"]+)"', page)
+    assert all(u.startswith("data:image/png;base64,") for u in uris)
+    return [Image.open(io.BytesIO(base64.b64decode(u.split(",", 1)[1]))) for u in uris]
+
+
+def test_report_with_ground_truth_is_self_contained_and_has_the_numbers(tmp_path):
+    joints = moving_poses(6)
+    results = _results(joints, failed={4}, offset=(0.0, 0.006, 0.008))  # every joint 10 mm off
+    occupancy = np.zeros((4, 4, 10), bool)
+    occupancy[1:3, 1:3, :] = True
+
+    def voxels_of(i):
+        return Voxels(occupancy, joints[i][JOINT_INDEX["pelvis"]] - [0.02, 0.02, 0.9], 0.2)
+
+    path = write_report(tmp_path, results, 30.0, GroundTruth(joints), voxels_of=voxels_of, title="walk")
+    page = path.read_text()
+    assert path == tmp_path / "report.html"
+    assert not re.search(r'(src|href)="(?!data:)', page) and "http" not in page  # nothing to fetch
+    imgs = _images(page)
+    assert len(imgs) == 3  # coverage, error per frame, the drawn frames
+    assert imgs[0].size == (800, 320) and imgs[2].size[0] >= 3 * 300  # 4 frames side by side
+    assert "<td>MPJPE (frames with a pose)</td><td>10.0 mm</td>" in page
+    assert "<td>failed frames</td><td>1</td>" in page and "<td>coverage E_f min</td><td>0.800</td>" in page
+    assert "<td>PCK @ 50mm</td><td>83.3 %</td>" in page  # 5 of 6 frames, all joints within 50 mm
+    assert "frame 4: no person found: the voxel grid is empty" in page
+    assert "<tr><td>4</td><td>failed</td></tr>" in page  # the failed frame heads the worst frames
+
+
+def test_report_without_ground_truth_shows_coverage_only(tmp_path):
+    page = write_report(tmp_path, _results(moving_poses(3)), 25.0).read_text()
+    assert len(_images(page)) == 2 and "Error per frame" not in page and "MPJPE" not in page
+    assert "<td>frame rate</td><td>25 fps</td>" in page and "<td>coverage E_f median</td><td>0.810</td>" in page
+
+
+def test_error_plot_is_written_to_a_path(tmp_path):
+    path = plots.plot_error_per_frame([12.0, None, 30.0], tmp_path / "sub" / "err.png", indices=[5, 6, 7])
+    assert Image.open(path).size == (800, 320)
