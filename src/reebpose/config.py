@@ -55,6 +55,19 @@ class SequenceParams:
     retries: int = 1  # a frame whose worker died is retried this many times
 
 
+# --- bench ----------------------------------------------------------------
+@dataclass(frozen=True)
+class BenchParams:
+    clips: str = "cmu_05_06,cmu_131_03,cmu_55_01"  # the three CMU takes of shared/data: three subjects, three skeleton styles
+    frames: int = 10  # frames per clip and resolution: a median and a 90th percentile in minutes on 2 cores
+    start: int = 0  # first frame of each clip (at the synth frame rate)
+    voxel_sizes: str = "0.02,0.01"  # the two benchmark resolutions (m): 2 cm and the paper-like 1 cm
+    methods: str = "paper,improved,baseline"  # fit methods compared side by side
+    peers: bool = True  # also time kimimaro's TEASAR and scikit-image's skeletonize on the same volumes
+    teasar_const_mm: float = 50.0  # TEASAR invalidation ball: drops finger-size spurs, keeps the limbs
+    tip_radius: float = 0.1  # a body tip counts as found by a skeleton end within 10 cm of it
+
+
 # --- synth ----------------------------------------------------------------
 @dataclass(frozen=True)
 class SynthParams:

@@ -1,0 +1,333 @@
+"""The benchmark behind ``reebpose bench``: timings per stage, accuracy per method, and the peers.
+
+For each CMU clip and voxel size it renders (once, cached) a synthetic studio sequence with
+``reebpose.synth.cached_sequence``, then on every frame times the steps in pipeline order
+(hull, surface, mu, Reeb graph, fit), fits with every method (``paper``, ``improved`` and the
+paper's ``baseline`` that starts from the previous frame), and runs the peer skeletonisers
+(kimimaro's TEASAR, scikit-image's skeletonize) on the same voxels. A step that is not built
+is reported as missing; a frame whose step raises is reported as failed with the message.
+Nothing is estimated or filled in.
+"""
+
+from __future__ import annotations
+
+import importlib
+import resource
+import sys
+import time
+import tracemalloc
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from .config import BenchParams, FitParams
+from .metrics import evaluate
+
+#: Where each piece lives (module:attribute), in the names of API.md.
+STEPS: dict[str, str] = {
+    "cached_sequence": "reebpose.synth:cached_sequence",
+    "SequenceDir": "reebpose.io.sequence:SequenceDir",
+    "hull": "reebpose.hull:carve",
+    "surface": "reebpose.surface:extract_surface",
+    "mu": "reebpose.geodesic:integral_geodesic",
+    "reeb": "reebpose.reeb:reeb_graph",
+    "fit": "reebpose.fit:fit_pose",
+    "baseline": "reebpose.baseline:fit_from_previous",
+    "default_body": "reebpose.body:default_body",
+}
+STAGES: tuple[str, ...] = ("hull", "surface", "mu", "reeb", "fit", "total")
+PEERS: tuple[str, ...] = ("kimimaro_teasar", "skimage_skeletonize")
+
+
+def find_steps() -> tuple[dict[str, Callable], dict[str, str]]:
+    """The pipeline pieces that can be imported, and ``{name: why}`` for those that cannot."""
+    found, missing = {}, {}
+    for name, where in STEPS.items():
+        module, attr = where.split(":")
+        try:
+            found[name] = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            missing[name] = f"{where} is not available ({type(exc).__name__}: {exc})"
+    return found, missing
+
+
+def _timed(times: dict, key: str, fn: Callable, *args, **kwargs):
+    t0 = time.perf_counter()
+    out = fn(*args, **kwargs)
+    times[key] = time.perf_counter() - t0
+    return out
+
+
+def _skeleton_steps(steps: dict, frame, grid, times: dict):
+    """Voxels -> mesh -> mu -> Reeb graph of one frame, timing each step into ``times``."""
+    if frame.silhouettes is not None and "hull" in steps:
+        voxels = _timed(times, "hull", steps["hull"], frame.cameras, frame.silhouettes, grid)
+    elif frame.voxels is not None:
+        voxels = frame.voxels  # no hull step: the rendered voxels stand in, and hull is not timed
+    else:
+        raise RuntimeError(f"frame {frame.index}: no silhouettes to carve (hull missing) and no voxels")
+    mesh = _timed(times, "surface", steps["surface"], voxels)
+    mu = _timed(times, "mu", steps["mu"], mesh)
+    graph = _timed(times, "reeb", steps["reeb"], mesh, mu)
+    return voxels, graph
+
+
+def _fit_methods(steps: dict, graph, voxels, body, methods, previous, up, times: dict) -> dict:
+    """Every method's pose of one frame (a method that raises gives its message instead)."""
+    poses = {}
+    for m in methods:
+        try:
+            if m == "baseline":
+                poses[m] = _timed(times, "fit_baseline", steps["baseline"], voxels, body, previous.get(m),
+                                  FitParams(method="baseline"), up=up)
+            else:
+                poses[m] = _timed(times, f"fit_{m}", steps["fit"], graph, voxels, body, FitParams(method=m), up=up)
+        except Exception as exc:  # noqa: BLE001 - any failure of a method is recorded, the bench goes on
+            poses[m] = f"{type(exc).__name__}: {exc}"
+    return poses
+
+
+def skeleton_ends_kimimaro(voxels, const_mm: float) -> np.ndarray:
+    """(K, 3) world positions of the ends of kimimaro's TEASAR skeleton of the voxels."""
+    import kimimaro
+
+    mm = voxels.spacing * 1000.0
+    skels = kimimaro.skeletonize(voxels.occupancy.astype(np.uint8), teasar_params={"scale": 1.5, "const": const_mm},
+                                 anisotropy=(mm, mm, mm), dust_threshold=0, progress=False, parallel=1)
+    ends = []
+    for sk in skels.values():
+        degree = np.bincount(sk.edges.ravel(), minlength=len(sk.vertices))
+        ends.append(voxels.origin + sk.vertices[degree == 1] / 1000.0)  # vertices: voxel index x anisotropy
+    return np.concatenate(ends) if ends else np.zeros((0, 3))
+
+
+def skeleton_ends_skimage(voxels) -> np.ndarray:
+    """(K, 3) world positions of the ends (one 26-neighbour) of scikit-image's 3-D skeleton."""
+    from scipy.ndimage import convolve
+    from skimage.morphology import skeletonize
+
+    skel = skeletonize(voxels.occupancy).astype(bool)
+    neighbours = convolve(skel.astype(np.uint8), np.ones((3, 3, 3), np.uint8), mode="constant") - 1
+    return voxels.origin + voxels.spacing * np.argwhere(skel & (neighbours == 1))
+
+
+def tips_found(ends: np.ndarray, tips: np.ndarray, radius: float) -> int:
+    """How many of the true body tips (5, 3) have a skeleton end within ``radius`` metres."""
+    if len(ends) == 0:
+        return 0
+    d = np.linalg.norm(np.asarray(tips)[:, None] - np.asarray(ends)[None], axis=-1)
+    return int(np.sum(d.min(axis=1) <= radius))
+
+
+def _peers(voxels, params: BenchParams, tips, times: dict, found: dict, missing: dict) -> None:
+    ends = {"kimimaro_teasar": lambda: skeleton_ends_kimimaro(voxels, params.teasar_const_mm),
+            "skimage_skeletonize": lambda: skeleton_ends_skimage(voxels)}
+    for name, fn in ends.items():
+        try:
+            e = _timed(times, name, fn)
+        except ImportError as exc:
+            missing[name] = f"not installed ({exc}): pip install 'reebpose[peers]'"
+            continue
+        if tips is not None:
+            found.setdefault(name, []).append(tips_found(e, tips, params.tip_radius))
+
+
+def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str], None]) -> dict:
+    """Time and score every frame of one rendered sequence; a JSON-ready dict of raw per-frame data."""
+    seq = steps["SequenceDir"](seq_dir)
+    truth, grid, up = seq.ground_truth, seq.info.grid, seq.info.up_vector
+    body = steps["default_body"]()
+    methods = [m for m in params.methods.split(",") if m]
+    frames, preds, tip_hits, failures, missing = [], {m: [] for m in methods}, {}, [], {}
+    previous: dict = {}
+    for i in range(len(seq)):
+        times: dict = {}
+        try:
+            frame = seq.frame(i)
+            voxels, graph = _skeleton_steps(steps, frame, grid, times)
+        except Exception as exc:  # noqa: BLE001 - recorded per frame, never hidden
+            failures.append({"frame": i, "stage": _failed_stage(times), "error": f"{type(exc).__name__}: {exc}"})
+            for m in methods:
+                preds[m].append(None)
+            frames.append(times)
+            continue
+        poses = _fit_methods(steps, graph, voxels, body, methods, previous, up, times)
+        for m, pose in poses.items():
+            if isinstance(pose, str):
+                failures.append({"frame": i, "stage": f"fit_{m}", "error": pose})
+            preds[m].append(None if isinstance(pose, str) else pose)
+            previous[m] = None if isinstance(pose, str) else pose
+        if graph is not None and truth is not None and truth.tips is not None:
+            tip_hits.setdefault("reeb_leaves", []).append(
+                tips_found(graph.positions[list(graph.leaves)], truth.tips[i], params.tip_radius))
+        if params.peers:
+            _peers(voxels, params, None if truth is None or truth.tips is None else truth.tips[i], times, tip_hits, missing)
+        if "fit_improved" in times:
+            times["fit"] = times["fit_improved"]
+        if all(s in times for s in ("surface", "mu", "reeb", "fit")):
+            times["total"] = sum(times.get(s, 0.0) for s in ("hull", "surface", "mu", "reeb", "fit"))
+        frames.append(times)
+        log(f"  frame {i}: " + ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in times.items()))
+    return {"frames": frames, "failures": failures, "tips": tip_hits, "missing": missing,
+            "accuracy": _accuracy(preds, truth), "memory_mb": _stage_memory(steps, seq, grid)}
+
+
+def _failed_stage(times: dict) -> str:
+    for s in ("hull", "surface", "mu", "reeb"):
+        if s not in times:
+            return s
+    return "fit"
+
+
+def _accuracy(preds: dict, truth) -> dict:
+    """Per method: the stacked predictions (NaN = failed) against the truth, as JSON figures."""
+    if truth is None:
+        return {}
+    out = {}
+    for m, poses in preds.items():
+        pred = np.full((len(poses), 15, 3), np.nan)
+        cov = np.full(len(poses), np.nan)
+        for k, p in enumerate(poses):
+            if p is not None:
+                pred[k], cov[k] = p.joints, p.coverage
+        out[m] = {"pred": pred, "truth": truth.joints[: len(poses)], "coverage": cov}
+    return out
+
+
+def _stage_memory(steps: dict, seq, grid) -> dict:
+    """Peak Python-tracked memory (MB, tracemalloc) of each step on the first frame."""
+    if len(seq) == 0:
+        return {}
+    peaks: dict = {}
+    try:
+        frame = seq.frame(0)
+        tracemalloc.start()
+        tracked = {}
+        for stage, run in _memory_plan(steps, frame, grid, tracked):
+            tracemalloc.reset_peak()
+            tracked[stage] = run()
+            peaks[stage] = tracemalloc.get_traced_memory()[1] / 2**20
+    except Exception as exc:  # noqa: BLE001
+        peaks["error"] = f"{type(exc).__name__}: {exc}"
+    finally:
+        tracemalloc.stop()
+    return peaks
+
+
+def _memory_plan(steps, frame, grid, tracked):
+    if frame.silhouettes is not None and "hull" in steps:
+        yield "hull", lambda: steps["hull"](frame.cameras, frame.silhouettes, grid)
+    else:
+        tracked["hull"] = frame.voxels
+    yield "surface", lambda: steps["surface"](tracked["hull"])
+    yield "mu", lambda: steps["mu"](tracked["surface"])
+    yield "reeb", lambda: steps["reeb"](tracked["surface"], tracked["mu"])
+
+
+def peak_rss_mb() -> float:
+    """Peak resident memory of this process so far, MB (Linux reports kilobytes, macOS bytes)."""
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (2**20 if sys.platform == "darwin" else 2**10)
+
+
+def run_bench(params: BenchParams = BenchParams(), log: Callable[[str], None] = print) -> dict:
+    """Run the whole benchmark; returns the raw results (``summarise`` turns them into figures)."""
+    steps, missing = find_steps()
+    raw = {"params": params.__dict__, "missing": missing, "runs": []}
+    if "cached_sequence" not in steps or "SequenceDir" not in steps:
+        log("bench: cannot render or read the CMU sequences: " + "; ".join(missing.values()))
+        return raw
+    needed = [s for s in ("surface", "mu", "reeb", "default_body") if s not in steps]
+    if needed:
+        log("bench: pipeline steps are missing: " + ", ".join(needed))
+        return raw
+    for size in (float(v) for v in params.voxel_sizes.split(",") if v):
+        for clip in (c for c in params.clips.split(",") if c):
+            log(f"bench: {clip} at {size * 100:g} cm, frames {params.start}..{params.start + params.frames - 1}")
+            seq_dir = steps["cached_sequence"](clip, slice(params.start, params.start + params.frames), voxel_size=size)
+            run = bench_sequence(seq_dir, steps, params, log)
+            run.update(clip=clip, voxel_size=size, peak_rss_mb=peak_rss_mb())
+            raw["runs"].append(run)
+    return raw
+
+
+def quick_params(params: BenchParams) -> BenchParams:
+    """A small run: one clip, three frames, both resolutions."""
+    return replace(params, clips=params.clips.split(",")[0], frames=3)
+
+
+def accuracy_summary(runs: list[dict], method: str) -> dict | None:
+    """Pooled accuracy of one method over the given runs (frames of all clips together)."""
+    parts = [r["accuracy"][method] for r in runs if method in r.get("accuracy", {})]
+    if not parts:
+        return None
+    ev = evaluate(np.concatenate([p["pred"] for p in parts]), np.concatenate([p["truth"] for p in parts]),
+                  np.concatenate([p["coverage"] for p in parts]))
+    return {"frames": ev.frames, "failed": ev.failed, "mpjpe_mm": ev.mpjpe_mm, "pck": ev.pck, "pcp": ev.pcp,
+            "swapped": ev.swapped, "coverage_min": ev.coverage_min, "coverage_median": ev.coverage_median}
+
+
+def _stats_ms(values: list[float]) -> dict:
+    v = 1000.0 * np.asarray(values, dtype=float)
+    return {"median_ms": float(np.median(v)), "p90_ms": float(np.percentile(v, 90)), "n": int(v.size)}
+
+
+def summarise(raw: dict) -> dict:
+    """Figures per voxel size: stage timings (median, p90), fps, memory, peers, ratios, accuracy."""
+    out = {"missing": dict(raw.get("missing", {})), "by_voxel_size": {}}
+    for r in raw["runs"]:
+        out["missing"].update(r.get("missing", {}))
+    sizes = sorted({r["voxel_size"] for r in raw["runs"]}, reverse=True)
+    for size in sizes:
+        runs = [r for r in raw["runs"] if r["voxel_size"] == size]
+        frames = [t for r in runs for t in r["frames"]]
+        keys = [*STAGES, "fit_paper", "fit_baseline", *PEERS]
+        timing = {k: _stats_ms([t[k] for t in frames if k in t]) for k in keys if any(k in t for t in frames)}
+        entry = {"clips": [r["clip"] for r in runs], "frames": len(frames), "timing": timing,
+                 "failures": [dict(f, clip=r["clip"]) for r in runs for f in r["failures"]],
+                 "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
+                 "stage_peak_mb": _max_dicts([r["memory_mb"] for r in runs]),
+                 "accuracy": {m: accuracy_summary(runs, m) for m in raw["params"]["methods"].split(",") if m},
+                 "tips_found": {k: float(np.mean(v)) for k, v in _merge_lists([r["tips"] for r in runs]).items()}}
+        if "total" in timing:
+            entry["fps"] = 1000.0 / timing["total"]["median_ms"]
+        entry["ratios"] = _ratios(timing)
+        out["by_voxel_size"][f"{size:g}"] = entry
+    if len(sizes) >= 2:
+        a, b = (out["by_voxel_size"][f"{s:g}"]["timing"] for s in sizes[:2])
+        out["fine_over_coarse"] = {k: b[k]["median_ms"] / a[k]["median_ms"] for k in a if k in b and a[k]["median_ms"] > 0}
+    return out
+
+
+def _ratios(timing: dict) -> dict:
+    """Machine-independent figures: each stage's share of the total, and our skeleton against each peer."""
+    med = {k: v["median_ms"] for k, v in timing.items()}
+    out = {}
+    if med.get("total"):
+        out.update({f"{s}_share": med[s] / med["total"] for s in STAGES[:-1] if s in med})
+    ours = sum(med.get(s, np.nan) for s in ("surface", "mu", "reeb"))
+    for peer in PEERS:
+        if peer in med and np.isfinite(ours) and med[peer] > 0:
+            out[f"reeb_skeleton_over_{peer}"] = ours / med[peer]
+    if "fit_paper" in med and med.get("fit"):
+        out["fit_paper_over_improved"] = med["fit_paper"] / med["fit"]
+    return out
+
+
+def _max_dicts(dicts: list[dict]) -> dict:
+    out: dict = {}
+    for d in dicts:
+        for k, v in d.items():
+            if isinstance(v, float):
+                out[k] = max(out.get(k, 0.0), v)
+    return out
+
+
+def _merge_lists(dicts: list[dict]) -> dict:
+    out: dict = {}
+    for d in dicts:
+        for k, v in d.items():
+            if isinstance(v, list):
+                out.setdefault(k, []).extend(v)
+    return out

@@ -1,0 +1,82 @@
+"""reebpose evaluate: accuracy of estimated poses against ground truth."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from ..metrics import LIMB_NAMES, Evaluation, evaluate_results
+
+NAME = "evaluate"
+HELP = """Compare estimated poses with ground truth: MPJPE, PCK, PCP, failed frames, coverage E_f.
+
+POSES is an OUT/poses.json of `reebpose estimate` (or the OUT directory); GROUND_TRUTH is a
+ground_truth.json (or the sequence directory that holds it). Prints a table; --json writes every
+figure; a plot of the error per frame goes next to poses.json (or to --plot).
+
+MPJPE is over the frames that have a pose; for PCK and PCP a failed frame counts as wrong.
+PCP: a limb is correct when the mean error of its two ends is at most half its true length."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("poses", help="poses.json, or the output directory holding it")
+    parser.add_argument("ground_truth", help="ground_truth.json, or the sequence directory holding it")
+    parser.add_argument("--json", metavar="OUT", help="write every figure as JSON to OUT")
+    parser.add_argument("--plot", metavar="PNG", help="error-per-frame plot (default: error_per_frame.png beside poses.json)")
+    parser.add_argument("--no-plot", action="store_true", help="do not draw the error-per-frame plot")
+    parser.add_argument("--worst", type=int, default=5, metavar="N", help="how many worst frames to list (default: 5)")
+
+
+def _resolve(path: str, name: str) -> Path:
+    p = Path(path)
+    return p / name if p.is_dir() else p
+
+
+def _mm_or_failed(error_mm: float) -> str:
+    return "failed" if not math.isfinite(error_mm) else f"{error_mm:.0f} mm"
+
+
+def format_table(ev: Evaluation) -> str:
+    """The terminal table of one evaluation."""
+    pck = "  ".join(f"@{k} {100 * v:5.1f}%" for k, v in ev.pck.items())
+    lines = [
+        f"frames {ev.frames}   failed {ev.failed} (counted as wrong in PCK and PCP)",
+        f"MPJPE {ev.mpjpe_mm:7.1f} mm   (over the {ev.frames - ev.failed} frames with a pose)",
+        f"PCK   {pck}",
+        f"PCP   {100 * ev.pcp:5.1f}%   (10 limbs)",
+        f"left/right swapped: arms in {ev.swapped['arms']} frames, legs in {ev.swapped['legs']}",
+        f"coverage E_f  min {ev.coverage_min:.3f}   median {ev.coverage_median:.3f}",
+        "",
+        f"{'joint':<16}{'error mm':>10}      {'limb':<17}{'PCP':>7}",
+    ]
+    joints = list(ev.per_joint_mm.items())
+    for k, (name, err) in enumerate(joints):
+        limb = f"{LIMB_NAMES[k]:<17}{100 * ev.per_limb_pcp.get(LIMB_NAMES[k], float('nan')):6.1f}%" if k < len(LIMB_NAMES) else ""
+        lines.append(f"{name:<16}{err:>10.1f}      {limb}")
+    lines += ["", "worst frames: " + ", ".join(f"{w['index']} ({_mm_or_failed(w['error_mm'])})" for w in ev.worst)]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..io.ground_truth import read_ground_truth
+    from ..io.poses import read_poses_json
+    from ..viz.plots import plot_error_per_frame
+
+    poses_path = _resolve(args.poses, "poses.json")
+    _fps, results = read_poses_json(poses_path)
+    truth = read_ground_truth(_resolve(args.ground_truth, "ground_truth.json"))
+    ev = evaluate_results(results, truth, worst=args.worst)
+    print(format_table(ev))
+    if args.json:
+        from ..io.atomic import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(ev.to_dict(), indent=1) + "\n")
+        print(f"wrote {args.json}")
+    if not args.no_plot:
+        plot = Path(args.plot) if args.plot else poses_path.with_name("error_per_frame.png")
+        plot_error_per_frame(ev.frame_error_mm, plot, indices=[r.index for r in results],
+                             title=f"Error per frame: {poses_path}")
+        print(f"wrote {plot}")
+    return 0
