@@ -133,44 +133,63 @@ def _peers(voxels, params: BenchParams, tips, times: dict, found: dict, missing:
             found.setdefault(name, []).append(tips_found(e, tips, params.tip_radius))
 
 
-def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str], None]) -> dict:
-    """Time and score every frame of one rendered sequence; a JSON-ready dict of raw per-frame data."""
-    seq = steps["SequenceDir"](seq_dir)
-    truth, grid, up = seq.ground_truth, seq.info.grid, seq.info.up_vector
-    body = steps["default_body"]()
-    methods = [m for m in params.methods.split(",") if m]
-    frames, preds, tip_hits, failures, missing = [], {m: [] for m in methods}, {}, [], {}
-    previous: dict = {}
-    for i in range(len(seq)):
+class _SequenceBench:
+    """The running state of one sequence: per-frame times, each method's poses, failures, tip hits."""
+
+    def __init__(self, seq, steps: dict, params: BenchParams):
+        self.seq, self.steps, self.params = seq, steps, params
+        self.truth, self.grid, self.up = seq.ground_truth, seq.info.grid, seq.info.up_vector
+        self.body = steps["default_body"]()
+        self.methods = [m for m in params.methods.split(",") if m]
+        self.frames: list[dict] = []
+        self.preds: dict = {m: [] for m in self.methods}
+        self.previous: dict = {}
+        self.tips: dict = {}
+        self.failures: list[dict] = []
+        self.missing: dict = {}
+
+    def _true_tips(self, i: int):
+        return None if self.truth is None or self.truth.tips is None else self.truth.tips[i]
+
+    def frame(self, i: int) -> dict:
         times: dict = {}
+        self.frames.append(times)
         try:
-            frame = seq.frame(i)
-            voxels, graph = _skeleton_steps(steps, frame, grid, times)
+            voxels, graph = _skeleton_steps(self.steps, self.seq.frame(i), self.grid, times)
         except Exception as exc:  # noqa: BLE001 - recorded per frame, never hidden
-            failures.append({"frame": i, "stage": _failed_stage(times), "error": f"{type(exc).__name__}: {exc}"})
-            for m in methods:
-                preds[m].append(None)
-            frames.append(times)
-            continue
-        poses = _fit_methods(steps, graph, voxels, body, methods, previous, up, times)
+            self.failures.append({"frame": i, "stage": _failed_stage(times), "error": f"{type(exc).__name__}: {exc}"})
+            for m in self.methods:
+                self.preds[m].append(None)
+                self.previous[m] = None
+            return times
+        poses = _fit_methods(self.steps, graph, voxels, self.body, self.methods, self.previous, self.up, times)
         for m, pose in poses.items():
-            if isinstance(pose, str):
-                failures.append({"frame": i, "stage": f"fit_{m}", "error": pose})
-            preds[m].append(None if isinstance(pose, str) else pose)
-            previous[m] = None if isinstance(pose, str) else pose
-        if graph is not None and truth is not None and truth.tips is not None:
-            tip_hits.setdefault("reeb_leaves", []).append(
-                tips_found(graph.positions[list(graph.leaves)], truth.tips[i], params.tip_radius))
-        if params.peers:
-            _peers(voxels, params, None if truth is None or truth.tips is None else truth.tips[i], times, tip_hits, missing)
+            failed = isinstance(pose, str)
+            if failed:
+                self.failures.append({"frame": i, "stage": f"fit_{m}", "error": pose})
+            self.preds[m].append(None if failed else pose)
+            self.previous[m] = None if failed else pose
+        tips = self._true_tips(i)
+        if tips is not None:
+            self.tips.setdefault("reeb_leaves", []).append(
+                tips_found(graph.positions[list(graph.leaves)], tips, self.params.tip_radius))
+        if self.params.peers:
+            _peers(voxels, self.params, tips, times, self.tips, self.missing)
         if "fit_improved" in times:
             times["fit"] = times["fit_improved"]
-        if all(s in times for s in ("surface", "mu", "reeb", "fit")):
-            times["total"] = sum(times.get(s, 0.0) for s in ("hull", "surface", "mu", "reeb", "fit"))
-        frames.append(times)
+        if all(s in times for s in STAGES[:-1]):  # no total without every stage, hull included
+            times["total"] = sum(times[s] for s in STAGES[:-1])
+        return times
+
+
+def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str], None]) -> dict:
+    """Time and score every frame of one rendered sequence: raw per-frame data."""
+    run = _SequenceBench(steps["SequenceDir"](seq_dir), steps, params)
+    for i in range(len(run.seq)):
+        times = run.frame(i)
         log(f"  frame {i}: " + ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in times.items()))
-    return {"frames": frames, "failures": failures, "tips": tip_hits, "missing": missing,
-            "accuracy": _accuracy(preds, truth), "memory_mb": _stage_memory(steps, seq, grid)}
+    return {"frames": run.frames, "failures": run.failures, "tips": run.tips, "missing": run.missing,
+            "accuracy": _accuracy(run.preds, run.truth), "memory_mb": _stage_memory(steps, run.seq, run.grid)}
 
 
 def _failed_stage(times: dict) -> str:
