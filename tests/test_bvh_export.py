@@ -62,6 +62,12 @@ def test_failed_frames_copy_the_nearest_good_frame(tmp_path):
     assert export.frames == 6 and export.max_fk_error < 1e-9
     motion = (tmp_path / "poses.bvh").read_text().rstrip().split("\n")[-6:]
     assert motion[1] == motion[0] and motion[2] == motion[3] and motion[5] == motion[4]
+    from reebpose.io.poses import read_poses_json, write_poses_json
+
+    write_poses_json(bx.mark_filled(results_of(joints, failed={1, 2, 5}), export.filled), tmp_path / "poses.json", 30.0)
+    _, back = read_poses_json(tmp_path / "poses.json")
+    assert [r.extras.get("bvh_filled_from") for r in back] == [None, 0, 3, None, None, 4]
+    assert [r.status for r in back] == ["ok", "failed", "failed", "ok", "ok", "failed"]
     with pytest.raises(EstimationError, match="none of the 2 frames has a pose"):
         bx.write_poses_bvh(results_of(joints[:2], failed={0, 1}), tmp_path / "x.bvh", fps=30.0)
 

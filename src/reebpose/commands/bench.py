@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..bench import PEERS, STAGES
 from ..config import BenchParams
+from ..io.atomic import atomic_write_text
 from . import add_params, params_from
 
 NAME = "bench"
@@ -156,7 +157,7 @@ def update_readme(readme: Path, text: str) -> None:
         new = re.sub(re.escape(START) + r".*?" + re.escape(END), lambda _: block, old, count=1, flags=re.S)
     else:
         new = old.rstrip("\n") + f"\n\n## Results\n\n{block}\n"
-    _write(readme, new)
+    atomic_write_text(readme, new)
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -168,11 +169,6 @@ def _command_line(args: argparse.Namespace) -> str:
             flag = "--" + f.name.replace("_", "-")
             words.append(flag if value is True else f"--no-{flag[2:]}" if value is False else f"{flag} {value}")
     return " ".join(words + ([f"--update-readme {args.update_readme}"] if args.update_readme else []))
-
-
-def _write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text, encoding="utf-8")  # TODO: reebpose.io.atomic.atomic_write_text once it lands on main
 
 
 def run(args: argparse.Namespace) -> int:
@@ -187,10 +183,10 @@ def run(args: argparse.Namespace) -> int:
                "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
                "machine": machine_info(), "params": dataclasses.asdict(params), "summary": summarise(raw)}
         out = Path(args.output)
-        _write(out / "results.json", json.dumps(doc, indent=1, default=float) + "\n")
+        atomic_write_text(out / "results.json", json.dumps(doc, indent=1, default=float) + "\n")
     text = markdown(doc)
     if not args.from_json:
-        _write(Path(args.output) / "results.md", text)
+        atomic_write_text(Path(args.output) / "results.md", text)
     print(text)
     if args.update_readme:
         update_readme(Path(args.update_readme), text)

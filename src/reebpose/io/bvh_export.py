@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +23,7 @@ import numpy as np
 from ..config import BvhParams
 from ..core import JOINT_INDEX, UP_AXES, FrameResult
 from ..errors import EstimationError, FormatError
+from .atomic import atomic_write_text
 
 #: BVH joints: (name, parent, the body joint it sits on, the body joint its bone aims at, rest direction).
 #: Rest directions are in the Y-up frame; a bone whose aim has no further joint ends in an End Site.
@@ -261,7 +262,14 @@ def write_poses_bvh(results: Sequence[FrameResult], path: str | Path, fps: float
     """
     joints, filled = fill_failed(results)
     text, fk_error, lengths = bvh_text(joints, fps, world_up or "z", params.up, params.units)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)  # TODO: reebpose.io.atomic.atomic_write_text once it lands on main
+    path = atomic_write_text(path, text)
     return BvhExport(path, len(joints), filled, fk_error, {n: float(v) for n, v in zip(BVH_NAMES, lengths) if v})
+
+
+def mark_filled(results: Sequence[FrameResult], filled: dict[int, int]) -> list[FrameResult]:
+    """The results with ``extras["bvh_filled_from"]`` set on each failed frame that poses.bvh filled.
+
+    ``poses.json`` writes ``FrameResult.extras`` beside each record, so the mark is kept there.
+    """
+    return [replace(r, extras={**r.extras, "bvh_filled_from": filled[r.index]}) if r.index in filled else r
+            for r in results]

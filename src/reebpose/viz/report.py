@@ -122,7 +122,6 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
 def write_report(out_dir: str | Path, results: Sequence[FrameResult], fps: float, truth: GroundTruth | None = None,
                  voxels_of: Callable[[int], Voxels | None] | None = None, **options) -> Path:
     """Write ``out_dir/report.html`` (see ``report_html`` for the options) and return its path."""
-    path = Path(out_dir) / "report.html"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(report_html(results, fps, truth, voxels_of, **options), encoding="utf-8")  # TODO: io.atomic
-    return path
+    from ..io.atomic import atomic_write_text
+
+    return atomic_write_text(Path(out_dir) / "report.html", report_html(results, fps, truth, voxels_of, **options))
