@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from _poses import TRUTH, moving_poses
+from reebpose.config import BvhParams
 from reebpose.core import JOINT_INDEX, FrameResult, Pose
 from reebpose.errors import EstimationError, FormatError
 from reebpose.io import bvh_export as bx
@@ -70,6 +71,28 @@ def test_failed_frames_copy_the_nearest_good_frame(tmp_path):
     assert [r.status for r in back] == ["ok", "failed", "failed", "ok", "ok", "failed"]
     with pytest.raises(EstimationError, match="none of the 2 frames has a pose"):
         bx.write_poses_bvh(results_of(joints[:2], failed={0, 1}), tmp_path / "x.bvh", fps=30.0)
+
+
+def _read_back(path, world_up: str, params: BvhParams) -> np.ndarray:
+    """(F, 15, 3) world joints of a poses.bvh, read by our BVH reader and its forward kinematics."""
+    bvh = pytest.importorskip("reebpose.io.bvh", reason="needs the BVH reader reebpose.io.bvh (synth branch)")
+    motion = bvh.read_bvh(path)
+    pos, _ = bvh.forward_kinematics(motion)
+    out = np.zeros((motion.frames, 15, 3))
+    for name, _parent, at, aim, _ in bx.SKELETON:
+        out[:, JOINT_INDEX[at]] = pos[:, motion.index(name)]
+        if aim is not None and f"{name}_end_site" in motion.names:
+            out[:, JOINT_INDEX[aim]] = pos[:, motion.index(f"{name}_end_site")]
+    return (out / bx.UNITS[params.units]) @ bx.world_to_bvh(world_up, params.up)  # file -> world
+
+
+@pytest.mark.parametrize("params", [BvhParams(), BvhParams(up="z", units="cm"), BvhParams(units="in")],
+                         ids=["y-m", "z-cm", "y-in"])
+def test_round_trip_through_our_bvh_reader_within_1_mm(tmp_path, params):
+    joints = moving_poses(10)
+    bx.write_poses_bvh(results_of(joints), tmp_path / "poses.bvh", fps=30.0, params=params)
+    back = _read_back(tmp_path / "poses.bvh", "z", params)
+    assert np.abs(back - joints).max() < 0.001
 
 
 def test_swing_handles_opposite_directions():
