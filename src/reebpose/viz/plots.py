@@ -61,7 +61,7 @@ def plot_error_per_frame(frame_error_mm: Sequence[float | None], path: str | Pat
     _failed_marks(ax, x, failed, top)
     ax.set(xlabel="frame", ylabel="error (mm)", title=title or "Error per frame", ylim=(0, top * 1.08))
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -89,7 +89,7 @@ def _draw_pose(ax, joints: np.ndarray | None, cylinders: Sequence[Cylinder], poi
     if points is not None and len(points):
         step = max(1, len(points) // 4000)  # a few thousand voxels show the shape
         p = points[::step]
-        ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=1, color="0.6", alpha=0.25)
+        ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=2, color="0.55", alpha=0.35)
     segments = [(c.start, c.end, c.radius) for c in cylinders]
     if not segments and joints is not None:
         segments = [(joints[JOINT_INDEX[a]], joints[JOINT_INDEX[b]], 0.03) for a, b in BONES]
@@ -109,7 +109,7 @@ def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path
     ``points`` (N, 3) voxel centres, ``truth`` (15, 3) true joints (blue triangles), ``failed`` (bool).
     """
     plt = _pyplot()
-    fig = plt.figure(figsize=(3.0 * max(1, len(frames)), 3.6))
+    fig = plt.figure(figsize=(2.6 * max(1, len(frames)), 4.2))
     for k, item in enumerate(frames):
         ax = fig.add_subplot(1, max(1, len(frames)), k + 1, projection="3d")
         joints = None if item.get("joints") is None else np.asarray(item["joints"])
@@ -118,8 +118,9 @@ def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path
         label = f"frame {item['index']}" + (" (failed)" if item.get("failed") else "")
         ax.set_title(label, fontsize=9)
         ax.view_init(elev=10, azim=-70, vertical_axis=up)
-        ax.set_xticklabels([]), ax.set_yticklabels([]), ax.set_zticklabels([])
-    fig.tight_layout()
+        ax.set_box_aspect((1, 1, 1), zoom=1.3)
+        ax.set_axis_off()
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)
     return _save(fig, path)
 
 
