@@ -77,6 +77,8 @@ def _fit_methods(steps: dict, graph, voxels, body, methods, previous, up, times:
     """Every method's pose of one frame (a method that raises gives its message instead)."""
     poses = {}
     for m in methods:
+        if ("baseline" if m == "baseline" else "fit") not in steps:
+            continue  # the step is missing: reported once in "missing", never as failed frames
         try:
             if m == "baseline":
                 poses[m] = _timed(times, "fit_baseline", steps["baseline"], voxels, body, previous.get(m),
@@ -205,6 +207,8 @@ def _accuracy(preds: dict, truth) -> dict:
         return {}
     out = {}
     for m, poses in preds.items():
+        if not poses:
+            continue  # the method's step is missing: no accuracy, reported as missing
         pred = np.full((len(poses), 15, 3), np.nan)
         cov = np.full(len(poses), np.nan)
         for k, p in enumerate(poses):

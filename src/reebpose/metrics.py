@@ -179,14 +179,15 @@ class Evaluation:
         """A JSON-ready dict (NaN becomes None)."""
         from dataclasses import asdict
 
-        return _json_ready(asdict(self))
+        return json_ready(asdict(self))
 
 
-def _json_ready(value):
+def json_ready(value):
+    """``value`` with every non-finite float replaced by None (JSON has no NaN), containers copied."""
     if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
+        return {k: json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value

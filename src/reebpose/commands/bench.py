@@ -16,6 +16,7 @@ from pathlib import Path
 from ..bench import PEERS, STAGES
 from ..config import BenchParams
 from ..io.atomic import atomic_write_text
+from ..metrics import json_ready
 from . import add_params, params_from
 
 NAME = "bench"
@@ -80,6 +81,10 @@ def _num(value, fmt: str = "{:.1f}") -> str:
     return "n/a" if value is None or value != value else fmt.format(value)
 
 
+def _pct(share) -> str:
+    return _num(None if share is None else 100 * share, "{:.0f}%")
+
+
 def _timing_table(summary: dict, sizes: list[str]) -> list[str]:
     heads = [f"{float(s) * 100:g} cm" for s in sizes]
     rows = ["| stage (ms per frame, median / p90) | " + " | ".join(heads) + " |", "|---" * (len(sizes) + 1) + "|"]
@@ -118,8 +123,8 @@ def _accuracy_table(summary: dict, sizes: list[str]) -> list[str]:
             if a is None:
                 rows.append(f"| {m} | {float(s) * 100:g} cm | missing | | | | | | | |")
                 continue
-            pck = " | ".join(f"{100 * a['pck'][k]:.0f}%" for k in ("50mm", "100mm", "150mm"))
-            rows.append(f"| {m} | {float(s) * 100:g} cm | {_num(a['mpjpe_mm'])} | {pck} | {100 * a['pcp']:.0f}% | "
+            pck = " | ".join(_pct(a["pck"][k]) for k in ("50mm", "100mm", "150mm"))
+            rows.append(f"| {m} | {float(s) * 100:g} cm | {_num(a['mpjpe_mm'])} | {pck} | {_pct(a['pcp'])} | "
                         f"{a['failed']}/{a['frames']} | {a['swapped']['arms']}, {a['swapped']['legs']} | "
                         f"{_num(a['coverage_median'], '{:.3f}')} |")
     return rows
@@ -183,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
         raw = run_bench(params, log=lambda msg: print(msg, file=sys.stderr, flush=True))
         doc = {"command": _command_line(args),
                "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-               "machine": machine_info(), "params": dataclasses.asdict(params), "summary": summarise(raw)}
+               "machine": machine_info(), "params": dataclasses.asdict(params), "summary": json_ready(summarise(raw))}
         out = Path(args.output)
         atomic_write_text(out / "results.json", json.dumps(doc, indent=1, default=float) + "\n")
     text = markdown(doc)
