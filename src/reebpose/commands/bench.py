@@ -100,6 +100,15 @@ def _timing_table(summary: dict, sizes: list[str]) -> list[str]:
     return rows
 
 
+def _ratio_label(key: str) -> str:
+    """A reader's name for a ratio key of ``bench.summarise``."""
+    if key.endswith("_share"):
+        return f"{key[:-6]} time / total time"
+    if key.startswith("reeb_skeleton_over_"):
+        return f"our skeleton (surface + mu + Reeb graph) time / {key[19:].replace('_', ' ')} time"
+    return {"fit_paper_over_improved": "fit time, paper / improved"}.get(key, key)
+
+
 def _ratio_table(summary: dict, sizes: list[str]) -> list[str]:
     by = summary["by_voxel_size"]
     keys = sorted({k for s in sizes for k in by[s]["ratios"]})
@@ -107,7 +116,8 @@ def _ratio_table(summary: dict, sizes: list[str]) -> list[str]:
         return []
     rows = ["| ratio (machine-independent) | " + " | ".join(f"{float(s) * 100:g} cm" for s in sizes) + " |",
             "|---" * (len(sizes) + 1) + "|"]
-    rows += [f"| {k} | " + " | ".join(_num(by[s]["ratios"].get(k), "{:.2f}") for s in sizes) + " |" for k in keys]
+    rows += [f"| {_ratio_label(k)} | " + " | ".join(_num(by[s]["ratios"].get(k), "{:.2f}") for s in sizes) + " |"
+             for k in keys]
     fine = summary.get("fine_over_coarse", {})
     if fine:
         rows += ["", f"| time at {float(sizes[1]) * 100:g} cm over time at {float(sizes[0]) * 100:g} cm | ratio |", "|---|---|"]
