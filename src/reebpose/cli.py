@@ -18,6 +18,8 @@ from .errors import ReebposeError
 COMMANDS: tuple[str, ...] = (
     "estimate",
     "check",
+    "evaluate",
+    "bench",
 )
 
 
