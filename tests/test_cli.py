@@ -3,7 +3,7 @@ from reebpose import cli
 
 def test_every_subcommand_has_help(capsys):
     parser = cli.build_parser()
-    for name in cli.COMMANDS:
+    for name in cli.command_modules():
         try:
             parser.parse_args([name, "--help"])
         except SystemExit as exc:
