@@ -18,8 +18,9 @@ import pytest
 
 from reebpose import cli
 from reebpose.config import SceneParams
-from reebpose.core import JOINT_INDEX, JOINT_NAMES, Cylinder, FrameResult, Mesh, Pose, ReebGraph, Voxels
+from reebpose.core import JOINT_INDEX, JOINT_NAMES, Cylinder, FrameResult, GroundTruth, Mesh, Pose, ReebGraph, Voxels
 from reebpose.errors import FormatError, InputError
+from reebpose.io.ground_truth import write_ground_truth
 from reebpose.io.poses import write_poses_json
 from reebpose.viz import scene as scene_mod
 from reebpose.viz.scene import coarse_shell, decimate_mesh, read_scene_dir, read_scene_frame, write_scene_frame
@@ -463,3 +464,39 @@ def test_every_body_part_has_its_own_colour_left_warm_right_cool(browser, stick_
             assert r > b, f"{name} should be warm, got {rgb[name]}"
         elif name.startswith("right_"):
             assert b > r, f"{name} should be cool, got {rgb[name]}"
+
+
+def _shifted_truth(frames: int = N_FRAMES, shift: float = 0.03) -> GroundTruth:
+    """The stick figure's joints moved ``shift`` metres along x: every joint error is exactly ``shift``."""
+    return GroundTruth(np.array([stick_joints(i / (frames - 1)) + [shift, 0, 0] for i in range(frames)]))
+
+
+def test_ground_truth_is_carried_with_each_frames_error(stick_out, tmp_path):
+    data = viewer_data(stick_out, truth=_shifted_truth())
+    assert [f["error_mm"] for f in data["frames"]] == [30.0, 30.0, 30.0, None, 30.0, 30.0]
+    np.testing.assert_allclose(data["frames"][FAILED_FRAME]["truth"], stick_joints(FAILED_FRAME / 5) + [0.03, 0, 0], atol=5e-5)
+    short = viewer_data(stick_out, truth=_shifted_truth(frames=2))  # truth for frames 0 and 1 only
+    assert [f["truth"] is not None for f in short["frames"]] == [True, True, False, False, False, False]
+    write_ground_truth(_shifted_truth(), tmp_path / "ground_truth.json")
+    target = tmp_path / "v.html"
+    assert cli.main(["view", str(stick_out), "--truth", str(tmp_path / "ground_truth.json"), "--export", str(target)]) == 0
+    assert json.loads(_DATA_BLOCK.search(target.read_text(encoding="utf-8")).group(1))["frames"][0]["error_mm"] == 30.0
+
+
+def test_the_truth_layer_shows_and_hides(browser, stick_out, tmp_path):
+    shots = Path(os.environ.get("REEBPOSE_VIEWER_SHOTS", tmp_path))
+    shots.mkdir(parents=True, exist_ok=True)
+    data = viewer_data(stick_out, truth=_shifted_truth(shift=0.12))
+    page = tmp_path / "truth.html"
+    page.write_text(viewer_html(data), encoding="utf-8")
+    _open(browser, page)
+    assert "joint error 120 mm" in browser.find_element("id", "status").text
+    toggle = browser.find_element("id", "layer-truth")
+    assert toggle.is_displayed() and toggle.is_selected()
+    with_truth = _canvas_shot(browser, shots / "viewer_truth_on.png")
+    toggle.click()
+    without = _canvas_shot(browser, shots / "viewer_truth_off.png")
+    # the white true joints are gone: fewer near-white pixels, and the picture changed
+    white = lambda im: int(((im > 225).all(axis=2)).sum())  # noqa: E731
+    assert white(with_truth) > white(without) + 50
+    assert (np.abs(with_truth - without).sum(axis=2) > 60).mean() > 0.001

@@ -19,6 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-browser", action="store_true", help="serve without opening a browser")
     parser.add_argument("--export", metavar="FILE", help="write a self-contained viewer.html here and exit")
     parser.add_argument("--up", choices=("x", "y", "z"), help="the world's up axis (default: guessed from the skeleton)")
+    parser.add_argument("--truth", metavar="GROUND_TRUTH_JSON",
+                        help="also draw these true joints (a sequence's ground_truth.json) and each frame's error")
     parser.add_argument("--frames", metavar="START:STOP[:STEP]", type=frame_slice,
                         help="show only these frames of poses.json, as a Python slice (e.g. 0:300:2; default: all)")
 
@@ -38,11 +40,13 @@ def frame_slice(text: str) -> slice:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..io.ground_truth import read_ground_truth
     from ..viz.viewer import export_html, serve
 
+    truth = read_ground_truth(args.truth) if args.truth else None
     if args.export:
-        path = export_html(args.output, args.export, up=args.up, frames=args.frames)
+        path = export_html(args.output, args.export, up=args.up, frames=args.frames, truth=truth)
         print(f"reebpose view: wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
         return 0
-    serve(args.output, port=args.port, open_browser=not args.no_browser, up=args.up, frames=args.frames)
+    serve(args.output, port=args.port, open_browser=not args.no_browser, up=args.up, frames=args.frames, truth=truth)
     return 0

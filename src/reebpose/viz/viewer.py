@@ -26,9 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES, FrameResult
+from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES, FrameResult, GroundTruth
 from ..errors import InputError, ReebposeError
 from ..io.poses import read_poses_json
+from ..metrics import frame_errors, joint_errors
 from .scene import SceneFrame, graph_record, read_scene_dir
 
 _PLACEHOLDER = re.compile(r"@@(TITLE|CSS|DATA|THREE|VIEWER)@@")
@@ -36,7 +37,7 @@ _PLACEHOLDER = re.compile(r"@@(TITLE|CSS|DATA|THREE|VIEWER)@@")
 
 # --- the data the page embeds -------------------------------------------------------------
 def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | None = None,
-                frames: slice | None = None) -> dict:
+                frames: slice | None = None, truth: GroundTruth | None = None) -> dict:
     """Everything the page draws, as one JSON-able dict.
 
     Parameters
@@ -45,6 +46,8 @@ def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | 
     up : the world's up axis ("x", "y" or "z"); None = guessed from the skeleton (pelvis -> head),
         else "z".
     frames : which of poses.json's frames to show (a slice of its list); None = all.
+    truth : ground-truth joints, drawn beside the estimate (frame ``index`` -> ``truth.joints[index]``),
+        with each frame's mean joint error.
 
     Returns
     -------
@@ -54,7 +57,8 @@ def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | 
         mesh {lo, step, vertices: packed (uint16 steps from lo), faces: packed}, graph {nodes
         (flat xyz), mu, edges (flat pairs), root, leaves}. "Packed" arrays are
         {"type": "u1" | "u2" | "u4", "b64": little-endian bytes in base64}: 2-3 times smaller
-        than JSON numbers and decoded straight into typed arrays by the page.
+        than JSON numbers and decoded straight into typed arrays by the page. With ``truth``:
+        per frame "truth" (15 x 3) and "error_mm" (mean joint error, null for a failed frame).
     """
     out_dir = Path(out_dir)
     if not (out_dir / "poses.json").is_file():
@@ -64,6 +68,9 @@ def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | 
     scenes = read_scene_dir(out_dir)
     shown = [(_frame_data(r, scenes.get(r.index)), scenes.get(r.index)) for r in results]
     frame_list = [f for f, _ in shown]
+    if truth is not None:
+        for frame in frame_list:
+            frame.update(_truth_data(frame, truth))
     up = up or guess_up(frame_list)
     if up not in UP_AXES:
         raise InputError(f"up axis must be one of {list(UP_AXES)}, got {up!r}")
@@ -105,6 +112,16 @@ def _scene_data(scene: SceneFrame) -> dict:
     return out
 
 
+def _truth_data(frame: dict, truth: GroundTruth) -> dict:
+    if not 0 <= frame["index"] < truth.frames:
+        return {"truth": None, "error_mm": None}
+    true = truth.joints[frame["index"]]
+    error = None
+    if frame["joints"] is not None:
+        error = round(float(frame_errors(joint_errors(np.array([frame["joints"]]), true[None]))[0]) * 1000, 1)
+    return {"truth": np.round(true, 4).tolist(), "error_mm": error}
+
+
 def pack(values: np.ndarray, kind: str | None = None) -> dict:
     """Non-negative integers as {"type": "u1"|"u2"|"u4", "b64": little-endian base64}, the smallest type that fits."""
     arr = np.asarray(values).ravel()
@@ -123,7 +140,7 @@ def _bounds(shown: list[tuple[dict, SceneFrame | None]]) -> list[list[float]] | 
     """[[min xyz], [max xyz]] over the joints, cylinder ends, voxel centres and surfaces shown."""
     parts = []
     for frame, scene in shown:
-        parts += [np.reshape(frame["joints"], (-1, 3))] if frame["joints"] else []
+        parts += [np.reshape(frame[key], (-1, 3)) for key in ("joints", "truth") if frame.get(key)]
         parts += [np.array([c["start"], c["end"]]) for c in frame["cylinders"]]
         if scene is not None and scene.voxel_ijk is not None and len(scene.voxel_ijk):
             parts.append(scene.voxel_points)
@@ -172,10 +189,10 @@ def viewer_html(data: dict) -> str:
 
 
 def export_html(out_dir: str | os.PathLike, path: str | os.PathLike | None = None, up: str | None = None,
-                frames: slice | None = None) -> Path:
+                frames: slice | None = None, truth: GroundTruth | None = None) -> Path:
     """Write the viewer of ``out_dir`` to ``path`` (default ``OUT/viewer.html``) and return the path."""
     target = Path(path) if path is not None else Path(out_dir) / "viewer.html"
-    text = viewer_html(viewer_data(out_dir, up=up, frames=frames))
+    text = viewer_html(viewer_data(out_dir, up=up, frames=frames, truth=truth))
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(target.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
@@ -184,7 +201,8 @@ def export_html(out_dir: str | os.PathLike, path: str | os.PathLike | None = Non
 
 
 # --- serving ------------------------------------------------------------------------------
-def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None, frames: slice | None = None):
+def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None, frames: slice | None = None,
+                truth: GroundTruth | None = None):
     """A threaded HTTP server on 127.0.0.1 whose "/" is the viewer of ``out_dir``, rebuilt on each request.
 
     Rebuilding per request means a reload shows frames written since. ``port`` 0 = any free port;
@@ -192,7 +210,8 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
     """
     from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
-    viewer_data(out_dir, up=up, frames=frames)  # fail now, with the reason, rather than on the first request
+    options = {"up": up, "frames": frames, "truth": truth}
+    viewer_data(out_dir, **options)  # fail now, with the reason, rather than on the first request
     folder = Path(out_dir)
 
     class Handler(BaseHTTPRequestHandler):
@@ -201,7 +220,7 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
                 self.send_error(404, "only / is served: the viewer page")
                 return
             try:
-                body = viewer_html(viewer_data(folder, up=up, frames=frames)).encode("utf-8")
+                body = viewer_html(viewer_data(folder, **options)).encode("utf-8")
             except ReebposeError as exc:
                 self.send_error(500, str(exc)[:200])
                 return
@@ -224,9 +243,9 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
 
 
 def serve(out_dir: str | os.PathLike, port: int = 0, open_browser: bool = True, up: str | None = None,
-          frames: slice | None = None) -> None:
+          frames: slice | None = None, truth: GroundTruth | None = None) -> None:
     """Serve the viewer on http://127.0.0.1:PORT/ until Ctrl-C (optionally opening the system browser)."""
-    server = make_server(out_dir, port=port, up=up, frames=frames)
+    server = make_server(out_dir, port=port, up=up, frames=frames, truth=truth)
     url = f"http://127.0.0.1:{server.server_address[1]}/"
     print(f"reebpose view: serving {Path(out_dir)} at {url} (Ctrl-C stops)", flush=True)
     if open_browser:

@@ -128,7 +128,8 @@
 
   // --- layers ----------------------------------------------------------------------------------
   const layers = {};
-  for (const name of ['voxels', 'mesh', 'graph', 'cylinders', 'joints']) {
+  $('truth-toggle').hidden = !frames.some((f) => f.truth);
+  for (const name of ['voxels', 'mesh', 'graph', 'cylinders', 'joints', 'truth']) {
     layers[name] = new THREE.Group();
     scene.add(layers[name]);
     const box = $('layer-' + name);
@@ -234,28 +235,30 @@
     }
   }
 
-  function drawJoints(joints) {
-    clear(layers.joints);
+  // the estimate: joints coloured by body part; the ground truth: smaller white joints, grey bones
+  const truthMaterial = new THREE.MeshStandardMaterial({ color: '#ffffff', emissive: '#ffffff', emissiveIntensity: 0.3, opacity: 0.75 });
+  function drawSkeleton(group, joints, truth) {
+    clear(group);
     if (!joints) return;
     const J = data.joint_names;
     joints.forEach((p, i) => {
-      const s = onTop(new THREE.Mesh(unitSphere, overlay(partColour(J[i] || ''))), 12);
+      const s = onTop(new THREE.Mesh(unitSphere, truth ? truthMaterial : overlay(partColour(J[i] || ''))), truth ? 13 : 12);
       s.position.set(...p);
-      s.scale.setScalar(jointRadius);
-      layers.joints.add(s);
+      s.scale.setScalar(jointRadius * (truth ? 0.6 : 1));
+      group.add(s);
     });
     const pos = [], cols = [], c = new THREE.Color();
     for (const [a, b] of BONES) {
       const ia = J.indexOf(a), ib = J.indexOf(b);
       if (ia < 0 || ib < 0 || !joints[ia] || !joints[ib]) continue;
       pos.push(...joints[ia], ...joints[ib]);
-      c.set(partColour(b));
+      c.set(truth ? '#c8ccd6' : partColour(b));
       cols.push(...c.toArray(), ...c.toArray());
     }
     const g = new THREE.BufferGeometry();
     g.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
     g.setAttribute('color', new THREE.Float32BufferAttribute(cols, 3));
-    layers.joints.add(onTop(new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true })), 11));
+    group.add(onTop(new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true })), 11));
   }
 
   // --- frame, status line, timeline ------------------------------------------------------------
@@ -267,6 +270,7 @@
     if (f.status !== 'ok') return parts.concat([`FAILED: ${f.error || 'no reason given'}`]);
     parts.push('ok');
     if (f.coverage !== null && f.coverage !== undefined) parts.push(`coverage ${f.coverage.toFixed(3)}`);
+    if (f.error_mm !== null && f.error_mm !== undefined) parts.push(`joint error ${f.error_mm.toFixed(0)} mm`);
     if (f.cylinders && f.cylinders.length) parts.push(`${f.cylinders.length} cylinders`);
     if (f.voxels) parts.push(`${f.voxels.ijk.length / 3} shell voxels (${(f.voxels.size * 100).toFixed(1)} cm)`);
     if (f.mesh) parts.push(`${f.mesh.faces.length / 3} triangles`);
@@ -284,7 +288,8 @@
     drawMesh(f.mesh);
     drawGraph(f.graph);
     drawCylinders(ok ? f.cylinders : null);
-    drawJoints(ok ? f.joints : null);
+    drawSkeleton(layers.joints, ok ? f.joints : null, false);
+    drawSkeleton(layers.truth, f.truth, true);
     status.className = ok ? 'ok' : 'failed';
     status.textContent = '';
     describe(f).forEach((text, k) => {
@@ -316,12 +321,14 @@
     const names = new Set();
     frames.forEach((f) => (f.cylinders || []).forEach((c) => names.add(c.name)));
     if (!names.size) ['head', 'torso', 'left arm', 'left leg', 'right arm', 'right leg'].forEach((n) => names.add(n));
+    const rows = [...names].map((name) => [name.replace(/_/g, ' '), partColour(name)]);
+    if (frames.some((f) => f.truth)) rows.push(['ground truth', '#ffffff']);
     $('legend').innerHTML = '';
-    for (const name of names) {
+    for (const [label, colour] of rows) {
       const row = document.createElement('div'), sw = document.createElement('span');
       sw.className = 'sw';
-      sw.style.background = partColour(name);
-      row.append(sw, document.createTextNode(name.replace(/_/g, ' ')));
+      sw.style.background = colour;
+      row.append(sw, document.createTextNode(label));
       $('legend').append(row);
     }
   }
