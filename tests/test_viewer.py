@@ -385,6 +385,7 @@ def test_the_viewer_draws_and_the_slider_changes_the_picture(browser, stick_out,
     background = np.array([0x11, 0x13, 0x18], dtype=float)
     drawn = np.abs(first - background).sum(axis=2) > 30
     assert first.std() > 10 and drawn.mean() > 0.03, "the canvas is blank"  # measured: std 21, 5.5 % drawn
+    assert not browser.find_element("id", "truth-toggle").is_displayed()  # no ground truth given
     # the figure's colours are there: an orange left arm and a blue right arm
     assert np.any((first[..., 0] > 200) & (first[..., 2] < 120)) and np.any((first[..., 2] > 200) & (first[..., 0] < 120))
 
