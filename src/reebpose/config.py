@@ -81,9 +81,14 @@ class BenchParams:
 # --- viewer ---------------------------------------------------------------
 @dataclass(frozen=True)
 class SceneParams:
-    max_voxels: int = 6000  # coarse shell voxels kept per frame: keeps frame changes quick and the HTML small (~0.1 MB a frame)
+    max_voxels: int = 6000  # coarse shell voxels kept per frame: keeps frame changes quick and the page small (<= ~0.1 MB a frame with the surface)
     max_faces: int = 6000  # decimated surface triangles per frame, for the same reason
     decimals: int = 4  # scene coordinates rounded to 0.1 mm: far below any voxel size, keeps the JSON small
+
+
+@dataclass(frozen=True)
+class ViewerParams:
+    port: int = 8000  # local port of 'reebpose view' (127.0.0.1 only); 0 = any free port
 
 
 # --- synth ----------------------------------------------------------------

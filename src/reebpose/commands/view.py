@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import argparse
 
+from ..config import ViewerParams
+from . import add_params, params_from
+
 NAME = "view"
 HELP = """Show OUT in a 3-D viewer in the browser: voxels or surface, Reeb graph, cylinders, joints, timeline.
 
-Reads OUT/poses.json and, when the pipeline wrote them, OUT/scene/NNNNNN.json.
+Reads OUT/poses.json and, when the pipeline wrote them, OUT/scene/NNNNNN.json
+(--truth SEQ/ground_truth.json adds the true joints and each frame's error).
 With --export FILE it writes one self-contained HTML page (works offline, no server) and exits;
 otherwise it serves the page on http://127.0.0.1:PORT/ until Ctrl-C and opens the browser
 (unless --no-browser)."""
@@ -15,7 +19,6 @@ otherwise it serves the page on http://127.0.0.1:PORT/ until Ctrl-C and opens th
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("output", metavar="OUT", help="an output directory of 'reebpose estimate'")
-    parser.add_argument("--port", type=int, default=8000, help="local port to serve on; 0 = any free port (default: 8000)")
     parser.add_argument("--no-browser", action="store_true", help="serve without opening a browser")
     parser.add_argument("--export", metavar="FILE", help="write a self-contained viewer.html here and exit")
     parser.add_argument("--up", choices=("x", "y", "z"), help="the world's up axis (default: guessed from the skeleton)")
@@ -23,6 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also draw these true joints (a sequence's ground_truth.json) and each frame's error")
     parser.add_argument("--frames", metavar="START:STOP[:STEP]", type=frame_slice,
                         help="show only these frames of poses.json, as a Python slice (e.g. 0:300:2; default: all)")
+    add_params(parser, ViewerParams)
 
 
 def frame_slice(text: str) -> slice:
@@ -48,5 +52,5 @@ def run(args: argparse.Namespace) -> int:
         path = export_html(args.output, args.export, up=args.up, frames=args.frames, truth=truth)
         print(f"reebpose view: wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
         return 0
-    serve(args.output, port=args.port, open_browser=not args.no_browser, up=args.up, frames=args.frames, truth=truth)
+    serve(args.output, port=params_from(args, ViewerParams).port, open_browser=not args.no_browser, up=args.up, frames=args.frames, truth=truth)
     return 0

@@ -8,9 +8,10 @@ on 127.0.0.1.
 
 The page draws, per frame: the coarse voxel shell (translucent cubes) and/or the decimated
 surface, the Reeb graph (nodes coloured by mu, root and leaves marked), the fitted cylinders
-(the person's left warm, right cool) and the 15 joints with their bones; a slider, play/pause and
-a status line (status, coverage, counts; failed frames say why). ``window.reebposeViewer``
-exposes ``ready``, ``frame``, ``setFrame(i)`` and ``play(on)`` for scripted use and tests.
+(the person's left warm, right cool), the 15 joints with their bones and, when given, the true
+joints (white) with the frame's mean joint error; a slider, play/pause and a status line (status,
+coverage, counts; failed frames say why). ``window.reebposeViewer`` exposes ``ready``, ``frame``,
+``setFrame(i)``, ``play(on)`` and ``partColour(name)`` for scripted use and tests.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import ViewerParams
 from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES, FrameResult, GroundTruth
 from ..errors import InputError, ReebposeError
 from ..io.poses import read_poses_json
@@ -242,7 +244,7 @@ def make_server(out_dir: str | os.PathLike, port: int = 0, up: str | None = None
     return server
 
 
-def serve(out_dir: str | os.PathLike, port: int = 0, open_browser: bool = True, up: str | None = None,
+def serve(out_dir: str | os.PathLike, port: int = ViewerParams().port, open_browser: bool = True, up: str | None = None,
           frames: slice | None = None, truth: GroundTruth | None = None) -> None:
     """Serve the viewer on http://127.0.0.1:PORT/ until Ctrl-C (optionally opening the system browser)."""
     server = make_server(out_dir, port=port, up=up, frames=frames, truth=truth)
