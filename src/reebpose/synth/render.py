@@ -1,0 +1,86 @@
+"""Silhouettes of a mesh seen by calibrated cameras: triangle rasterisation in numpy.
+
+No depth buffer is needed: a silhouette is the union of the projected
+triangles. Triangles are grouped by the size of their pixel bounding box and
+tested against every pixel centre of their box at once (edge functions).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import Camera, Cameras, Mesh
+
+_CHUNK = 2_000_000  # pixel tests per numpy batch: bounds the memory, about 50 MB
+
+
+def render_silhouettes(mesh: Mesh, cameras: Cameras, conservative: bool = True) -> list[np.ndarray]:
+    """One (H, W) bool mask per camera, in camera order (see :func:`render_silhouette`)."""
+    return [render_silhouette(mesh, cam, conservative) for cam in cameras]
+
+
+def render_silhouette(mesh: Mesh, camera: Camera, conservative: bool = True) -> np.ndarray:
+    """The (H, W) bool mask of the pixels that see the mesh.
+
+    Parameters
+    ----------
+    conservative : True: a pixel is set when the mesh covers any part of its
+        square (as matting keeps partly covered edge pixels); False: only when
+        its centre is covered. Pixel centres are at integer coordinates.
+    """
+    uv, in_front = camera.project(mesh.vertices)
+    faces = mesh.faces[np.all(in_front[mesh.faces], axis=1)]
+    mask = np.zeros((camera.height, camera.width), dtype=bool)
+    for _, px, py in triangle_pixels(uv[faces], camera.width, camera.height, 0.5 if conservative else 0.0):
+        mask[py, px] = True
+    return mask
+
+
+def triangle_pixels(tri: np.ndarray, width: int, height: int, pad: float = 0.0):
+    """The integer grid points inside 2-D triangles, in batches.
+
+    Parameters
+    ----------
+    tri : (T, 3, 2) triangle corners in grid units (either winding).
+    width, height : the grid is 0..width-1 by 0..height-1.
+    pad : dilate each triangle by a box of this half-size (0.5: any overlap with the pixel's square).
+
+    Yields
+    ------
+    (t, x, y) : int arrays of equal length: triangle index and the grid point inside it.
+    """
+    lo = np.maximum(np.floor(tri.min(axis=1) - pad).astype(int), 0)
+    hi = np.minimum(np.ceil(tri.max(axis=1) + pad).astype(int), [width - 1, height - 1])
+    live = np.flatnonzero(np.all(hi >= lo, axis=1))
+    size = np.max(hi[live] - lo[live] + 1, axis=1)
+    bucket = np.ceil(np.log2(np.maximum(size, 1))).astype(int)
+    for b in np.unique(bucket):
+        sel = live[bucket == b]
+        s = 2 ** int(b)
+        step = max(1, _CHUNK // (s * s))
+        for k in range(0, len(sel), step):
+            part = sel[k:k + step]
+            t, x, y = _box_hits(tri[part], lo[part], s, pad)
+            ok = (x < width) & (y < height)
+            yield part[t[ok]], x[ok], y[ok]
+
+
+def _box_hits(tri: np.ndarray, lo: np.ndarray, s: int, pad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points of an s x s box from ``lo`` inside each triangle (dilated by ``pad``)."""
+    gy, gx = np.mgrid[0:s, 0:s]
+    px = lo[:, 0, None] + gx.ravel()[None]  # (T, s*s)
+    py = lo[:, 1, None] + gy.ravel()[None]
+    inside = np.ones(px.shape, dtype=bool)
+    area = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    sign = np.where(area >= 0, 1.0, -1.0)[:, None]  # either winding: the interior is where all edges agree
+    for i in range(3):
+        a, b = tri[:, i], tri[:, (i + 1) % 3]
+        ex, ey = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+        e = sign * (ex[:, None] * (py - a[:, 1, None]) - ey[:, None] * (px - a[:, 0, None]))
+        inside &= e >= -pad * (np.abs(ex) + np.abs(ey))[:, None] - 1e-9
+    t, k = np.nonzero(inside)
+    return t, px[t, k], py[t, k]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
