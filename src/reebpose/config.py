@@ -56,4 +56,10 @@ class SynthParams:
     width: int = 640
     height: int = 480
     voxel_size: float = 0.01  # 1 cm, the benchmark resolution
-    body: str = "default"
+    body: str = "default"  # an anny body shape of reebpose.synth.body.BODIES: default (1.63 m) or tall_heavy (1.85 m)
+    ring_clearance: float = 2.5  # metres from the capture volume's half-diagonal to the camera ring
+    camera_height: float = 2.0  # metres: cameras slightly above head height, looking down at the volume centre
+    volume_margin: float = 0.15  # metres of free space around the body's furthest reach in the capture volume
+    conservative_silhouettes: bool = True  # a pixel partly covered by the body is person (as matting keeps edges)
+    align_hip_offsets: bool = False  # True lays LHipJoint/RHipJoint along the actor's: swings anny's thighs into each other
+    write_meshes: bool = True  # also write meshes/NNNNNN.ply (the posed body) and body_voxels/ (its exact voxels)

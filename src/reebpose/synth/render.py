@@ -30,10 +30,23 @@ def render_silhouette(mesh: Mesh, camera: Camera, conservative: bool = True) -> 
     """
     uv, in_front = camera.project(mesh.vertices)
     faces = mesh.faces[np.all(in_front[mesh.faces], axis=1)]
+    tri = uv[faces]
+    # A closed surface's silhouette is the union of its faces turned to the camera (the first hit
+    # of every ray is one): half the work. Outward faces turned to the camera run clockwise in
+    # the image (v down); a mesh wound the other way keeps its counter-clockwise faces instead.
+    turned = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]) <= 0
+    if _outward(mesh) is False:
+        turned = ~turned
     mask = np.zeros((camera.height, camera.width), dtype=bool)
-    for _, px, py in triangle_pixels(uv[faces], camera.width, camera.height, 0.5 if conservative else 0.0):
+    for _, px, py in triangle_pixels(tri[turned], camera.width, camera.height, 0.5 if conservative else 0.0):
         mask[py, px] = True
     return mask
+
+
+def _outward(mesh: Mesh) -> bool:
+    """True when the faces wind counter-clockwise seen from outside (positive signed volume)."""
+    v = mesh.vertices[mesh.faces]
+    return bool(np.einsum("ij,ij->", v[:, 0], np.cross(v[:, 1], v[:, 2])) >= 0)
 
 
 def triangle_pixels(tri: np.ndarray, width: int, height: int, pad: float = 0.0):
