@@ -22,10 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from ..config import SynthParams
-from ..core import Grid, Mesh, Voxels
+from ..core import Grid, GroundTruth, Mesh, SequenceInfo, Voxels
 from ..errors import FormatError, InputError
+from ..io.atomic import atomic_write_text
 from ..io.bvh import BvhMotion, read_bvh, resample
-from . import _files
+from ..io.cameras import write_cameras
+from ..io.ground_truth import write_ground_truth
+from ..io.sequence import write_frame_mesh, write_frame_silhouettes, write_frame_voxels, write_sequence_info
+from ..io.voxels import write_npz
 from .body import Body, Posed, cache_dir, load_body
 from .render import render_silhouettes
 from .retarget import retarget
@@ -83,11 +87,7 @@ def write_sequence(posed: Posed, body: Body, out_dir: str | Path, params: SynthP
     cameras = camera_ring(bounds, params.cameras, params.width, params.height, params.ring_clearance, params.camera_height)
     grid = Grid.from_bounds(bounds, params.voxel_size)
     carve = _carver()
-    _files.write_cameras_json(out / "cameras.json", cameras)
-    for cam in cameras:
-        (out / "silhouettes" / cam.name).mkdir(parents=True, exist_ok=True)
-    for sub in ("voxels",) * (carve is not None) + ("meshes", "body_voxels") * params.write_meshes:
-        (out / sub).mkdir(exist_ok=True)
+    write_cameras(cameras, out / "cameras.json")
     overlap, timing = [], {"render": 0.0, "voxelise": 0.0, "carve": 0.0}
     for i in _progress(range(len(posed.vertices)), progress, out.name):
         mesh = Mesh(posed.vertices[i], body.faces)
@@ -97,23 +97,21 @@ def write_sequence(posed: Posed, body: Body, out_dir: str | Path, params: SynthP
         voxels, overlap_m3 = _body_voxels(mesh, grid)
         t2 = time.perf_counter()
         overlap.append(round(overlap_m3 * 1e6, 1))
-        for cam, mask in zip(cameras, masks):
-            _files.write_mask_png(out / "silhouettes" / cam.name / f"{i:06d}.png", mask)
+        write_frame_silhouettes(out, i, cameras, masks)
         if carve is not None:
-            _files.write_voxels_npz(out / "voxels" / f"{i:06d}.npz", carve(cameras, masks, grid))
+            write_frame_voxels(out, i, carve(cameras, masks, grid))
         t3 = time.perf_counter()
         if params.write_meshes:
-            _write_ply(out / "meshes" / f"{i:06d}.ply", mesh)
-            _files.write_voxels_npz(out / "body_voxels" / f"{i:06d}.npz", voxels)
-        timing["render"] += t1 - t0
-        timing["voxelise"] += t2 - t1
-        timing["carve"] += t3 - t2
-    _files.write_ground_truth_json(out / "ground_truth.json", posed.joints, posed.tips)
+            write_frame_mesh(out, i, mesh)
+            write_npz(voxels, out / "body_voxels" / f"{i:06d}.npz")
+        for key, dt in zip(timing, (t1 - t0, t2 - t1, t3 - t2)):
+            timing[key] += dt
+    write_ground_truth(GroundTruth(posed.joints, posed.tips), out / "ground_truth.json")
     n = len(posed.vertices)
     report = {**meta, "frames": n, "self_overlap_cm3": overlap, "carved": carve is not None,
               "seconds_per_frame": {k: round(v / n, 3) for k, v in timing.items()}}
-    _files._atomic_text(out / "synth.json", json.dumps(report, indent=1, default=float))
-    _files.write_sequence_json(out / "sequence.json", n, params.fps, params.voxel_size, bounds)
+    atomic_write_text(out / "synth.json", json.dumps(report, indent=1, default=float))
+    write_sequence_info(SequenceInfo(frames=n, fps=params.fps, up="z", voxel_size=params.voxel_size, bounds=bounds), out)
     from .contact import contact_sheet
 
     contact_sheet(out, cameras[0].name, posed.joints)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import Grid, Mesh, Voxels
+from ..core import Grid, Mesh
 from .render import triangle_pixels
 
 _JITTER = np.array([1.3e-6, 0.7e-6])  # grid units: keeps rays off shared edges and vertices (no double counts)
@@ -41,16 +41,3 @@ def _height(tri: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     wb = ((x - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (y - a[:, 1])) / det
     wc = ((b[:, 0] - a[:, 0]) * (y - a[:, 1]) - (x - a[:, 0]) * (b[:, 1] - a[:, 1])) / det
     return a[:, 2] + wb * (b[:, 2] - a[:, 2]) + wc * (c[:, 2] - a[:, 2])
-
-
-def mesh_grid(mesh: Mesh, spacing: float, margin: int = 2) -> Grid:
-    """A grid of ``spacing`` whose voxel centres cover the mesh with ``margin`` voxels to spare."""
-    lo = np.floor(mesh.vertices.min(axis=0) / spacing) * spacing - margin * spacing
-    hi = mesh.vertices.max(axis=0) + margin * spacing
-    return Grid(origin=lo, spacing=spacing, shape=tuple(np.ceil((hi - lo) / spacing).astype(int) + 1))
-
-
-def body_voxels(mesh: Mesh, grid: Grid) -> tuple[Voxels, float]:
-    """The voxels inside the body (winding >= 1) and the volume where it overlaps itself (winding >= 2), m^3."""
-    w = winding_numbers(mesh, grid)
-    return Voxels(w >= 1, grid.origin, grid.spacing), float(np.count_nonzero(w >= 2) * grid.spacing**3)
