@@ -17,6 +17,9 @@ from .errors import ReebposeError
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = (
     "estimate",
+    "check",
+    "evaluate",
+    "bench",
     "synth",
 )
 

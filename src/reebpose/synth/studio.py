@@ -4,21 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import Camera, Cameras
+from ..core import Cameras
 from ..errors import InputError
-
-
-def look_at(name: str, centre: np.ndarray, target: np.ndarray, focal: float, width: int, height: int) -> Camera:
-    """A pinhole camera at ``centre`` looking at ``target``, world z up, image v down (OpenCV axes)."""
-    z = np.asarray(target, float) - centre
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    if np.linalg.norm(x) < 1e-9:
-        raise InputError(f"camera {name}: looking straight up or down; the ring needs a horizontal view")
-    x /= np.linalg.norm(x)
-    R = np.stack([x, np.cross(z, x), z])
-    K = [[focal, 0.0, (width - 1) / 2], [0.0, focal, (height - 1) / 2], [0.0, 0.0, 1.0]]
-    return Camera(name=name, width=width, height=height, K=K, R=R, t=-R @ centre)
+from ..studio import look_at
 
 
 def camera_ring(
@@ -44,7 +32,7 @@ def camera_ring(
     angles = 2 * np.pi * np.arange(n) / n
     centres = np.stack([target[0] + radius * np.cos(angles), target[1] + radius * np.sin(angles),
                         np.full(n, camera_height)], axis=1)
-    cams = [look_at(f"cam{i}", c, target, 1.0, width, height) for i, c in enumerate(centres)]
+    cams = [look_at(f"cam{i}", c, target, width, height, 1.0) for i, c in enumerate(centres)]
     corners = np.array(np.meshgrid(*b.T, indexing="ij")).reshape(3, -1).T
     extent = 0.0
     for cam in cams:
@@ -54,4 +42,4 @@ def camera_ring(
         xy = np.abs(pc[:, :2] / pc[:, 2:])
         extent = max(extent, np.max(xy[:, 0]) / (width / 2 - margin_px), np.max(xy[:, 1]) / (height / 2 - margin_px))
     focal = 1.0 / extent
-    return Cameras(tuple(look_at(c.name, c.centre, target, focal, width, height) for c in cams))
+    return Cameras(tuple(look_at(c.name, c.centre, target, width, height, focal) for c in cams))
