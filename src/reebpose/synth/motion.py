@@ -64,7 +64,7 @@ KEYS: list[tuple[float, float, tuple[float, float], dict]] = [
     (0.5, 0.0, (0.0, 0.0), _sides(**_STAND, Arm=(0.5, 0.0, 1.0), ForeArm=(0.4, -0.1, 1.0), Hand=(0.4, -0.1, 1.0))),  # raised arms
     (1.0, 0.0, (0.0, 0.0), _sides(**_STAND, Arm=(0.7, 0.15, -0.7), ForeArm=(-0.6, -0.12, -0.79), Hand=(-0.3, 0.0, -1.0))),  # hands on hips
     (1.5, 90.0, (0.05, 0.0), _sides(**_STAND, Arm=(1.0, 0.0, 0.05), ForeArm=(1.0, 0.0, 0.05), Hand=(1.0, 0.0, 0.05))),  # turn
-    (2.0, 180.0, (0.1, 0.0), _sides(**_STAND, Arm=(0.35, -0.55, -0.75), L_ForeArm=(-1.0, -0.15, 0.25), L_Hand=(-1.0, -0.15, 0.25),
+    (2.0, 180.0, (0.1, 0.0), _sides(**_STAND, Arm=(0.15, -0.6, -0.75), L_ForeArm=(-1.0, -0.15, 0.25), L_Hand=(-1.0, -0.15, 0.25),
                                     R_ForeArm=(1.0, -0.3, 0.05), R_Hand=(1.0, -0.3, 0.05))),  # arms crossed
     (2.5, 180.0, (0.1, 0.1), _sides(L_UpLeg=(0.05, 0.05, -1.0), L_Leg=(0.05, 0.05, -1.0), L_Foot=_FLAT_FOOT,
                                     R_UpLeg=(0.0, -0.85, -0.5), R_Leg=(0.0, -0.95, -0.3), R_Foot=(0.0, -1.0, -0.1),
