@@ -130,6 +130,7 @@ def test_the_rig_is_named_for_the_persons_own_sides(bodies):
     nose = b.rest_vertices[head[np.argmin(b.rest_vertices[head, 1])]]  # the face is the head's front
     forward = nose - 0.5 * (b.rest_heads[b.bone("Head")] + b.rest_tails[b.bone("Head")])
     forward[2] = 0
+    forward /= np.linalg.norm(forward)
     left = np.cross([0, 0, 1], forward)  # standing upright facing f, one's left is up x f
     assert np.dot(b.rest_heads[b.bone("LeftUpLeg")] - b.rest_heads[b.bone("RightUpLeg")], left) > 0.15
     assert np.dot(b.rest_heads[b.bone("LeftArm")] - b.rest_heads[b.bone("RightArm")], left) > 0.25
@@ -257,9 +258,9 @@ def test_carved_hull_contains_the_body(cmu_sequence):
 @anny
 @needs_clips
 def test_silhouettes_are_the_projection_of_the_mesh(cmu_sequence):
-    """Pixel centres tested by ray casting against the mesh agree with the written masks, away from the outline."""
-    import trimesh
-    from scipy.ndimage import binary_dilation, binary_erosion
+    """Pixel centres tested by ray casting against the mesh agree with the centre-sampled rendering,
+    and the written (conservative) masks hold every centre-covered pixel and every vertex."""
+    from scipy.ndimage import binary_dilation
 
     from reebpose.io.images import read_mask
     from reebpose.io.meshes import read_mesh
@@ -267,20 +268,35 @@ def test_silhouettes_are_the_projection_of_the_mesh(cmu_sequence):
 
     seq = SequenceDir(cmu_sequence)
     mesh = read_mesh(cmu_sequence / "meshes" / "000010.ply")
-    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    tri = mesh.vertices[mesh.faces]
     rng = np.random.default_rng(1)
     for cam in list(seq.cameras)[::3]:
-        mask = read_mask(cmu_sequence / "silhouettes" / cam.name / "000010.png")
+        written = read_mask(cmu_sequence / "silhouettes" / cam.name / "000010.png")
+        centres = render_silhouette(mesh, cam, conservative=False)
+        assert not np.any(centres & ~written)
         uv, _ = cam.project(mesh.vertices)
         px = np.round(uv).astype(int)
-        assert mask[px[:, 1], px[:, 0]].all()  # every vertex lands inside
-        far_inside = binary_erosion(mask, iterations=2)
-        far_outside = binary_dilation(mask, iterations=8) & ~binary_dilation(mask, iterations=2)
-        ys, xs = np.nonzero(far_inside | far_outside)
+        assert written[px[:, 1], px[:, 0]].all()  # every vertex lands inside
+        ys, xs = np.nonzero(binary_dilation(centres, iterations=6))
         pick = rng.choice(len(xs), size=min(150, len(xs)), replace=False)
         rays = np.linalg.solve(cam.K, np.stack([xs[pick], ys[pick], np.ones(len(pick))])).T @ cam.R
-        hit = tm.ray.intersects_any(np.broadcast_to(cam.centre, rays.shape), rays)
-        np.testing.assert_array_equal(hit, mask[ys[pick], xs[pick]])
+        hit = np.array([_ray_hits(cam.centre, r, tri) for r in rays])
+        assert np.mean(hit == centres[ys[pick], xs[pick]]) >= 149 / 150  # a ray through a shared edge may slip
+
+
+def _ray_hits(origin: np.ndarray, direction: np.ndarray, tri: np.ndarray) -> bool:
+    """Moeller-Trumbore: does the ray meet any of the triangles (T, 3, 3) in front of its origin?"""
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    p = np.cross(direction, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > 1e-15
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origin - tri[:, 0]
+    u = np.einsum("ij,ij->i", s, p) * inv
+    q = np.cross(s, e1)
+    v = (q @ direction) * inv
+    t = np.einsum("ij,ij->i", e2, q) * inv
+    return bool(np.any(ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)))
 
 
 @anny
