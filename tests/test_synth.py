@@ -238,6 +238,7 @@ def test_gt_joints_lie_inside_or_within_3cm_of_the_body(cmu_sequence):
 @anny
 @needs_clips
 def test_carved_hull_contains_the_body(cmu_sequence):
+    """>= 98% of the body's own voxels (the mesh voxelised directly, on the carving grid) are in the hull."""
     from reebpose.io.meshes import read_mesh
     from reebpose.io.sequence import SequenceDir
     from reebpose.io.voxels import read_npz
@@ -246,10 +247,16 @@ def test_carved_hull_contains_the_body(cmu_sequence):
     seq = SequenceDir(cmu_sequence)
     grid = seq.info.grid
     for i in range(0, 30, 5):
+        mesh = read_mesh(cmu_sequence / "meshes" / f"{i:06d}.ply")
         hull = read_npz(cmu_sequence / "voxels" / f"{i:06d}.npz")
-        body = voxelize_mesh(read_mesh(cmu_sequence / "meshes" / f"{i:06d}.ply"), grid.spacing, grid)
+        body = read_npz(cmu_sequence / "body_voxels" / f"{i:06d}.npz")  # winding >= 1: the union, overlaps included
+        w = winding_numbers(mesh, body.grid)
+        parity = voxelize_mesh(mesh, grid.spacing, body.grid)  # the io voxeliser: inside = odd crossings
+        np.testing.assert_array_equal(parity.occupancy, w % 2 == 1)  # two implementations, one answer
+        np.testing.assert_array_equal(body.occupancy, w >= 1)
         h = {tuple(k) for k in np.round((hull.points - grid.origin) / grid.spacing).astype(int)}
         b = np.round((body.points - grid.origin) / grid.spacing).astype(int)
+        np.testing.assert_allclose(body.origin, grid.origin + grid.spacing * np.round((body.origin - grid.origin) / grid.spacing), atol=1e-9)  # on the lattice
         contained = np.mean([tuple(k) in h for k in b])
         assert contained >= 0.98, f"frame {i}: hull holds {contained:.1%} of the body's voxels"
         assert hull.count < 4 * body.count  # 8 cameras carve most of the free space away

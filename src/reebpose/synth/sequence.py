@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import SynthParams
-from ..core import Grid, GroundTruth, Mesh, SequenceInfo, Voxels
+from ..core import JOINT_INDEX, Grid, GroundTruth, Mesh, SequenceInfo, Voxels
 from ..errors import FormatError, InputError
 from ..io.atomic import atomic_write_text
 from ..io.bvh import BvhMotion, read_bvh, resample
@@ -114,8 +114,15 @@ def write_sequence(posed: Posed, body: Body, out_dir: str | Path, params: SynthP
     write_sequence_info(SequenceInfo(frames=n, fps=params.fps, up="z", voxel_size=params.voxel_size, bounds=bounds), out)
     from .contact import contact_sheet
 
-    contact_sheet(out, cameras[0].name, posed.joints)
+    contact_sheet(out, _facing_camera(cameras, posed.joints[0]).name, posed.joints)
     return out
+
+
+def _facing_camera(cameras, joints: np.ndarray):
+    """The camera that sees the person's front in this pose (joints (15, 3))."""
+    left = joints[JOINT_INDEX["left_hip"]] - joints[JOINT_INDEX["right_hip"]]
+    forward = np.cross(left, [0.0, 0.0, 1.0])  # facing f with z up, one's left is z x f, so f = left x z
+    return max(cameras, key=lambda c: float(np.dot(c.centre[:2] - joints[0, :2], forward[:2])) / np.linalg.norm(c.centre[:2] - joints[0, :2]))
 
 
 def volume_bounds(vertices: np.ndarray, margin: float, spacing: float) -> np.ndarray:
