@@ -105,39 +105,11 @@ def _parse_hierarchy(tokens: list[str], where: str) -> list[tuple]:
     joints: list[tuple] = []
     stack: list[int] = []
     i = 0
-
-    def expect(word: str) -> None:
-        if i >= len(tokens) or tokens[i] != word:
-            got = tokens[i] if i < len(tokens) else "end of hierarchy"
-            raise FormatError(f"{where}: expected {word!r} in the HIERARCHY, got {got!r} (token {i})")
-
     while i < len(tokens):
         word = tokens[i]
         if word in ("ROOT", "JOINT", "End"):
-            if word == "End":
-                i += 1
-                expect("Site")
-                name = (joints[stack[-1]][0] if stack else "root") + _END
-                i += 1
-            else:
-                name = tokens[i + 1] if i + 1 < len(tokens) else ""
-                i += 2
-            expect("{")
-            i += 1
-            expect("OFFSET")
-            try:
-                offset = [float(t) for t in tokens[i + 1:i + 4]]
-            except ValueError as exc:
-                raise FormatError(f"{where}: joint {name!r}: OFFSET must be 3 numbers, got {tokens[i + 1:i + 4]}") from exc
-            i += 4
-            chans: list[str] = []
-            if word != "End" and i < len(tokens) and tokens[i] == "CHANNELS":
-                n = int(tokens[i + 1])
-                chans = tokens[i + 2:i + 2 + n]
-                bad = [c for c in chans if c not in _CHANNEL_NAMES]
-                if bad or len(chans) != n:
-                    raise FormatError(f"{where}: joint {name!r}: unknown channels {bad or chans}; expected names from {_CHANNEL_NAMES}")
-                i += 2 + n
+            parent_name = joints[stack[-1]][0] if stack else "root"
+            (name, offset, chans), i = _parse_joint(tokens, i, parent_name, where)
             joints.append((name, stack[-1] if stack else -1, offset, chans, word == "End"))
             stack.append(len(joints) - 1)
         elif word == "}":
@@ -150,6 +122,40 @@ def _parse_hierarchy(tokens: list[str], where: str) -> list[tuple]:
     if stack or not joints:
         raise FormatError(f"{where}: the HIERARCHY is empty or its braces are unbalanced")
     return joints
+
+
+def _parse_joint(tokens: list[str], i: int, parent_name: str, where: str) -> tuple[tuple, int]:
+    """``ROOT name {`` / ``JOINT name {`` / ``End Site {`` then OFFSET and CHANNELS, from token ``i``.
+
+    Returns (name, offset, channels) and the index of the token after them.
+    """
+
+    def expect(k: int, word: str) -> None:
+        if k >= len(tokens) or tokens[k] != word:
+            got = tokens[k] if k < len(tokens) else "end of hierarchy"
+            raise FormatError(f"{where}: expected {word!r} in the HIERARCHY, got {got!r} (token {k})")
+
+    end = tokens[i] == "End"
+    if end:
+        expect(i + 1, "Site")
+    name = parent_name + _END if end else (tokens[i + 1] if i + 1 < len(tokens) else "")
+    i += 2
+    expect(i, "{")
+    expect(i + 1, "OFFSET")
+    try:
+        offset = [float(t) for t in tokens[i + 2:i + 5]]
+    except ValueError as exc:
+        raise FormatError(f"{where}: joint {name!r}: OFFSET must be 3 numbers, got {tokens[i + 2:i + 5]}") from exc
+    i += 5
+    chans: list[str] = []
+    if not end and i < len(tokens) and tokens[i] == "CHANNELS":
+        n = int(tokens[i + 1])
+        chans = tokens[i + 2:i + 2 + n]
+        bad = [c for c in chans if c not in _CHANNEL_NAMES]
+        if bad or len(chans) != n:
+            raise FormatError(f"{where}: joint {name!r}: unknown channels {bad or chans}; expected names from {_CHANNEL_NAMES}")
+        i += 2 + n
+    return (name, offset, chans), i
 
 
 def _parse_motion(text: str, n_channels: int, where: str) -> tuple[np.ndarray, float]:

@@ -28,7 +28,7 @@ def contact_sheet(seq_dir: str | Path, camera: str = "cam0", joints: np.ndarray 
     Reads the silhouettes and cameras from the directory; ``joints`` (F, 15, 3)
     defaults to ``ground_truth.json``.
     """
-    from PIL import Image, ImageDraw
+    from PIL import Image
 
     seq = Path(seq_dir)
     cams = json.loads((seq / "cameras.json").read_text())
@@ -39,23 +39,7 @@ def contact_sheet(seq_dir: str | Path, camera: str = "cam0", joints: np.ndarray 
     picks = np.unique(np.linspace(0, len(joints) - 1, min(n, len(joints))).round().astype(int))
     masks = [np.array(Image.open(seq / "silhouettes" / camera / f"{i:06d}.png").convert("L")) > 0 for i in picks]
     boxes = _crops(masks)
-    tiles = []
-    for i, mask, box in zip(picks, masks, boxes):
-        img = Image.fromarray(np.where(mask, 150, 20).astype(np.uint8)).convert("RGB")
-        draw = ImageDraw.Draw(img)
-        uv, _ = cam.project(joints[i])
-        for a, b, side in _BONES:
-            draw.line([tuple(uv[JOINT_INDEX[a]]), tuple(uv[JOINT_INDEX[b]])], fill=_COLOURS[side], width=2)
-        for k, name in enumerate(JOINT_INDEX):
-            x, y = uv[k]
-            side = "l" if name.startswith("left") else "r" if name.startswith("right") else "g"
-            draw.ellipse([x - 2.5, y - 2.5, x + 2.5, y + 2.5], fill=_COLOURS[side])
-        if tips.shape[1]:
-            for x, y in cam.project(tips[i])[0]:
-                draw.ellipse([x - 2, y - 2, x + 2, y + 2], fill=(255, 220, 0))
-        tile = img.crop(box)
-        ImageDraw.Draw(tile).text((4, 2), f"{i}", fill=(255, 255, 255))
-        tiles.append(tile)
+    tiles = [_tile(mask, cam, joints[i], tips[i], box, str(i)) for i, mask, box in zip(picks, masks, boxes)]
     w, h = tiles[0].size
     rows = -(-len(tiles) // columns)
     sheet = Image.new("RGB", (w * min(columns, len(tiles)), h * rows), (0, 0, 0))
@@ -64,6 +48,27 @@ def contact_sheet(seq_dir: str | Path, camera: str = "cam0", joints: np.ndarray 
     path = seq / "contact_sheet.png"
     sheet.save(path, optimize=True)
     return path
+
+
+def _tile(mask: np.ndarray, cam: Camera, joints: np.ndarray, tips: np.ndarray, box: tuple, label: str):
+    """One frame: the silhouette in grey, the skeleton and tips projected, cropped to ``box``."""
+    from PIL import Image, ImageDraw
+
+    img = Image.fromarray(np.where(mask, 150, 20).astype(np.uint8)).convert("RGB")
+    draw = ImageDraw.Draw(img)
+    uv, _ = cam.project(joints)
+    for a, b, side in _BONES:
+        draw.line([tuple(uv[JOINT_INDEX[a]]), tuple(uv[JOINT_INDEX[b]])], fill=_COLOURS[side], width=2)
+    for k, name in enumerate(JOINT_INDEX):
+        x, y = uv[k]
+        side = "l" if name.startswith("left") else "r" if name.startswith("right") else "g"
+        draw.ellipse([x - 2.5, y - 2.5, x + 2.5, y + 2.5], fill=_COLOURS[side])
+    if len(tips):
+        for x, y in cam.project(tips)[0]:
+            draw.ellipse([x - 2, y - 2, x + 2, y + 2], fill=(255, 220, 0))
+    tile = img.crop(box)
+    ImageDraw.Draw(tile).text((4, 2), label, fill=(255, 255, 255))
+    return tile
 
 
 def _crops(masks: list[np.ndarray], pad: int = 10) -> list[tuple[int, int, int, int]]:
