@@ -36,7 +36,7 @@ from .retarget import retarget
 from .studio import camera_ring
 from .winding import winding_numbers
 
-CACHE_VERSION = 1  # bump when the rendering changes, so cached sequences are rebuilt
+CACHE_VERSION = 1  # part of the cache key, with the source of synth/ and io/bvh.py: a change re-renders
 
 
 def mocap_dir() -> Path:
@@ -185,7 +185,8 @@ def cached_sequence(clip_name: str, frames: slice = slice(0, 24), body: str = "d
     """
     p = replace(SynthParams(), body=body, voxel_size=voxel_size, cameras=cameras, **params)
     source = clip_path(clip_name)
-    key = json.dumps([CACHE_VERSION, source.name, source.stat().st_size, _slice_text(frames), asdict(p), _carver() is not None])
+    key = json.dumps([CACHE_VERSION, _code_digest(), source.name, source.stat().st_size, _slice_text(frames), asdict(p),
+                      _carver() is not None])
     digest = hashlib.sha1(key.encode()).hexdigest()[:12]
     final = cache_dir() / "sequences" / f"{Path(clip_name).stem}_{body}_{_slice_text(frames).replace(':', '-')}_{digest}"
     if (final / "sequence.json").is_file():
@@ -200,3 +201,10 @@ def cached_sequence(clip_name: str, frames: slice = slice(0, 24), body: str = "d
         if not (final / "sequence.json").is_file():
             raise FormatError(f"{final}: could not store the rendered sequence in the cache") from None
     return final
+
+
+def _code_digest() -> str:
+    """A digest of the code that renders (this package and the BVH reader)."""
+    here = Path(__file__).resolve().parent
+    files = sorted(here.glob("*.py")) + [here.parent / "io" / "bvh.py"]
+    return hashlib.sha1(b"".join(f.read_bytes() for f in files)).hexdigest()[:12]
