@@ -204,7 +204,7 @@ def cached_sequence(clip_name: str, frames: slice = slice(0, 24), body: str = "d
 
 
 def _code_digest() -> str:
-    """A digest of the code that renders (this package and the BVH reader)."""
+    """A digest of the code that renders (this package, the BVH reader, the hull)."""
     here = Path(__file__).resolve().parent
-    files = sorted(here.glob("*.py")) + [here.parent / "io" / "bvh.py"]
+    files = sorted(here.glob("*.py")) + [here.parent / "io" / "bvh.py"] + sorted(here.parent.glob("hull*.py"))
     return hashlib.sha1(b"".join(f.read_bytes() for f in files)).hexdigest()[:12]
