@@ -22,7 +22,7 @@ MOCAP = next((p / "shared" / "data" / "mocap" for p in Path(__file__).resolve().
               if (p / "shared" / "data" / "mocap").is_dir()), Path("/nonexistent"))
 CLIPS = ("cmu_05_06", "cmu_131_03", "cmu_55_01")
 needs_clips = pytest.mark.skipif(not MOCAP.is_dir(), reason="shared CMU clips not found")
-SAMPLE = Path(__file__).resolve().parents[1] / "src" / "reebpose" / "data" / "sample"
+SAMPLE = Path(__file__).resolve().parents[1] / "src" / "reebpose" / "data" / "sample"  # = reebpose.synth.sample_dir()
 
 
 def _box(lo, hi) -> tuple[np.ndarray, np.ndarray]:
@@ -335,6 +335,7 @@ def test_cli_synth_writes_a_small_sequence(tmp_path, capsys):
     args = ["synth", "cmu_131_03", "-o", str(out), "--frames", "0:2", "--cameras", "2", "--width", "160",
             "--height", "120", "--body", "tall_heavy", "--no-progress", "--no-write-meshes"]
     assert cli.main(args) == 0
+    assert "self-intersection:" in capsys.readouterr().out
     info = json.loads((out / "sequence.json").read_text())
     assert info["frames"] == 2 and (out / "silhouettes" / "cam1" / "000001.png").is_file()
     assert json.loads((out / "synth.json").read_text())["body"] == "tall_heavy"
@@ -346,7 +347,9 @@ def test_cli_synth_writes_a_small_sequence(tmp_path, capsys):
 @pytest.mark.skipif(not (SAMPLE / "sequence.json").is_file(), reason="the sample is not built")
 def test_bundled_sample_is_small_complete_and_ours():
     from reebpose.io.sequence import SequenceDir
+    from reebpose.synth import sample_dir
 
+    assert sample_dir() == SAMPLE
     size = sum(p.stat().st_size for p in SAMPLE.rglob("*") if p.is_file())
     assert size <= 5_000_000
     seq = SequenceDir(SAMPLE, source="silhouettes")

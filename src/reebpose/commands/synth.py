@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
+
+import numpy as np
 
 from ..config import SynthParams
 from ..errors import InputError
 from . import add_params, params_from
 
+OVERLAP_NOTE_CM3 = 10.0  # a body overlapping itself by less than this is skin folding at a joint, not limbs colliding
 NAME = "synth"
 HELP = """Render realistic test data: a BVH motion on the anny body, seen by a ring of cameras.
 
@@ -57,5 +61,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         source = clip_path(args.bvh)
     out = render_sequence(source, args.output, params, frames, progress=not args.no_progress)
-    print(f"wrote {out} ({out / 'contact_sheet.png'})")
+    report = json.loads((out / "synth.json").read_text())
+    overlap = np.asarray(report["self_overlap_cm3"])
+    print(f"wrote {out}: {len(overlap)} frames, {report['seconds_per_frame']} s per frame; look at {out / 'contact_sheet.png'}")
+    print(f"self-intersection: {int(np.sum(overlap > OVERLAP_NOTE_CM3))} of {len(overlap)} frames overlap by more than "
+          f"{OVERLAP_NOTE_CM3:g} cm3 (max {overlap.max():g} cm3 at frame {int(overlap.argmax())}); per frame in synth.json")
     return 0

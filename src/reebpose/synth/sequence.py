@@ -51,6 +51,11 @@ def mocap_dir() -> Path:
     raise InputError("cannot find the mocap clips: set REEBPOSE_MOCAP to the directory holding cmu_*.bvh")
 
 
+def sample_dir() -> Path:
+    """The bundled sample sequence (the keyframed routine; ``reebpose demo`` uses it)."""
+    return Path(__file__).resolve().parents[1] / "data" / "sample"
+
+
 def clip_path(name: str) -> Path:
     path = mocap_dir() / (name if name.endswith(".bvh") else name + ".bvh")
     if not path.is_file():
