@@ -1,0 +1,119 @@
+import numpy as np
+import pytest
+
+from reebpose import studio
+from reebpose.core import Camera, Cameras
+from reebpose.errors import FormatError
+from reebpose.io.calib_colmap import read_colmap, write_colmap
+from reebpose.io.calib_opencv import read_opencv, write_opencv
+from reebpose.io.calib_projection import decompose_projection, read_projections, write_projections
+
+LENS = np.array([-0.21, 0.06, 0.0011, -0.0007, 0.012])
+
+
+def _studio(distorted: bool, skew: float = 0.0) -> Cameras:
+    cams = []
+    for i, c in enumerate(studio.ring_cameras(4, width=640, height=480, jitter=0.05, seed=3)):
+        K = c.K.copy()
+        K[0, 1], K[1, 1] = skew, K[1, 1] * 1.01  # non-square pixels
+        dist = LENS * (1 + 0.1 * i) if distorted and i != 2 else None  # camera 2 stays a pinhole
+        cams.append(Camera(c.name, c.width, c.height, K, c.R, c.t, dist))
+    return Cameras(tuple(cams))
+
+
+def _test_points(n: int = 200) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    return rng.uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 1.9], (n, 3))
+
+
+def _assert_same_projection(a: Cameras, b: Cameras, tol_px: float = 0.1) -> None:
+    assert a.names == b.names
+    pts = _test_points()
+    for ca, cb in zip(a, b):
+        assert (ca.width, ca.height) == (cb.width, cb.height)
+        (ua, fa), (ub, fb) = ca.project(pts), cb.project(pts)
+        assert fa.all() and fb.all()
+        assert np.abs(ua - ub).max() < tol_px, ca.name
+
+
+def test_opencv_yaml_round_trip(tmp_path):
+    cams = _studio(distorted=True, skew=0.3)
+    write_opencv(cams, tmp_path / "intri.yml", tmp_path / "extri.yml")
+    assert (tmp_path / "intri.yml").read_text().startswith("%YAML:1.0\n---\nnames:\n")
+    back = read_opencv(tmp_path / "intri.yml", tmp_path / "extri.yml")
+    _assert_same_projection(cams, back)
+    assert back[2].dist is not None and not np.any(back[2].dist)  # a pinhole is written with zero distortion
+
+
+def test_opencv_yaml_as_written_by_filestorage_with_rvec_only(tmp_path):
+    # Layout and number format of cv2.FileStorage (OpenCV 4), a Rodrigues R and no image size.
+    (tmp_path / "intri.yml").write_text(
+        '%YAML:1.0\n---\nnames:\n   - "01"\nK_01: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n'
+        "   data: [ 1.0000000000000000e+03, 0., 6.3950000000000000e+02, 0.,\n"
+        "       1.0000000000000000e+03, 3.5950000000000000e+02, 0., 0., 1. ]\n"
+        "dist_01: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ -2.0e-01, 5.0e-02, 0., 0., 0. ]\n"
+    )
+    (tmp_path / "extri.yml").write_text(
+        '%YAML:1.0\n---\nnames:\n   - "01"\nR_01: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n'
+        "   data: [ 1.5707963267948966, 0., 0. ]\nT_01: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n"
+        "   data: [ 0., -0.9, 3.5 ]\n"
+    )
+    with pytest.raises(FormatError, match="no image size for camera '01'"):
+        read_opencv(tmp_path / "intri.yml", tmp_path / "extri.yml")
+    cam = read_opencv(tmp_path / "intri.yml", tmp_path / "extri.yml", size=(1280, 720))["01"]
+    np.testing.assert_allclose(cam.R, [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12)  # 90 degrees about x
+    uv, front = cam.project(np.array([[0.0, 1.5, -0.9]]))  # on the optical axis, 5 m away
+    assert front.all()
+    np.testing.assert_allclose(uv, [[639.5, 359.5]], atol=1e-9)
+    assert (cam.width, cam.height) == (1280, 720) and cam.dist[0] == -0.2
+
+
+def test_projection_matrices_round_trip(tmp_path):
+    cams = _studio(distorted=False, skew=0.4)
+    write_projections(cams, tmp_path)
+    back = read_projections(tmp_path, size=(640, 480))
+    _assert_same_projection(cams, back)
+    for a, b in zip(cams, back):
+        np.testing.assert_allclose(b.K, a.K, atol=1e-6)
+        np.testing.assert_allclose(b.R, a.R, atol=1e-9)
+
+
+def test_projection_matrix_of_any_scale_and_sign_decomposes():
+    cam = _studio(distorted=False)[1]
+    P = cam.K @ np.column_stack([cam.R, cam.t])
+    for scale in (1.0, -3.7, 1e-3):
+        K, R, t = decompose_projection(scale * P)
+        np.testing.assert_allclose(K, cam.K, atol=1e-8)
+        np.testing.assert_allclose(R, cam.R, atol=1e-10)
+        np.testing.assert_allclose(t, cam.t, atol=1e-10)
+
+
+def test_projection_matrices_cannot_hold_distortion(tmp_path):
+    with pytest.raises(FormatError, match="has lens distortion"):
+        write_projections(_studio(distorted=True), tmp_path)
+
+
+def test_colmap_round_trip(tmp_path):
+    cams = _studio(distorted=True)
+    write_colmap(cams, tmp_path)
+    _assert_same_projection(cams, read_colmap(tmp_path / "cameras.txt", tmp_path / "images.txt"))
+
+
+def test_colmap_pixel_centres_are_half_a_pixel_off(tmp_path):
+    (tmp_path / "cameras.txt").write_text("# comment\n1 SIMPLE_RADIAL 640 480 500.0 320.0 240.0 -0.1\n")
+    (tmp_path / "images.txt").write_text("# comment\n7 1 0 0 0 0 0 2 1 cams/left/000000.jpg\n100.0 20.0 -1\n")
+    cam = read_colmap(tmp_path, tmp_path)["left"]
+    np.testing.assert_allclose(cam.K, [[500, 0, 319.5], [0, 500, 239.5], [0, 0, 1]])
+    np.testing.assert_allclose(cam.dist, [-0.1, 0, 0, 0, 0])
+
+
+@pytest.mark.parametrize("line, match", [
+    ("1 OPENCV_FISHEYE 640 480 1 2 3 4 5 6 7 8", "MODEL one of"),
+    ("1 PINHOLE 640 480 500 500 320", "a PINHOLE camera has 4 parameters, got 3"),
+    ("1 FULL_OPENCV 640 480 5 5 3 2 0 0 0 0 0 0.1 0 0", "rational terms"),
+])
+def test_colmap_rejects_models_it_cannot_represent(tmp_path, line, match):
+    (tmp_path / "cameras.txt").write_text(line + "\n")
+    (tmp_path / "images.txt").write_text("1 1 0 0 0 0 0 2 1 a.png\n\n")
+    with pytest.raises(FormatError, match=match):
+        read_colmap(tmp_path, tmp_path)
