@@ -1,0 +1,116 @@
+"""Calibration check: does the visual hull explain every camera's silhouette? Which camera is off?
+
+The hull's reprojection into a camera covers part of that camera's silhouette; the share
+covered is the share of silhouette pixels the hull *explains*. With every camera well
+calibrated, the hull explains (nearly) all of every silhouette. A camera whose pose is off
+carves away what the other cameras see, so every camera loses share at once, and the ones
+facing the same way as the bad one lose as much as it does: the share alone cannot name it.
+So each camera is also left out in turn: the hull of the others is reprojected into the
+others. Leaving out a good camera keeps the bad one in, and the others stay unexplained;
+leaving out the bad one makes the rest agree again. The suspect is the camera whose
+absence explains the other cameras best, clearly better than any other camera's absence.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import CalibCheckParams, HullParams
+from .core import Camera, Cameras, Grid, Voxels
+from .hull import carve, check_silhouettes
+
+
+@dataclass(frozen=True)
+class CalibrationReport:
+    """Per-camera shares (in camera order) and the verdict."""
+
+    names: tuple[str, ...]
+    explained: np.ndarray  # (C,) share of each camera's silhouette pixels explained by the hull of all cameras
+    explained_without: np.ndarray  # (C,) mean share of the OTHER cameras' silhouettes explained when this camera is left out
+    suspect: str | None  # the camera whose calibration looks off, or None when all agree (or none stands out)
+    message: str
+
+    def table(self) -> str:
+        rows = [f"{'camera':<16} {'explained':>9} {'others explained without it':>28}"]
+        rows += [f"{n:<16} {e:9.3f} {w:28.3f}" for n, e, w in zip(self.names, self.explained, self.explained_without)]
+        return "\n".join(rows + [self.message])
+
+
+def check_calibration(cameras: Cameras, frames: Sequence[Sequence[np.ndarray]], grid: Grid,
+                      params: CalibCheckParams = CalibCheckParams()) -> CalibrationReport:
+    """Check ``cameras`` against the silhouettes of one or more frames (each: one mask per camera).
+
+    ``grid`` is the capture volume; it is carved at ``params.voxel_size``.
+    """
+    frames = [check_silhouettes(cameras, masks) for masks in frames]
+    coarse = Grid.from_bounds(np.stack([grid.origin - grid.spacing / 2,
+                                        grid.origin + grid.spacing * (np.array(grid.shape) - 0.5)]), params.voxel_size)
+    n = len(cameras)
+    explained = np.zeros((len(frames), n))
+    without = np.zeros((len(frames), n))
+    for f, masks in enumerate(frames):
+        explained[f] = explained_shares(carve(cameras, masks, coarse, HullParams()), cameras, masks)
+        for c in range(n):
+            keep = [i for i in range(n) if i != c]
+            others = Cameras(tuple(cameras[i] for i in keep))
+            hull = carve(others, [masks[i] for i in keep], coarse, HullParams())
+            without[f, c] = float(np.mean(explained_shares(hull, others, [masks[i] for i in keep])))
+    return _verdict(tuple(cameras.names), explained.mean(axis=0), without.mean(axis=0), params)
+
+
+def explained_shares(voxels: Voxels, cameras: Cameras, masks: Sequence[np.ndarray]) -> np.ndarray:
+    """(C,) share of each silhouette's pixels covered by the reprojection of ``voxels`` (1 for an empty mask)."""
+    out = []
+    for cam, mask in zip(cameras, masks):
+        total = int(np.count_nonzero(mask))
+        out.append(1.0 if total == 0 else np.count_nonzero(reproject(voxels, cam) & mask) / total)
+    return np.array(out)
+
+
+def reproject(voxels: Voxels, camera: Camera, max_samples: int = 5) -> np.ndarray:
+    """(H, W) bool: pixels whose centre sees an occupied voxel, approximately.
+
+    The surface voxels are sampled on a k x k x k sub-grid each, k chosen so neighbouring
+    samples land less than about one pixel apart at the nearest voxel (at most ``max_samples``).
+    """
+    from scipy import ndimage
+
+    mask = np.zeros((camera.height, camera.width), dtype=bool)
+    occ = voxels.occupancy
+    idx = np.argwhere(occ & ~ndimage.binary_erosion(occ))
+    if len(idx) == 0:
+        return mask
+    centres = voxels.origin + voxels.spacing * idx
+    depth = camera.to_camera(centres)[:, 2]
+    front = depth > 1e-9
+    if not front.any():
+        return mask
+    footprint = voxels.spacing * max(camera.K[0, 0], camera.K[1, 1]) / depth[front].min()
+    k = int(min(max_samples, max(1, np.ceil(footprint / 0.8))))
+    offsets = (np.indices((k, k, k)).reshape(3, -1).T + 0.5) / k - 0.5
+    points = (centres[front][:, None, :] + voxels.spacing * offsets[None]).reshape(-1, 3)
+    uv, ahead = camera.project(points)
+    col = np.floor(np.clip(uv[:, 0], -2, camera.width + 2) + 0.5).astype(np.int64)
+    row = np.floor(np.clip(uv[:, 1], -2, camera.height + 2) + 0.5).astype(np.int64)
+    ok = ahead & (col >= 0) & (col < camera.width) & (row >= 0) & (row < camera.height)
+    mask[row[ok], col[ok]] = True
+    return mask
+
+
+def _verdict(names, explained, without, params: CalibCheckParams) -> CalibrationReport:
+    if explained.min() >= params.consistent_share:
+        return CalibrationReport(names, explained, without, None,
+                                 f"all cameras agree: the hull explains >= {explained.min():.3f} of every silhouette")
+    order = np.argsort(without)[::-1]
+    best, second = int(order[0]), int(order[1]) if len(order) > 1 else int(order[0])
+    if len(order) > 1 and 1 - without[best] <= params.unexplained_ratio * (1 - without[second]):
+        return CalibrationReport(names, explained, without, names[best],
+                                 f"camera {names[best]!r} looks miscalibrated: without it the other cameras are explained "
+                                 f"{without[best]:.3f}, without any other camera at most {without[second]:.3f}")
+    return CalibrationReport(names, explained, without, None,
+                             f"the cameras disagree (the hull explains only {explained.min():.3f} of camera "
+                             f"{names[int(np.argmin(explained))]!r}), but no single camera stands out: check the "
+                             "silhouettes, or several calibrations")
