@@ -117,3 +117,67 @@ def test_colmap_rejects_models_it_cannot_represent(tmp_path, line, match):
     (tmp_path / "images.txt").write_text("1 1 0 0 0 0 0 2 1 a.png\n\n")
     with pytest.raises(FormatError, match=match):
         read_colmap(tmp_path, tmp_path)
+
+
+# --- the calibration check -------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def rig_and_frames():
+    from reebpose.core import Grid
+
+    rig = studio.ring_cameras(8, width=320, height=240, focal=280.0)
+    frames = [[studio.render_capsules(c, studio.capsule_person(arm_raise=a, stride=s)) for c in rig]
+              for a, s in ((0.4, 0.15), (1.0, 0.3))]
+    return rig, frames, Grid.from_bounds(np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]]), 0.01)
+
+
+def _turned(cams: Cameras, index: int, axis, degrees: float = 2.0) -> Cameras:
+    """The rig with camera ``index`` turned about its own centre (a calibration that is off by ``degrees``)."""
+    from scipy.spatial.transform import Rotation
+
+    out = list(cams)
+    c = out[index]
+    dR = Rotation.from_rotvec(np.radians(degrees) * np.asarray(axis, float) / np.linalg.norm(axis)).as_matrix()
+    out[index] = Camera(c.name, c.width, c.height, c.K, dR @ c.R, dR @ c.t, c.dist)
+    return Cameras(tuple(out))
+
+
+def test_calibration_check_finds_a_true_rig_consistent(rig_and_frames):
+    from reebpose.calibcheck import check_calibration
+
+    rig, frames, grid = rig_and_frames
+    report = check_calibration(rig, frames, grid)
+    assert report.suspect is None and report.explained.min() > 0.98  # measured 0.994
+
+
+@pytest.mark.parametrize("index, axis", [(3, [0, 1, 0]), (5, [1, 0, 0]), (0, [0.3, 0.5, 0.8]), (6, [0, 0, 1])])
+def test_calibration_check_names_a_camera_turned_by_two_degrees(rig_and_frames, index, axis):
+    from reebpose.calibcheck import check_calibration
+
+    rig, frames, grid = rig_and_frames
+    report = check_calibration(_turned(rig, index, axis), frames, grid)
+    assert report.suspect == f"cam{index}", report.table()
+
+
+def test_cli_imports_a_calibration_and_checks_a_sequence(tmp_path, rig_and_frames, capsys):
+    from reebpose import cli
+    from reebpose.core import SequenceInfo
+    from reebpose.io.cameras import read_cameras, write_cameras
+    from reebpose.io.sequence import write_frame_silhouettes, write_sequence_info
+
+    rig, frames, _ = rig_and_frames
+    write_opencv(_turned(rig, 2, [0, 1, 0]), tmp_path / "intri.yml", tmp_path / "extri.yml")
+    seq = tmp_path / "seq"
+    out = seq / "cameras.json"
+    assert cli.main(["calibration", "import", "opencv", str(tmp_path / "intri.yml"), str(tmp_path / "extri.yml"),
+                     "-o", str(out)]) == 0
+    _assert_same_projection(read_cameras(out), _turned(rig, 2, [0, 1, 0]))
+    write_sequence_info(SequenceInfo(frames=2, voxel_size=0.01, bounds=np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]])), seq)
+    for i, masks in enumerate(frames):
+        write_frame_silhouettes(seq, i, rig, masks)
+    assert cli.main(["calibration", "check", str(seq)]) == 3
+    assert "camera 'cam2' looks miscalibrated" in capsys.readouterr().out
+    write_cameras(rig, out)
+    assert cli.main(["calibration", "check", str(seq)]) == 0
+    assert cli.main(["calibration", "import", "projection", str(tmp_path), "-o", str(out)]) == 1
+    assert "give --size" in capsys.readouterr().err

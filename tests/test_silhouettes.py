@@ -86,3 +86,31 @@ def test_bad_inputs_say_what_is_wrong(tmp_path):
         subtract_background(np.zeros((3, 4, 3), np.uint8), np.zeros((3, 5, 3), np.uint8))
     with pytest.raises(FormatError, match="no images"):
         frame_source(tmp_path)
+
+
+def test_cli_writes_the_silhouettes_of_a_sequence(tmp_path):
+    from PIL import Image
+
+    from reebpose import cli
+    from reebpose.core import Cameras
+    from reebpose.io.cameras import write_cameras
+    from reebpose.io.sequence import SequenceDir
+
+    base = studio.look_at("x", [2.6, 0.3, 1.1], [0.0, 0.0, 0.88], 320, 240, 250.0)
+    cams = Cameras(tuple(type(base)(name, 320, 240, base.K, base.R, base.t) for name in ("left", "right")))
+    seq, raw, plates = tmp_path / "seq", tmp_path / "raw", tmp_path / "plates"
+    write_cameras(cams, seq / "cameras.json")
+    truths = {}
+    for k, name in enumerate(cams.names):
+        plate, frame, truths[name], _ = _scene(seed=k)
+        (raw / name).mkdir(parents=True)
+        plates.mkdir(exist_ok=True)
+        Image.fromarray(plate).save(plates / f"{name}.png")
+        for i in range(3):
+            Image.fromarray(frame).save(raw / name / f"img_{i:03d}.png")
+    assert cli.main(["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(plates)]) == 0
+    frames = SequenceDir(seq)
+    assert len(frames) == 3 and frames.source == "silhouettes"
+    for name, mask in zip(cams.names, frames.frame(2).silhouettes):
+        assert _iou(mask, truths[name]) >= 0.97
+    assert cli.main(["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(tmp_path)]) == 1

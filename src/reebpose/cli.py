@@ -17,6 +17,8 @@ from .errors import ReebposeError
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = (
     "estimate",
+    "silhouettes",
+    "calibration",
 )
 
 

@@ -120,12 +120,12 @@ def read_frames(source: list[Path] | Path) -> Iterator[np.ndarray]:
     try:
         import imageio.v3 as iio
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise MissingDependencyError("reading video files needs imageio and a video plugin: pip install imageio imageio-ffmpeg") from exc
+        raise MissingDependencyError("reading video files needs imageio and a video plugin: pip install 'reebpose[video]'") from exc
     try:
         yield from iio.imiter(source)
     except (ImportError, OSError, ValueError) as exc:  # no plugin for this container, or a damaged file
-        raise MissingDependencyError(f"{source}: cannot decode this video ({exc}); pip install imageio-ffmpeg (or av), "
-                                     "or extract the frames to a folder of images") from exc
+        raise MissingDependencyError(f"{source}: cannot decode this video ({exc}); pip install 'reebpose[video]' "
+                                     "(imageio-ffmpeg), or extract the frames to a folder of images") from exc
 
 
 def read_image(path: str | os.PathLike) -> np.ndarray:
