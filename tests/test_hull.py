@@ -50,6 +50,10 @@ def test_hull_equals_the_naive_per_centre_hull_on_random_shapes():
         shape = [(rng.uniform(-0.3, 0.3, 3) + CENTRE, rng.uniform(-0.3, 0.3, 3) + CENTRE, rng.uniform(0.04, 0.15))
                  for _ in range(5)]
         masks = [studio.render_capsules(cam, shape) for cam in cams]
+        if trial == 3:  # a noise mask seen through a lens so strong it folds back at wide angles, from inside the grid
+            cams = list(cams)
+            cams[1] = studio.look_at("fold", [0.3, 0.1, 0.9], [0.0, 0.0, 0.9], 90, 70, 30.0, dist=4 * LENS)
+            cams, masks[1] = Cameras(tuple(cams)), rng.random((70, 90)) < 0.7
         grid = Grid.from_bounds(np.array([[-0.6, -0.55, 0.3], [0.5, 0.6, 1.5]]), 0.025 + 0.002 * trial)
         for params in (HullParams(), HullParams(min_cameras=1), HullParams(crop=False)):
             fast, naive = carve(cams, masks, grid, params), carve_naive(cams, masks, grid, params)
