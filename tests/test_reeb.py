@@ -56,9 +56,7 @@ def test_star_of_n_capsules_has_n_leaves_at_the_tips_and_its_root_at_the_centre(
     _, _, graph = skeleton(shapes.star(arms, 0.5, 0.06, 0.02))
     assert len(graph.leaves) == arms and graph.loops == 0
     assert np.all(nearest(graph.positions[list(graph.leaves)], shapes.star_tips(arms)) < 0.06)
-    # the root is the hub's lowest-mu region: on the flat star, the middle of its top or bottom face
-    root = graph.positions[graph.root]
-    assert np.hypot(root[0], root[1]) < 0.03 and abs(root[2]) <= 0.06
+    assert np.linalg.norm(graph.positions[graph.root]) < 0.03
 
 
 def test_torus_has_one_loop():
@@ -118,3 +116,17 @@ def test_mu_of_the_wrong_length_or_range_is_an_input_error(capsule):
         reeb_graph(mesh, mu[:-1])
     with pytest.raises(InputError, match=r"in \[0, 1\]"):
         reeb_graph(mesh, mu * 2)
+
+
+def test_plot_draws_the_shape_coloured_by_mu_and_the_leaves(capsule, tmp_path):
+    from PIL import Image
+
+    from reebpose.viz.reeb_plot import plot_reeb
+
+    mesh, mu, graph = capsule
+    path = plot_reeb(mesh, mu, graph, tmp_path / "reeb.png", up=2, views=(-90.0,))
+    image = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    assert image.shape[1] == 550  # one 5-inch panel at 110 dpi
+    red = (image[..., 0] > 200) & (image[..., 1] < 60) & (image[..., 2] < 60)  # the leaf markers
+    blue = (image[..., 2] > 150) & (image[..., 0] < 150)  # low mu in the jet colour map
+    assert red.sum() > 20 and blue.sum() > 200

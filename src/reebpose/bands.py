@@ -1,7 +1,7 @@
 """The surface cut into mu bands: the pieces from which the Reeb graph's regions are made.
 
 mu is linear inside each triangle, so the part of a triangle whose mu lies
-in one range [l / L, (l + 1) / L) is one convex piece. Two pieces of one
+in one range [bounds[l], bounds[l + 1]) is one convex piece. Two pieces of one
 range touch when their triangles share an edge whose mu passes through the
 range; a connected set of pieces is a region. Working with pieces rather than
 with the vertices' own ranges keeps a band connected where it is narrower
@@ -16,14 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .core import Mesh
-from .halfedges import half_edges, twins
+from .halfedges import half_edges, mesh_twins
 
 
 @dataclass(frozen=True, eq=False)
 class Bands:
     """Triangle pieces, one per (face, mu range) the face's mu passes through."""
 
-    level: np.ndarray  # (P,) int range index l, the piece's mu lies in [l / L, (l + 1) / L)
+    level: np.ndarray  # (P,) int range index l, the piece's mu lies in [bounds[l], bounds[l + 1])
     face: np.ndarray  # (P,) int the triangle it is cut from
     area: np.ndarray  # (P,) m^2, the face's area shared by the length of mu range inside the piece
     centroid: np.ndarray  # (P, 3) metres, the face's centroid
@@ -34,17 +34,29 @@ class Bands:
     vertex_piece: np.ndarray  # (V,) a piece holding each vertex (all of a vertex's pieces join one region)
 
 
-def cut_bands(mesh: Mesh, mu: np.ndarray, levels: int) -> Bands:
-    """Cut ``mesh`` into pieces by ``levels`` equal ranges of ``mu`` (V,) in [0, 1]."""
-    vlevel = np.minimum((mu * levels).astype(np.int64), levels - 1)
+def level_bounds(levels: int, root_range: float = 0.0) -> np.ndarray:
+    """Range boundaries over [0, 1]: a first range [0, root_range), then ``levels`` equal ones.
+
+    ``root_range`` = 0 gives ``levels`` equal ranges. Either way, halving ``levels``
+    merges the upper ranges pairwise: the aMRG parent resolution.
+    """
+    if root_range <= 0:
+        return np.linspace(0.0, 1.0, levels + 1)
+    return np.r_[0.0, np.linspace(root_range, 1.0, levels + 1)]
+
+
+def cut_bands(mesh: Mesh, mu: np.ndarray, bounds: np.ndarray) -> Bands:
+    """Cut ``mesh`` into pieces by the ranges [bounds[l], bounds[l + 1]) of ``mu`` (V,) in [0, 1]."""
+    levels = len(bounds) - 1
+    vlevel = np.clip(np.searchsorted(bounds, mu, side="right") - 1, 0, levels - 1)
     fmu = mu[mesh.faces]
     flo, fhi = vlevel[mesh.faces].min(axis=1), vlevel[mesh.faces].max(axis=1)
     counts = fhi - flo + 1
     start = np.r_[0, np.cumsum(counts)[:-1]]
     face = np.repeat(np.arange(len(mesh.faces)), counts)
     level = flo[face] + np.arange(len(face)) - start[face]
-    lo_mu = np.maximum(fmu.min(axis=1)[face], level / levels)
-    hi_mu = np.minimum(fmu.max(axis=1)[face], (level + 1) / levels)
+    lo_mu = np.maximum(fmu.min(axis=1)[face], bounds[level])
+    hi_mu = np.minimum(fmu.max(axis=1)[face], bounds[level + 1])
     span = np.maximum(fmu.max(axis=1) - fmu.min(axis=1), 1e-12)[face]
     share = np.where(counts[face] == 1, 1.0, np.clip(hi_mu - lo_mu, 0.0, None) / span)
     centroid = mesh.vertices[mesh.faces].mean(axis=1)[face]
@@ -59,7 +71,7 @@ def cut_bands(mesh: Mesh, mu: np.ndarray, levels: int) -> Bands:
 def _same_range_pairs(mesh: Mesh, vlevel: np.ndarray, start: np.ndarray, flo: np.ndarray) -> np.ndarray:
     """(S, 2) pieces (f, l) and (g, l) for every edge shared by faces f, g and every range l the edge passes."""
     src, dst, _ = half_edges(mesh.faces)
-    twin = twins(src, dst, len(mesh.vertices))
+    twin = mesh_twins(mesh)
     h = np.flatnonzero(twin > np.arange(len(twin)))  # each interior edge once
     f, g = h // 3, twin[h] // 3
     elo = np.minimum(vlevel[src[h]], vlevel[dst[h]])

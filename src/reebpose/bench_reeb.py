@@ -119,45 +119,64 @@ def run(volumes: dict[float, Iterable[Voxels]], peers: Sequence[str] = ("kimimar
     return out
 
 
-def exact_distances(mesh: Mesh) -> np.ndarray:
-    """(V, V) exact polyhedral geodesic distances (MMP algorithm, ``pygeodesic``), metres. O(V^2): small meshes only."""
+def exact_distances(mesh: Mesh, sources: np.ndarray | None = None) -> np.ndarray:
+    """(S, V) exact polyhedral geodesic distances (MMP algorithm, ``pygeodesic``) from ``sources`` (default: all), metres."""
     geodesic = require("pygeodesic.geodesic", "peers")
     solver = geodesic.PyGeodesicAlgorithmExact(mesh.vertices, mesh.faces.astype(np.int32))
-    rows = [solver.geodesicDistances(np.array([i]))[0] for i in range(len(mesh.vertices))]
-    dist = np.asarray(rows)
-    return (dist + dist.T) / 2
+    sources = np.arange(len(mesh.vertices)) if sources is None else np.asarray(sources)
+    return np.asarray([solver.geodesicDistances(np.array([i]))[0] for i in sources])
 
 
-def mu_accuracy(mesh: Mesh, exact: np.ndarray | None = None, base_points: Sequence[int] = (8, 16, 24, 32, 64, 0),
-                graphs: Sequence[str] = ("edges", "diagonals"), heat: bool = True) -> list[dict]:
-    """How close each method's mu is to the exact all-pairs mu (eq. 1 with every vertex), and what it costs.
+def accuracy_sample(mesh: Mesh, count: int = 600, seed: int = 0) -> np.ndarray:
+    """Vertices where exact mu is worth computing: random ones plus those of extreme approximate mu.
 
-    Returns one row per method: {"method", "max_err", "mean_err" (of normalised mu), "ms"}.
+    The extremes set the normalisation, so the lowest and highest 40 (by a first estimate) are always in.
     """
-    exact = exact_distances(mesh) if exact is None else exact
-    reference = normalise(exact @ mesh.vertex_areas)
+    if count >= len(mesh.vertices):
+        return np.arange(len(mesh.vertices))
+    guess = np.argsort(integral_geodesic(mesh))
+    rng = np.random.default_rng(seed)
+    picked = np.r_[guess[:40], guess[-40:], rng.choice(len(guess), count - 80, replace=False)]
+    return np.unique(picked)
+
+
+def mu_accuracy(mesh: Mesh, sample: np.ndarray | None = None, base_points: Sequence[int] = (8, 16, 24, 32, 64, 0),
+                graphs: Sequence[str] = ("edges", "diagonals"), cluster_sizes: Sequence[float] = (0.03, 0.04),
+                heat: bool = True) -> list[dict]:
+    """How close each method's mu is to the exact value of eq. 1 (integral over every vertex), and its CPU cost.
+
+    Exact mu is computed at the ``sample`` vertices (default: all), from exact geodesics to every vertex;
+    both are normalised to [0, 1] over the sample. Returns one row per method:
+    {"method", "max_err", "mean_err", "ms"}.
+    """
+    sample = np.arange(len(mesh.vertices)) if sample is None else np.asarray(sample)
+    reference = normalise(exact_distances(mesh, sample) @ mesh.vertex_areas)
     rows = []
     for graph in graphs:
-        for k in base_points:
-            t = time.perf_counter()
-            mu = integral_geodesic(mesh, GeodesicParams(base_points=k, graph=graph))
-            rows.append(_row(f"dijkstra/{graph}, {k or 'all'} base points", mu, reference, time.perf_counter() - t))
+        for size in (0.0, *cluster_sizes) if graph == "diagonals" else (0.0,):
+            for k in base_points:
+                if size and not k:
+                    continue
+                p = GeodesicParams(base_points=k, graph=graph, cluster_size=size)
+                t = time.process_time()
+                mu = integral_geodesic(mesh, p)
+                name = f"dijkstra/{graph}{f' on {size * 100:g} cm clusters' if size else ''}, {k or 'all'} base points"
+                rows.append(_row(name, normalise(mu[sample]), reference, time.process_time() - t))
     if heat:
-        rows.extend(_heat_rows(mesh, reference, base_points))
+        rows.extend(_heat_rows(mesh, sample, reference))
     return rows
 
 
-def _heat_rows(mesh: Mesh, reference: np.ndarray, base_points: Sequence[int]) -> list[dict]:
-    """The heat method (Crane et al. 2013, ``potpourri3d``) from every vertex, and from 24 far-spread ones."""
+def _heat_rows(mesh: Mesh, sample: np.ndarray, reference: np.ndarray) -> list[dict]:
+    """The heat method (Crane et al. 2013, ``potpourri3d``) from every vertex: the accurate-but-costly option."""
     try:
         import potpourri3d as pp3d
     except ImportError:
         return []
-    t = time.perf_counter()
+    t = time.process_time()
     solver = pp3d.MeshHeatMethodDistanceSolver(mesh.vertices, mesh.faces)
-    dist = np.array([solver.compute_distance(i) for i in range(len(mesh.vertices))])
-    rows = [_row("heat method, all base points", normalise(dist @ mesh.vertex_areas), reference, time.perf_counter() - t)]
-    return rows
+    mu = sum(solver.compute_distance(i) * a for i, a in enumerate(mesh.vertex_areas))
+    return [_row("heat method, all base points", normalise(mu[sample]), reference, time.process_time() - t)]
 
 
 def _row(method: str, mu: np.ndarray, reference: np.ndarray, seconds: float) -> dict:
@@ -181,6 +200,18 @@ def sequence_volumes(clip: str, frames: slice, spacing: float) -> list[Voxels]:
     return [seq.frame(i).voxels for i in range(len(seq))]
 
 
+def print_accuracy() -> None:
+    """mu vs exact on the stick figure: all-pairs at 4 cm, and at 600 sampled vertices of the 2 cm mesh."""
+    from . import shapes
+
+    for spacing, count in ((0.04, 10**9), (0.02, 600)):
+        mesh = extract_surface(shapes.stick_figure(spacing)[0], SurfaceParams(mesh_spacing=0.0))
+        sample = accuracy_sample(mesh, count)
+        print(f"stick figure at {spacing * 100:g} cm: {len(mesh.vertices)} vertices, exact mu at {len(sample)}")
+        for row in mu_accuracy(mesh, sample, heat=spacing > 0.03):
+            print(f"  {row['method']:50s} max {row['max_err']:.4f} mean {row['mean_err']:.4f} {row['ms']:8.1f} ms")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reebpose.bench_reeb", description=__doc__.splitlines()[0])
     parser.add_argument("--clip", help="CMU clip to render and time (needs reebpose.synth); default: stick figures")
@@ -196,11 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         volumes = {s: stick_volumes(s) for s in args.spacings}
     print(json.dumps(run(volumes, args.peers, args.repeats), indent=1))
     if args.accuracy:
-        from . import shapes
-
-        mesh = extract_surface(shapes.stick_figure(0.04)[0], SurfaceParams(mesh_spacing=0.0))
-        for row in mu_accuracy(mesh):
-            print(f"{row['method']:40s} max {row['max_err']:.4f} mean {row['mean_err']:.4f} {row['ms']:8.1f} ms")
+        print_accuracy()
     return 0
 
 

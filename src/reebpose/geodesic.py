@@ -24,7 +24,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from .config import GeodesicParams
 from .core import Mesh
 from .errors import InputError
-from .halfedges import half_edges, twins
+from .halfedges import half_edges, mesh_twins
 
 #: The graphs ``GeodesicParams.graph`` may name.
 GRAPHS: tuple[str, ...] = ("edges", "diagonals")
@@ -51,7 +51,7 @@ def integral_geodesic_raw(mesh: Mesh, params: GeodesicParams = GeodesicParams())
     if len(mesh.faces) == 0:
         raise InputError("integral_geodesic: the mesh has no faces")
     if params.cluster_size > 0:
-        label, points, areas, graph = cluster_graph(mesh, params.cluster_size)
+        label, points, areas, graph = cluster_graph(mesh, params.cluster_size, params.graph)
     else:
         label, points, areas, graph = None, mesh.vertices, mesh.vertex_areas, geodesic_graph(mesh, params.graph)
     count = len(points) if params.base_points <= 0 else params.base_points
@@ -59,10 +59,10 @@ def integral_geodesic_raw(mesh: Mesh, params: GeodesicParams = GeodesicParams())
     if not np.all(np.isfinite(dist)):
         raise InputError("integral_geodesic: the mesh is not connected; pass it through surface.largest_component")
     mu = voronoi_areas(dist, areas) @ dist
-    return mu if label is None else mu[label]
+    return mu if label is None else _interpolate(mesh, label, points, mu, params.cluster_size)
 
 
-def cluster_graph(mesh: Mesh, size: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, csr_matrix]:
+def cluster_graph(mesh: Mesh, size: float, kind: str = "diagonals") -> tuple[np.ndarray, np.ndarray, np.ndarray, csr_matrix]:
     """Vertex clustering: the mesh's connected patches inside each cube of side ``size`` (metres).
 
     Splitting a cube's vertices by connectivity keeps two surfaces that pass
@@ -71,7 +71,8 @@ def cluster_graph(mesh: Mesh, size: float) -> tuple[np.ndarray, np.ndarray, np.n
     Returns
     -------
     label : (V,) cluster of each vertex.  points : (C, 3) area-weighted centroids, metres.
-    areas : (C,) surface area of each cluster, m^2.  graph : (C, C) centroid distances of touching clusters.
+    areas : (C,) surface area of each cluster, m^2.
+    graph : (C, C) centroid distances of clusters joined by a pair of the vertex graph ``kind``.
     """
     v = mesh.vertices
     cell = np.floor((v - v.min(axis=0)) / size).astype(np.int64)
@@ -86,7 +87,18 @@ def cluster_graph(mesh: Mesh, size: float) -> tuple[np.ndarray, np.ndarray, np.n
     areas = np.bincount(label, weights=w, minlength=count)
     points = np.stack([np.bincount(label, weights=w * v[:, k], minlength=count) for k in range(3)], axis=1)
     points /= np.maximum(areas, 1e-300)[:, None]
-    return label, points, areas, _length_graph(points, label[src[~same]], label[dst[~same]], count)
+    a, b = _graph_pairs(mesh, kind)
+    return label, points, areas, _length_graph(points, label[a], label[b], count)
+
+
+def _interpolate(mesh: Mesh, label: np.ndarray, points: np.ndarray, values: np.ndarray, size: float) -> np.ndarray:
+    """(V,) cluster values spread back to the vertices: inverse-distance mean over the clusters of each 1-ring."""
+    src, dst, _ = half_edges(mesh.faces)
+    vertex = np.concatenate([np.arange(len(label)), src])
+    cluster = np.concatenate([label, label[dst]])
+    w = 1.0 / (np.linalg.norm(mesh.vertices[vertex] - points[cluster], axis=1) + 0.25 * size)
+    n = len(label)
+    return np.bincount(vertex, w * values[cluster], n) / np.bincount(vertex, w, n)
 
 
 def normalise(mu: np.ndarray) -> np.ndarray:
@@ -101,15 +113,20 @@ def geodesic_graph(mesh: Mesh, kind: str = "diagonals") -> csr_matrix:
     ``kind`` = "edges": the triangle edges; "diagonals": plus, for each edge, the
     segment joining the two vertices opposite it (the diagonal of the two triangles' quad).
     """
+    src, dst = _graph_pairs(mesh, kind)
+    return _length_graph(mesh.vertices, src, dst, len(mesh.vertices))
+
+
+def _graph_pairs(mesh: Mesh, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """The directed vertex pairs of the graph ``kind`` (each pair once per direction on a closed mesh)."""
     if kind not in GRAPHS:
         raise InputError(f"geodesic graph must be one of {list(GRAPHS)}, got {kind!r}")
-    n = len(mesh.vertices)
     src, dst, opposite = half_edges(mesh.faces)
     if kind == "diagonals":
-        twin = twins(src, dst, n)
+        twin = mesh_twins(mesh)
         ok = twin >= 0
         src, dst = np.concatenate([src, opposite[ok]]), np.concatenate([dst, opposite[twin[ok]]])
-    return _length_graph(mesh.vertices, src, dst, len(mesh.vertices))
+    return src, dst
 
 
 def _length_graph(points: np.ndarray, src: np.ndarray, dst: np.ndarray, n: int) -> csr_matrix:

@@ -1,11 +1,16 @@
 """Mesh + mu -> the Reeb graph of mu: the body's skeleton graph (paper section 2.1.1).
 
 In the spirit of aMRG (Tung & Schmitt 2005, after Hilaga et al. 2001) the
-range [0, 1] of mu is cut into ``ReebParams.levels`` equal ranges; the
-surface is cut into regions, one per connected piece of the surface whose
-vertices' mu fall in one range. A coarser resolution (half the levels) is the
-same construction with ranges merged pairwise, so ``reeb_graph(mesh, mu,
+range [0, 1] of mu is cut into ranges: a first one [0, ``root_range``) and
+``ReebParams.levels`` equal ones above it. The surface is cut into regions,
+one per connected piece of the surface whose mu falls in one range (mu is
+linear on each triangle and triangles are cut along the range boundaries,
+``reebpose.bands``). A coarser resolution (half the levels) is the same
+construction with ranges merged pairwise, so ``reeb_graph(mesh, mu,
 ReebParams(levels=L // 2))`` is the parent resolution of ``levels=L``.
+Before cutting, mu is smoothed a little (``smooth_iterations``) and regions
+smaller than ``min_region_area`` are merged into a neighbour: both only
+against the jaggedness of graph distances.
 
 What a node is
     One region: a connected set of mesh vertices (``vertex_node`` maps every
@@ -34,10 +39,10 @@ Root, leaves, loops
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .bands import Bands, cut_bands
+from .bands import Bands, cut_bands, level_bounds
 from .config import ReebParams
 from .core import Mesh, ReebGraph
 from .errors import InputError
@@ -59,14 +64,15 @@ def reeb_graph(mesh: Mesh, mu: np.ndarray, params: ReebParams = ReebParams()) ->
     """
     mu = _check_mu(mesh, mu)
     src, dst = _mesh_edges(mesh)
-    bands = cut_bands(mesh, _normalise(smooth(mu, src, dst, params.smooth_iterations)), params.levels)
+    bounds = level_bounds(params.levels, params.root_range)
+    bands = cut_bands(mesh, _normalise(smooth(mu, src, dst, params.smooth_iterations)), bounds)
     a, b = np.concatenate([bands.same, bands.step]).T
     area = bands.area + 1e-12  # a piece cut on a level line has no area but must still weigh something
     same = coo_matrix((np.ones(len(bands.same), dtype=np.int8), tuple(bands.same.T)), shape=(len(area),) * 2)
     region = connected_components(same, directed=False)[1]
     region = _absorb_specks(region, a, b, area, params.min_region_area)
     node, merges = _prune(region, bands.mu, bands.top, a, b, area, params.prune_mu)
-    return _assemble(bands, area, node, a, b, params, merges)
+    return _assemble(bands, bounds, area, node, a, b, params, merges)
 
 
 def _check_mu(mesh: Mesh, mu: np.ndarray) -> np.ndarray:
@@ -116,14 +122,12 @@ def _absorb_specks(region: np.ndarray, a: np.ndarray, b: np.ndarray, areas: np.n
 
 
 def smooth(values: np.ndarray, a: np.ndarray, b: np.ndarray, iterations: int) -> np.ndarray:
-    """Average each vertex with its 1-ring neighbours ``iterations`` times (uniform weights)."""
-    if iterations <= 0:
-        return values
+    """Average each vertex with its neighbours along the edges a-b, ``iterations`` times (uniform weights)."""
     n = len(values)
-    ring = csr_matrix((np.ones(2 * len(a) + n), (np.r_[a, b, np.arange(n)], np.r_[b, a, np.arange(n)])), shape=(n, n))
-    ring = csr_matrix(ring.multiply(1.0 / np.asarray(ring.sum(axis=1))))
+    ends = np.concatenate([a, b])
+    degree = np.bincount(ends, minlength=n) + 1.0
     for _ in range(iterations):
-        values = ring @ values
+        values = (values + np.bincount(a, values[b], n) + np.bincount(b, values[a], n)) / degree
     return values
 
 
@@ -202,7 +206,8 @@ def _weakest_branch(adj, node_mu, top, prune_mu: float):
     return None if best is None else best[1:]
 
 
-def _assemble(bands: Bands, area: np.ndarray, node, a, b, params: ReebParams, merges: int) -> ReebGraph:
+def _assemble(bands: Bands, bounds: np.ndarray, area: np.ndarray, node, a, b, params: ReebParams,
+              merges: int) -> ReebGraph:
     """The ReebGraph of the final (P,) node label of each piece."""
     count = int(node.max()) + 1
     node_area = np.bincount(node, weights=area, minlength=count)
@@ -222,7 +227,7 @@ def _assemble(bands: Bands, area: np.ndarray, node, a, b, params: ReebParams, me
         coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(count, count)), directed=False)[0]
     stats = {"levels": params.levels, "nodes": count, "edges": int(len(edges)), "pruned_branches": merges,
              "cycles": cycle_basis(adj, edges)}
-    return ReebGraph(positions=positions, mu=node_mu, mu_range=np.stack([lo, hi + 1], axis=1) / params.levels,
+    return ReebGraph(positions=positions, mu=node_mu, mu_range=np.stack([bounds[lo], bounds[hi + 1]], axis=1),
                      area=node_area, edges=edges, root=int(np.argmin(node_mu)), leaves=leaves,
                      loops=int(len(edges) - count + components), vertex_node=node[bands.vertex_piece], stats=stats)
 
