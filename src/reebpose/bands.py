@@ -50,22 +50,37 @@ def cut_bands(mesh: Mesh, mu: np.ndarray, bounds: np.ndarray) -> Bands:
     levels = len(bounds) - 1
     vlevel = np.clip(np.searchsorted(bounds, mu, side="right") - 1, 0, levels - 1)
     fmu = mu[mesh.faces]
+    fmin, fmax = fmu.min(axis=1), fmu.max(axis=1)
     flo, fhi = vlevel[mesh.faces].min(axis=1), vlevel[mesh.faces].max(axis=1)
     counts = fhi - flo + 1
     start = np.r_[0, np.cumsum(counts)[:-1]]
     face = np.repeat(np.arange(len(mesh.faces)), counts)
     level = flo[face] + np.arange(len(face)) - start[face]
-    lo_mu = np.maximum(fmu.min(axis=1)[face], bounds[level])
-    hi_mu = np.minimum(fmu.max(axis=1)[face], bounds[level + 1])
-    span = np.maximum(fmu.max(axis=1) - fmu.min(axis=1), 1e-12)[face]
-    share = np.where(counts[face] == 1, 1.0, np.clip(hi_mu - lo_mu, 0.0, None) / span)
-    centroid = mesh.vertices[mesh.faces].mean(axis=1)[face]
+    if len(face) == len(mesh.faces):  # no face crosses a range boundary
+        lo_mu, hi_mu, share = fmin, fmax, np.ones(len(face))
+    else:
+        lo_mu = np.maximum(fmin[face], bounds[level])
+        hi_mu = np.minimum(fmax[face], bounds[level + 1])
+        span = np.maximum(fmax - fmin, 1e-12)[face]
+        share = np.where(counts[face] == 1, 1.0, np.clip(hi_mu - lo_mu, 0.0, None) / span)
+    centroid = face_centroids(mesh)[face]
     step = np.stack([np.arange(len(face) - 1), np.arange(1, len(face))], axis=1)
     step = step[face[step[:, 0]] == face[step[:, 1]]]
     vertex_piece = _vertex_pieces(mesh, vlevel, start, flo)
     return Bands(level=level, face=face, area=mesh.face_areas[face] * share, centroid=centroid,
                  mu=(lo_mu + hi_mu) / 2, top=hi_mu, same=_same_range_pairs(mesh, vlevel, start, flo),
                  step=step, vertex_piece=vertex_piece)
+
+
+def face_centroids(mesh: Mesh) -> np.ndarray:
+    """(F, 3) triangle centroids, metres, computed once per mesh."""
+    cached = mesh.__dict__.get("_face_centroids")  # Mesh is frozen; its cached properties live in __dict__ too
+    if cached is None:
+        v = mesh.vertices
+        f = mesh.faces
+        cached = (v[f[:, 0]] + v[f[:, 1]] + v[f[:, 2]]) / 3.0
+        mesh.__dict__["_face_centroids"] = cached
+    return cached
 
 
 def _same_range_pairs(mesh: Mesh, vlevel: np.ndarray, start: np.ndarray, flo: np.ndarray) -> np.ndarray:

@@ -51,15 +51,18 @@ def summary(seconds: Sequence[float]) -> dict[str, float]:
 
 
 def time_steps(voxels: Voxels, surface: SurfaceParams = SurfaceParams(), geodesic: GeodesicParams = GeodesicParams(),
-               reeb: ReebParams = ReebParams()) -> dict[str, float]:
-    """Seconds spent in each step on one volume, plus the graph's leaf and loop counts."""
-    t0 = time.perf_counter()
+               reeb: ReebParams = ReebParams(), clock: Callable[[], float] = time.process_time) -> dict[str, float]:
+    """Seconds spent in each step on one volume (by ``clock``), plus the graph's leaf and loop counts.
+
+    The default clock is this process's CPU time: on a shared machine wall time counts the neighbours' work too.
+    """
+    t0 = clock()
     mesh = extract_surface(voxels, surface)
-    t1 = time.perf_counter()
+    t1 = clock()
     mu = integral_geodesic(mesh, geodesic)
-    t2 = time.perf_counter()
+    t2 = clock()
     graph = reeb_graph(mesh, mu, reeb)
-    t3 = time.perf_counter()
+    t3 = clock()
     return {"surface": t1 - t0, "geodesic": t2 - t1, "reeb": t3 - t2, "mu_plus_reeb": t3 - t1,
             "vertices": len(mesh.vertices), "leaves": len(graph.leaves), "loops": graph.loops}
 
@@ -95,7 +98,8 @@ def run(volumes: dict[float, Iterable[Voxels]], peers: Sequence[str] = ("kimimar
     Returns
     -------
     {str(voxel size): {"steps": {step: summary}, "peers": {name: summary}, "ratio": {name: peer / (mu + reeb)},
-    "vertices": median mesh vertex count, "leaves": [...], "loops": [...]}}
+    "vertices": median mesh vertex count, "leaves": [...], "loops": [...]}, "load": 1-minute load average}.
+    Times are CPU times of this process (``time.process_time``).
     """
     out = {}
     with one_core():
@@ -110,12 +114,13 @@ def run(volumes: dict[float, Iterable[Voxels]], peers: Sequence[str] = ("kimimar
                 skeletonise = peer_skeletoniser(name)
                 seconds = []
                 for v in vols:
-                    t = time.perf_counter()
+                    t = time.process_time()
                     skeletonise(v)
-                    seconds.append(time.perf_counter() - t)
+                    seconds.append(time.process_time() - t)
                 row["peers"][name] = summary(seconds)
                 row["ratio"][name] = row["peers"][name]["median_ms"] / row["steps"]["mu_plus_reeb"]["median_ms"]
             out[f"{spacing:g}"] = row
+    out["load"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return out
 
 

@@ -17,8 +17,10 @@ What a node is
     vertex to its node) whose mu lies in one range (``mu_range``; a pruned
     branch widens its junction's range). ``positions`` is the area-weighted
     centroid of the region's surface: for a band around a limb or the trunk it
-    lies on the part's axis, inside the body; for a tip's cap it lies inside
-    the cap, a few cm under the tip. ``mu`` is the region's area-weighted mean
+    lies on the part's axis, inside the body. A leaf is placed at the centroid
+    of its highest mu range only: its tip's cap, a few cm under the tip (a
+    leaf that absorbed pruned branches, a palm with its fingers, would
+    otherwise sit mid-hand). ``mu`` is the region's area-weighted mean
     mu, ``area`` its surface area (m^2).
 
 What an edge is
@@ -223,6 +225,7 @@ def _assemble(bands: Bands, bounds: np.ndarray, area: np.ndarray, node, a, b, pa
         adj[p].append(int(q))
         adj[q].append(int(p))
     leaves = tuple(i for i in range(count) if adj[i] and all(node_mu[m] < node_mu[i] for m in adj[i]))
+    positions[list(leaves)] = _tops(bands, area, node, hi, leaves)
     components = connected_components(
         coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(count, count)), directed=False)[0]
     stats = {"levels": params.levels, "nodes": count, "edges": int(len(edges)), "pruned_branches": merges,
@@ -230,6 +233,16 @@ def _assemble(bands: Bands, bounds: np.ndarray, area: np.ndarray, node, a, b, pa
     return ReebGraph(positions=positions, mu=node_mu, mu_range=np.stack([bounds[lo], bounds[hi + 1]], axis=1),
                      area=node_area, edges=edges, root=int(np.argmin(node_mu)), leaves=leaves,
                      loops=int(len(edges) - count + components), vertex_node=node[bands.vertex_piece], stats=stats)
+
+
+def _tops(bands: Bands, area: np.ndarray, node: np.ndarray, hi: np.ndarray, leaves: tuple[int, ...]) -> np.ndarray:
+    """(len(leaves), 3) the centroid of each leaf's pieces in its highest mu range (its tip's cap)."""
+    is_leaf = np.zeros(len(hi), dtype=bool)
+    is_leaf[list(leaves)] = True
+    top = is_leaf[node] & (bands.level == hi[node])
+    count = len(hi)
+    cap = np.stack([_region_means(node[top], bands.centroid[top, k], area[top], count) for k in range(3)], axis=1)
+    return cap[list(leaves)]
 
 
 def cycle_basis(adj: list[list[int]], edges: np.ndarray) -> list[list[int]]:
