@@ -72,9 +72,17 @@ def test_few_base_points_agree_with_every_vertex(tube):
 def test_raw_mu_scales_with_size_cubed_and_normalised_mu_does_not():
     small = extract_surface(shapes.capsule(0.5, 0.05, 0.01))
     big = Mesh(small.vertices * 2.0, small.faces)
-    raw_small, raw_big = integral_geodesic_raw(small), integral_geodesic_raw(big)
+    on_mesh = GeodesicParams(cluster_size=0.0)  # clusters have a size in metres, the mesh's own graph has none
+    raw_small, raw_big = integral_geodesic_raw(small, on_mesh), integral_geodesic_raw(big, on_mesh)
     assert raw_big.max() / raw_small.max() == pytest.approx(8.0, rel=1e-6)  # area x distance
-    assert np.allclose(integral_geodesic(small), integral_geodesic(big))
+    assert np.allclose(integral_geodesic(small, on_mesh), integral_geodesic(big, on_mesh))
+
+
+@pytest.mark.parametrize("size, bound", [(0.03, 0.045), (0.04, 0.07)])
+def test_clustered_mu_stays_close_to_mu_on_the_mesh(tube, size, bound):
+    exact = integral_geodesic(tube, GeodesicParams(cluster_size=0.0, base_points=0))
+    clustered = integral_geodesic(tube, GeodesicParams(cluster_size=size))
+    assert np.abs(clustered - exact).max() < bound  # measured 0.035 and 0.057, at the tips' caps
 
 
 def test_disconnected_mesh_is_an_input_error():
