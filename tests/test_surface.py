@@ -25,7 +25,8 @@ def edge_uses(mesh):
 
 @pytest.mark.parametrize("spacing, mesh_spacing", [(0.02, 0.02), (0.01, 0.0), (0.01, 0.02)])
 def test_capsule_surface_is_closed_outward_and_measures_right(spacing, mesh_spacing):
-    mesh = extract_surface(shapes.capsule(1.0, 0.1, spacing), SurfaceParams(mesh_spacing=mesh_spacing))
+    params = SurfaceParams(mesh_spacing=mesh_spacing, coarse_level=0.5)
+    mesh = extract_surface(shapes.capsule(1.0, 0.1, spacing), params)
     assert np.all(edge_uses(mesh) == 2)  # closed, every edge between two faces
     assert signed_volume(mesh) == pytest.approx(CAPSULE_VOLUME, rel=0.04)  # > 0: faces CCW seen from outside
     assert mesh.area == pytest.approx(CAPSULE_AREA, rel=0.12)  # marching cubes' chamfered stairs add a little
@@ -43,11 +44,19 @@ def test_world_coordinates_follow_origin_and_spacing():
 def test_coarsening_keeps_the_shape_with_a_quarter_of_the_vertices():
     vox = shapes.capsule(1.0, 0.1, 0.01)
     fine = extract_surface(vox, SurfaceParams(mesh_spacing=0.0))
-    coarse = extract_surface(vox, SurfaceParams(mesh_spacing=0.02))
+    coarse = extract_surface(vox, SurfaceParams(mesh_spacing=0.02, coarse_level=0.5))
     assert coarsening_factor(0.01, 0.02) == 2 and coarsening_factor(0.02, 0.02) == 1
     assert 0.15 < len(coarse.vertices) / len(fine.vertices) < 0.35
     assert signed_volume(coarse) == pytest.approx(signed_volume(fine), rel=0.03)
     assert np.allclose(coarse.vertices.mean(axis=0), fine.vertices.mean(axis=0), atol=0.005)
+
+
+def test_low_coarse_level_fattens_the_shape_only_a_little():
+    capsule = shapes.capsule(1.0, 0.1, 0.01)
+    fine = extract_surface(capsule, SurfaceParams(mesh_spacing=0.0))
+    coarse = extract_surface(capsule)  # 2 cm cells at the default level 0.25
+    assert 1.0 < signed_volume(coarse) / signed_volume(fine) < 1.15  # about 4 mm all round on a 10 cm radius
+    assert np.abs(coarse.vertices[:, 1:]).max() < 0.1 + 0.01
 
 
 def test_specks_and_holes_do_not_change_the_person():

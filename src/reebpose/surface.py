@@ -43,7 +43,7 @@ def extract_surface(voxels: Voxels, params: SurfaceParams = SurfaceParams()) -> 
     field, before = _block_mean(occ, factor)
     # a block's centre sits (factor - 1) / 2 fine voxels past its first voxel's centre
     origin = voxels.origin + voxels.spacing * (offset - before + (factor - 1) / 2.0)
-    mesh = marching_cubes(field, origin, voxels.spacing * factor)
+    mesh = marching_cubes(field, origin, voxels.spacing * factor, params.coarse_level if factor > 1 else 0.5)
     return largest_component(mesh, params.min_component_share)
 
 
