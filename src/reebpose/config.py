@@ -14,6 +14,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class HullParams:
     min_cameras: int = 0  # a voxel is kept when seen inside by all cameras but this many (0 = strict visual hull)
+    crop: bool = True  # return only the grid block around the hull (+1 empty voxel): same voxels, 20 MB less per 1 cm frame
 
 
 # --- surface --------------------------------------------------------------
@@ -50,11 +51,41 @@ class FitParams:
     search_half_angle_deg: float = 15.0  # paper eqs. 9-10: +-delta_eps around v_t
 
 
+# --- export (poses.bvh) ------------------------------------------------------
+@dataclass(frozen=True)
+class BvhParams:
+    up: str = "y"  # the file's up axis: Blender's BVH importer expects Y up by default
+    units: str = "m"  # m, cm, mm or in; Blender's importer (scale 1.0) reads metres
+
+
 # --- sequence -------------------------------------------------------------
 @dataclass(frozen=True)
 class SequenceParams:
     workers: int = 0  # 0 = all cores
     retries: int = 1  # a frame whose worker died is retried this many times
+    start_method: str = "forkserver"  # local workers start from a clean server process: safe when the parent has threads, unlike fork
+    assemble_every: float = 30.0  # seconds between rewrites of poses.json/csv/bvh during a run, so they can be read mid-run (0 = at the end only)
+
+
+# --- bench ----------------------------------------------------------------
+@dataclass(frozen=True)
+class BenchParams:
+    clips: str = "cmu_05_06,cmu_131_03,cmu_55_01"  # the three CMU takes of shared/data: three subjects, three skeleton styles
+    frames: int = 10  # frames per clip and resolution: a median and a 90th percentile in minutes on 2 cores
+    start: int = 0  # first frame of each clip (at the synth frame rate)
+    voxel_sizes: str = "0.02,0.01"  # the two benchmark resolutions (m): 2 cm and the paper-like 1 cm
+    methods: str = "paper,improved,baseline"  # fit methods compared side by side
+    peers: bool = True  # also time kimimaro's TEASAR and scikit-image's skeletonize on the same volumes
+    teasar_const_mm: float = 50.0  # TEASAR invalidation ball: drops finger-size spurs, keeps the limbs
+    tip_radius: float = 0.1  # a body tip counts as found by a skeleton end within 10 cm of it
+
+
+# --- viewer ---------------------------------------------------------------
+@dataclass(frozen=True)
+class SceneParams:
+    max_voxels: int = 6000  # coarse shell voxels kept per frame: keeps frame changes quick and the HTML small (~0.1 MB a frame)
+    max_faces: int = 6000  # decimated surface triangles per frame, for the same reason
+    decimals: int = 4  # scene coordinates rounded to 0.1 mm: far below any voxel size, keeps the JSON small
 
 
 # --- synth ----------------------------------------------------------------
