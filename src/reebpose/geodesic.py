@@ -130,13 +130,11 @@ def _graph_pairs(mesh: Mesh, kind: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _length_graph(points: np.ndarray, src: np.ndarray, dst: np.ndarray, n: int) -> csr_matrix:
-    """(n, n) graph of Euclidean lengths; a pair given twice (a non-manifold edge) keeps its length."""
+    """(n, n) graph of Euclidean lengths between ``points``; a pair given many times is one arc."""
     keep = src != dst
-    src, dst = src[keep], dst[keep]
-    w = np.maximum(np.linalg.norm(points[src] - points[dst], axis=1), 1e-12)
-    graph = csr_matrix((w, (src, dst)), shape=(n, n))
-    times = csr_matrix((np.ones_like(w), (src, dst)), shape=(n, n))
-    graph.data /= times.data  # duplicates were summed; every copy has the same length
+    graph = csr_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])), shape=(n, n))  # sums duplicates
+    rows = np.repeat(np.arange(n), np.diff(graph.indptr))
+    graph.data = np.maximum(np.linalg.norm(points[rows] - points[graph.indices], axis=1), 1e-12)
     return graph
 
 
