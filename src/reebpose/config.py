@@ -39,6 +39,17 @@ class ReebParams:
 class FitParams:
     method: str = "improved"  # "paper", "improved" or "baseline"
     search_half_angle_deg: float = 15.0  # paper eqs. 9-10: +-delta_eps around v_t
+    search_step_deg: float = 3.0  # the paper's grid step: 11 x 11 directions within +-15 degrees
+    cell: float = 0.02  # voxels pooled into 2 cm cells for scoring: 8x fewer points at 1 cm, same counts
+    tip_match_distance: float = 0.15  # a fitted tip this close to a leaf node (m) counts as matched (paper 3.2)
+    downstream_slack: float = 0.05  # m: a child's far node may lie this much closer to the root than its near node (graph noise)
+    exclusive: bool = True  # improved: score only voxels no fitted part explains yet (parts stop sharing voxels)
+    shell_weight: float = 0.5  # improved: minus this x voxels in the ring r..1.5r (an axis buried in the torso has a full ring)
+    first_step_deg: float = 20.0  # improved: the pattern search's first ring; wide, so a far-off v_t still converges
+    last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
+    candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
+    min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
+    baseline_half_angle_deg: float = 30.0  # baseline: each part searched within this cone of its previous direction
 
 
 # --- sequence -------------------------------------------------------------

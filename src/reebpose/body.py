@@ -1,0 +1,184 @@
+"""The articulated 11-cylinder body model (paper section 2.2, Fig. 4).
+
+Parts, in tree order (``parents`` as in smplx's kinematic tree; -1 = root)::
+
+    0 pelvis  1 chest  2 head
+    3 left_upper_arm  4 left_forearm  5 right_upper_arm  6 right_forearm
+    7 left_thigh  8 left_shank  9 right_thigh  10 right_shank
+
+Each part is a cylinder of a known length and radius whose axis has 2
+degrees of freedom (no twist). The root (waist joint, the ``pelvis`` joint)
+carries a position and a rotation (facing about the spine + tilt): its local
+frame has x = the person's right, y = forward, z = up along the spine. The
+pelvis cylinder points along -z from the root and carries the two hips at
+``root + R (+-hip_offset)``; the chest cylinder runs from the root to the
+neck and carries the two shoulders at ``neck + R_chest (+-shoulder_offset)``
+(``R_chest`` = the root frame turned, without twist, onto the chest axis).
+The offsets are given for the person's RIGHT side; the left mirrors x.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .core import JOINT_INDEX
+from .errors import FormatError, InputError
+
+PART_NAMES: tuple[str, ...] = (
+    "pelvis", "chest", "head",
+    "left_upper_arm", "left_forearm", "right_upper_arm", "right_forearm",
+    "left_thigh", "left_shank", "right_thigh", "right_shank",
+)
+PART_INDEX: dict[str, int] = {n: i for i, n in enumerate(PART_NAMES)}
+PARENTS: tuple[int, ...] = (-1, 0, 1, 1, 3, 1, 5, 0, 7, 0, 9)
+#: (near joint, far joint) of each part in core.JOINT_NAMES; None where the joint is not one of the 15.
+PART_JOINTS: tuple[tuple[str | None, str | None], ...] = (
+    ("pelvis", None), ("pelvis", "neck"), ("neck", "head"),
+    ("left_shoulder", "left_elbow"), ("left_elbow", "left_wrist"),
+    ("right_shoulder", "right_elbow"), ("right_elbow", "right_wrist"),
+    ("left_hip", "left_knee"), ("left_knee", "left_ankle"),
+    ("right_hip", "right_knee"), ("right_knee", "right_ankle"),
+)
+#: The part whose far end is each body tip (core.TIP_NAMES order: head, left hand, right hand, left foot, right foot).
+TIP_PARTS: tuple[int, ...] = (2, 4, 6, 8, 10)
+#: Left part index -> right part index (and back): how a left/right swap relabels the limbs.
+MIRROR: tuple[int, ...] = (0, 1, 2, 5, 6, 3, 4, 9, 10, 7, 8)
+
+# Proportions of standing height (adult averages, Winter's anthropometry rounded; joint-centre to joint-centre).
+_LENGTH_SHARE = (0.05, 0.34, 0.14, 0.17, 0.145, 0.17, 0.145, 0.24, 0.235, 0.24, 0.235)
+_RADIUS_SHARE = (0.085, 0.075, 0.05, 0.027, 0.022, 0.027, 0.022, 0.045, 0.032, 0.045, 0.032)
+_SHOULDER_SHARE = (0.10, 0.0, -0.03)  # right shoulder from the neck, chest frame
+_HIP_SHARE = (0.05, 0.0, 0.0)  # right hip from the waist joint (the hips' midpoint), root frame
+
+FORMAT = "reebpose-body"
+
+
+@dataclass(frozen=True, eq=False)
+class BodyModel:
+    """Sizes of the 11 cylinders (metres), and where shoulders and hips sit."""
+
+    lengths: np.ndarray  # (11,) axis lengths, PART_NAMES order
+    radii: np.ndarray  # (11,) cylinder radii
+    shoulder_offset: np.ndarray  # (3,) right shoulder from the neck in the chest frame (x right, y fwd, z up)
+    hip_offset: np.ndarray  # (3,) right hip from the waist joint in the root frame
+    names: tuple[str, ...] = PART_NAMES
+    parents: tuple[int, ...] = PARENTS
+
+    def __post_init__(self) -> None:
+        for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,))):
+            arr = np.array(getattr(self, attr), dtype=float)
+            if arr.shape != shape or not np.all(np.isfinite(arr)):
+                raise FormatError(f"body '{attr}' must be {shape[0]} finite numbers, got {np.asarray(getattr(self, attr)).tolist()!r:.120}")
+            arr.setflags(write=False)
+            object.__setattr__(self, attr, arr)
+        if np.any(self.lengths <= 0) or np.any(self.radii <= 0):
+            raise FormatError(f"body lengths and radii must be positive, got lengths {self.lengths.tolist()} radii {self.radii.tolist()}")
+        if tuple(self.names) != PART_NAMES or tuple(self.parents) != PARENTS:
+            raise FormatError(f"body parts must be {list(PART_NAMES)} with parents {list(PARENTS)}, got {list(self.names)}")
+
+    @property
+    def height(self) -> float:
+        """Standing height implied by the sizes: ankle..hip..neck..crown plus a foot's height."""
+        legs = max(self.lengths[7] + self.lengths[8], self.lengths[9] + self.lengths[10])
+        return float(legs + self.lengths[1] + self.lengths[2] - self.hip_offset[2] + 0.045 * legs / 0.475)
+
+    def scaled(self, factor: float) -> BodyModel:
+        return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor)
+
+
+def default_body(height: float = 1.75) -> BodyModel:
+    """An average adult of standing ``height`` metres (proportions of height)."""
+    if not np.isfinite(height) or not 0.5 < height < 2.6:
+        raise InputError(f"body height must be between 0.5 and 2.6 m, got {height}")
+    h = float(height)
+    return BodyModel(np.multiply(_LENGTH_SHARE, h), np.multiply(_RADIUS_SHARE, h),
+                     np.multiply(_SHOULDER_SHARE, h), np.multiply(_HIP_SHARE, h))
+
+
+def body_from_joints(joints: np.ndarray, radii: np.ndarray | None = None) -> BodyModel:
+    """Sizes measured from joint positions over frames (e.g. motion capture): medians per bone.
+
+    Parameters
+    ----------
+    joints : (F, 15, 3) or (15, 3) metres, core.JOINT_NAMES order.
+    radii : (11,) metres, or None for the default proportions of the implied height.
+    """
+    J = np.asarray(joints, dtype=float)
+    J = J[None] if J.ndim == 2 else J
+    if J.ndim != 3 or J.shape[1:] != (15, 3):
+        raise InputError(f"joints must be (F, 15, 3), got {J.shape}")
+
+    def dist(a: str, b: str) -> np.ndarray:
+        return np.linalg.norm(J[:, JOINT_INDEX[a]] - J[:, JOINT_INDEX[b]], axis=1)
+
+    lengths = np.empty(11)
+    for i, (a, b) in enumerate(PART_JOINTS):
+        if b is not None:
+            lengths[i] = np.nanmedian(dist(a, b))
+    shoulders = np.nanmedian(dist("left_shoulder", "right_shoulder")) / 2
+    hips = np.nanmedian(dist("left_hip", "right_hip")) / 2
+    mid = (J[:, JOINT_INDEX["left_shoulder"]] + J[:, JOINT_INDEX["right_shoulder"]]) / 2
+    drop = np.nanmedian(np.linalg.norm(mid - J[:, JOINT_INDEX["neck"]], axis=1))
+    base = default_body(float(np.clip(lengths[1] / _LENGTH_SHARE[1], 0.6, 2.5)))
+    lengths[0] = base.lengths[0]
+    return BodyModel(lengths, base.radii if radii is None else radii, (shoulders, 0.0, -drop), (hips, 0.0, 0.0))
+
+
+def body_to_dict(body: BodyModel) -> dict:
+    return {"format": FORMAT, "version": 1, "parts": list(PART_NAMES), "parents": list(PARENTS),
+            "lengths": body.lengths.tolist(), "radii": body.radii.tolist(),
+            "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist()}
+
+
+def body_from_dict(data: object, where: str = "body") -> BodyModel:
+    """The inverse of ``body_to_dict``; ``lengths``/``radii`` may also be objects keyed by part name."""
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        got = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise FormatError(f"{where}: expected a JSON object with \"format\": \"{FORMAT}\", got {got!r}")
+    missing = [k for k in ("lengths", "radii") if k not in data]
+    if missing:
+        raise FormatError(f"{where}: missing field(s) {missing}; expected lengths and radii of the parts {list(PART_NAMES)}")
+    base = default_body(1.75)
+    values = {}
+    for key in ("lengths", "radii"):
+        v = data[key]
+        if isinstance(v, dict):
+            unknown = sorted(set(v) - set(PART_NAMES))
+            if unknown or set(v) != set(PART_NAMES):
+                raise FormatError(f"{where}: '{key}' must name every part of {list(PART_NAMES)}, got {sorted(v)}")
+            v = [v[n] for n in PART_NAMES]
+        values[key] = v
+    try:
+        return BodyModel(values["lengths"], values["radii"],
+                         data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset))
+    except (FormatError, TypeError, ValueError) as exc:
+        raise FormatError(f"{where}: {exc}") from exc
+
+
+def read_body(path: str | Path) -> BodyModel:
+    """Read a body file (JSON, ``body_to_dict`` layout)."""
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError as exc:
+        raise FormatError(f"{p}: body file not found") from exc
+    except (OSError, json.JSONDecodeError) as exc:
+        raise FormatError(f"{p}: not a readable JSON body file ({exc})") from exc
+    return body_from_dict(data, str(p))
+
+
+def write_body(body: BodyModel, path: str | Path) -> None:
+    Path(path).write_text(json.dumps(body_to_dict(body), indent=1) + "\n")
+
+
+def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
+    """Per-size medians over several per-frame estimates."""
+    if not bodies:
+        raise InputError("robust_body: no per-frame body estimates given")
+    med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
+    return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"))

@@ -1,0 +1,170 @@
+"""Voxels inside cylinders: the paper's fit score (eq. 2) and coverage E_f (eq. 11).
+
+``VoxelCloud`` is the solver object of one frame: it pools the voxels into
+coarse weighted cells once and keeps a KD-tree, so scoring many candidate
+axis directions only touches the cells near the fixed joint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .core import Cylinder, Voxels
+
+
+def cylinder_mask(points: np.ndarray, start: np.ndarray, end: np.ndarray, radius: float) -> np.ndarray:
+    """Which points lie inside the closed cylinder with axis ``start``..``end`` (paper eq. 2's test).
+
+    Parameters
+    ----------
+    points : (N, 3) metres.
+    start, end : (3,) the axis end points, metres.
+    radius : metres.
+
+    Returns
+    -------
+    inside : (N,) bool.
+    """
+    p = np.asarray(points, dtype=float) - np.asarray(start, dtype=float)
+    axis = np.asarray(end, dtype=float) - np.asarray(start, dtype=float)
+    length = float(np.linalg.norm(axis))
+    if length == 0:
+        return np.einsum("ij,ij->i", p, p) <= radius * radius
+    t = p @ (axis / length)
+    d2 = np.einsum("ij,ij->i", p, p) - t * t
+    return (t >= 0) & (t <= length) & (d2 <= radius * radius)
+
+
+def covered_mask(points: np.ndarray, cylinders: Sequence[Cylinder], tree: cKDTree | None = None) -> np.ndarray:
+    """(N,) bool: points inside at least one cylinder (only points near each cylinder are tested)."""
+    pts = np.asarray(points, dtype=float)
+    inside = np.zeros(len(pts), bool)
+    if len(pts) == 0:
+        return inside
+    tree = cKDTree(pts) if tree is None else tree
+    for c in cylinders:
+        start, end = np.asarray(c.start, float), np.asarray(c.end, float)
+        reach = np.hypot(0.5 * np.linalg.norm(end - start), c.radius)
+        idx = np.asarray(tree.query_ball_point((start + end) / 2, reach), dtype=int)
+        if idx.size:
+            inside[idx[cylinder_mask(pts[idx], start, end, c.radius)]] = True
+    return inside
+
+
+def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder]) -> np.ndarray:
+    """(X, Y, Z) bool: grid cells whose centre is inside at least one cylinder.
+
+    Each cylinder only visits the block of the grid around its bounding box.
+    """
+    out = np.zeros(voxels.shape, bool)
+    shape = np.array(voxels.shape)
+    for c in cylinders:
+        ends = np.array([c.start, c.end], dtype=float)
+        lo = np.floor((ends.min(0) - c.radius - voxels.origin) / voxels.spacing).astype(int)
+        hi = np.ceil((ends.max(0) + c.radius - voxels.origin) / voxels.spacing).astype(int) + 1
+        lo, hi = np.clip(lo, 0, shape), np.clip(hi, 0, shape)
+        if np.any(hi <= lo):
+            continue
+        axes = [voxels.origin[a] + voxels.spacing * np.arange(lo[a], hi[a]) for a in range(3)]
+        block = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+        inside = cylinder_mask(block, c.start, c.end, c.radius).reshape(hi - lo)
+        out[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] |= inside
+    return out
+
+
+def coverage(voxels: Voxels, cylinders: Sequence[Cylinder]) -> float:
+    """Paper eq. 11: E_f = V_f / V, the share of voxels inside at least one cylinder (nan if no voxels)."""
+    if voxels.count == 0:
+        return float("nan")
+    return float(np.count_nonzero(covered_grid(voxels, cylinders) & voxels.occupancy) / voxels.count)
+
+
+class VoxelCloud:
+    """One frame's voxels pooled into coarse weighted cells, for fast cylinder scores.
+
+    Parameters
+    ----------
+    voxels : the frame.
+    cell : coarse cell edge in metres (rounded to a whole number of voxels; <= spacing keeps every voxel).
+    """
+
+    def __init__(self, voxels: Voxels, cell: float = 0.02) -> None:
+        self.voxels = voxels
+        k = max(1, int(round(cell / voxels.spacing)))
+        idx = voxels.indices
+        dims = np.array(voxels.shape) // k + 1
+        key = np.ravel_multi_index((idx // k).T, dims)
+        counts = np.bincount(key, minlength=int(np.prod(dims)))
+        used = np.flatnonzero(counts)
+        sums = np.stack([np.bincount(key, weights=idx[:, a], minlength=len(counts))[used] for a in range(3)], 1)
+        self.weights = counts[used].astype(float)  # (M,) voxels per cell
+        self.points = voxels.origin + voxels.spacing * sums / self.weights[:, None]  # (M, 3) cell centroids
+        self.cell = k * voxels.spacing
+        self.unit = voxels.spacing**3  # m^3 per voxel
+        self.tree = cKDTree(self.points)
+        self.explained = np.zeros(len(self.points))  # share of each cell already inside a fitted part
+
+    @property
+    def total(self) -> float:
+        return float(self.weights.sum())
+
+    def near(self, centre: np.ndarray, reach: float) -> np.ndarray:
+        return np.asarray(self.tree.query_ball_point(np.asarray(centre, float), reach), dtype=int)
+
+    def scores(self, start: np.ndarray, dirs: np.ndarray, length: float, radius: float,
+               exclusive: bool = False, shell: float = 0.0) -> np.ndarray:
+        """Voxel counts inside the cylinders from ``start`` along each of ``dirs`` (eq. 2, vectorised).
+
+        Parameters
+        ----------
+        start : (3,) the fixed joint.
+        dirs : (K, 3) unit axis directions.
+        exclusive : count only voxels not yet explained by parts marked with ``explain``.
+        shell : > 0 subtracts this weight times the voxels in the ring radius..1.5 radius around the
+            cylinder (a limb in free space has an empty ring; an axis buried in the torso has a full one).
+
+        Returns
+        -------
+        scores : (K,) float, in voxels.
+        """
+        dirs = np.atleast_2d(np.asarray(dirs, dtype=float))
+        outer = radius * (1.5 if shell > 0 else 1.0)
+        idx = self.near(start, np.hypot(length, outer))
+        if idx.size == 0:
+            return np.zeros(len(dirs))
+        p = self.points[idx] - start
+        if len(dirs) > 1:  # only cells within the cone the candidates span can be inside any of them
+            mean = dirs.mean(0)
+            mean = mean / max(np.linalg.norm(mean), 1e-12)
+            spread = np.arccos(np.clip(dirs @ mean, -1, 1)).max()
+            r = np.linalg.norm(p, axis=1)
+            slack = np.arctan2(outer, np.maximum(r - outer, 1e-9))
+            near_cone = np.arccos(np.clip(p @ mean / np.maximum(r, 1e-12), -1, 1)) <= spread + slack
+            near_cone |= r <= outer
+            idx, p = idx[near_cone], p[near_cone]
+        w = self.weights[idx] * (1.0 - self.explained[idx]) if exclusive else self.weights[idx]
+        t = p @ dirs.T  # (M, K)
+        d2 = np.einsum("ij,ij->i", p, p)[:, None] - t * t
+        along = (t >= 0) & (t <= length)
+        score = w @ (along & (d2 <= radius * radius))
+        if shell > 0:
+            ring = along & (d2 > radius * radius) & (d2 <= outer * outer)
+            score = score - shell * (self.weights[idx] @ ring)
+        return score
+
+    def capacity(self, length: float, radius: float) -> float:
+        """Voxels a completely filled cylinder holds."""
+        return float(np.pi * radius * radius * length / self.unit)
+
+    def explain(self, start: np.ndarray, end: np.ndarray, radius: float) -> None:
+        """Mark the cells inside this cylinder as explained (for ``exclusive`` scores)."""
+        centre = (np.asarray(start) + np.asarray(end)) / 2
+        idx = self.near(centre, np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius))
+        if idx.size:
+            self.explained[idx[cylinder_mask(self.points[idx], start, end, radius)]] = 1.0
+
+    def reset(self) -> None:
+        self.explained[:] = 0.0

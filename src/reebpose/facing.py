@@ -1,0 +1,97 @@
+"""The torso's facing and the person's own left and right.
+
+The paper's model needs no facing; ours does, because the hips and shoulders
+sit beside the spine. The lateral axis comes from the torso's shape (its
+cross-section is wider than deep) or, better, from a search for the shoulder
+and hip lines; whether that axis points to the person's right or left comes
+from the feet (toes point forward of the ankles) and the knees (a bent knee
+points forward).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .cylinders import VoxelCloud, cylinder_mask
+from .kinematics import PoseState, frame_from, unit
+
+
+def _perp_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a = unit(axis)
+    u = unit(np.cross(a, [0, 0, 1.0]) if abs(a[2]) < 0.9 else np.cross(a, [1.0, 0, 0]))
+    return u, np.cross(a, u)
+
+
+def lateral_from_torso(cloud: VoxelCloud, root: np.ndarray, chest_dir: np.ndarray, length: float, radius: float) -> np.ndarray:
+    """(3,) unit lateral axis (sign arbitrary): the widest direction of the torso's cross-section."""
+    end = root + length * unit(chest_dir)
+    idx = cloud.near((root + end) / 2, np.hypot(length / 2, 1.6 * radius))
+    p = cloud.points[idx]
+    keep = cylinder_mask(p, root, end, 1.6 * radius)
+    u, w = _perp_basis(chest_dir)
+    q = p[keep] - root
+    xy = np.stack([q @ u, q @ w], 1)
+    wt = cloud.weights[idx][keep]
+    if wt.sum() <= 0:
+        return u
+    xy = xy - (wt[:, None] * xy).sum(0) / wt.sum()
+    cov = (wt[:, None, None] * xy[:, :, None] * xy[:, None, :]).sum(0)
+    vals, vecs = np.linalg.eigh(cov)
+    major = vecs[:, 1]
+    return unit(major[0] * u + major[1] * w)
+
+
+def lateral_from_girdles(cloud: VoxelCloud, state: PoseState, steps: int = 36) -> np.ndarray:
+    """(3,) unit lateral axis (sign arbitrary) whose shoulder and hip lines hold the most voxels.
+
+    Needs the chest fitted. Each candidate turns the root frame about the spine; the
+    score is the voxels in a thin cylinder through both shoulders plus one through both hips.
+    """
+    b = state.body
+    up = -state.dirs[0]
+    best, best_s = None, -np.inf
+    u, w = _perp_basis(up)
+    for phi in np.arange(steps) * np.pi / steps:
+        trial = state.copy()
+        trial.set_root_rotation(frame_from(up, np.cos(phi) * u + np.sin(phi) * w))
+        s = 0.0
+        for left, right, r in ((3, 5, b.radii[3]), (7, 9, b.radii[7])):
+            a, c = trial.start(left), trial.start(right)
+            span = c - a
+            ext = unit(span) * r
+            s += float(cloud.scores(a - ext, unit(span)[None], np.linalg.norm(span) + 2 * r, r)[0])
+        if s > best_s:
+            best, best_s = trial.R[:, 0], s
+    return best
+
+
+def forward_cue(cloud: VoxelCloud, state: PoseState) -> np.ndarray:
+    """(3,) a vector pointing roughly to the person's front: toes beyond the ankles, bent knees."""
+    b = state.body
+    total = np.zeros(3)
+    for thigh, shank in ((7, 8), (9, 10)):
+        ankle, d = state.end(shank), state.dirs[shank]
+        idx = cloud.near(ankle, 0.25 * b.height / 1.75)
+        if idx.size:
+            q = cloud.points[idx] - ankle
+            t = q @ d
+            keep = t > -0.03 * b.height / 1.75
+            radial = q[keep] - t[keep, None] * d
+            wt = cloud.weights[idx][keep]
+            total += (wt[:, None] * radial).sum(0) / max(wt.sum(), 1.0) * 5.0
+        hip, knee = state.start(thigh), state.end(thigh)
+        line = unit(ankle - hip)
+        off = (knee - hip) - ((knee - hip) @ line) * line
+        total += off * 5.0
+    return total
+
+
+def facing_is_swapped(cloud: VoxelCloud, state: PoseState) -> bool:
+    """True if the state's 'right' is the person's left (by the forward cue)."""
+    up = unit(state.end(1) - state.root)
+    fwd = forward_cue(cloud, state)
+    fwd = fwd - (fwd @ up) * up
+    if np.linalg.norm(fwd) < 1e-6:
+        return False
+    right = np.cross(fwd, up)
+    return bool(right @ state.R[:, 0] < 0)

@@ -1,0 +1,64 @@
+"""ReebGraph + Voxels -> Pose: the articulated cylinder fit (paper section 3).
+
+``fit_pose`` dispatches on ``params.method``: ``"paper"`` (``fit_paper.py``, the
+paper as written), ``"improved"`` (``fit_improved.py``, our changes, each kept
+because a measurement showed it helps) or ``"baseline"`` (``baseline.py``: no
+graph, a standard pose placed on the voxels). ``cylinder_mask`` and
+``coverage`` (eqs. 2 and 11) live in ``cylinders.py`` and are re-exported here.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .body import BodyModel
+from .config import FitParams
+from .core import Pose, ReebGraph, Voxels
+from .cylinders import VoxelCloud, coverage, covered_mask, cylinder_mask
+from .errors import EstimationError, InputError
+
+METHODS: tuple[str, ...] = ("paper", "improved", "baseline")
+
+__all__ = ["METHODS", "fit_pose", "cylinder_mask", "coverage", "covered_mask"]
+
+
+def fit_pose(graph: ReebGraph | None, voxels: Voxels, body: BodyModel, params: FitParams = FitParams(),
+             up: np.ndarray | None = None) -> Pose:
+    """Fit the 11-cylinder model to one frame.
+
+    Parameters
+    ----------
+    graph : the frame's Reeb graph (not used by ``method="baseline"``).
+    voxels : the frame's voxels (metres).
+    body : cylinder sizes.
+    params : ``params.method`` picks the fit.
+    up : (3,) world up, optional; only a prior (the improved fit's tie-breaks), never required.
+
+    Returns
+    -------
+    Pose : 15 joints (core.JOINT_NAMES), 11 cylinders, coverage E_f (eq. 11); ``extras`` holds
+        ``status`` ("ok", or "partial" when a part found no sub-skeleton), ``method``, ``fit_seconds``.
+    """
+    if params.method not in METHODS:
+        raise InputError(f"fit method must be one of {list(METHODS)}, got {params.method!r}")
+    voxels.require_nonempty("fit")
+    t0 = time.perf_counter()
+    cloud = VoxelCloud(voxels, params.cell)
+    if params.method == "baseline":
+        from .baseline import fit_state_from_previous
+
+        state, info = fit_state_from_previous(cloud, body, None, params, up)
+    else:
+        if graph is None or graph.n_nodes == 0:
+            raise EstimationError(f"fit ({params.method}): the Reeb graph is empty; it is needed to start the fit")
+        if params.method == "paper":
+            from .fit_paper import fit_pose_paper as run
+        else:
+            from .fit_improved import fit_pose_improved as run
+        state, info = run(graph, cloud, body, params) if params.method == "paper" else run(graph, cloud, body, params, up)
+    seconds = time.perf_counter() - t0
+    cov = coverage(voxels, state.cylinders())
+    status = "partial" if info.get("failed_parts") else "ok"
+    return state.to_pose(cov, {"status": status, "method": params.method, "fit_seconds": seconds, **info})

@@ -1,0 +1,145 @@
+"""Forward kinematics of the 11-cylinder model: root + rotation + axis directions -> joints.
+
+See ``body.py`` for the frames. A ``PoseState`` is filled part by part while
+fitting (``dirs`` rows stay nan until a part is fitted) and turned into a
+``core.Pose`` at the end.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .body import MIRROR, PART_NAMES, BodyModel
+from .core import Cylinder, Pose
+
+_SIDE = np.array([-1.0, 1.0, 1.0])  # the left side mirrors the right's x offset
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation (3, 3) turning unit vector ``a`` onto unit vector ``b`` (no twist)."""
+    a, b = unit(a), unit(b)
+    v, c = np.cross(a, b), float(a @ b)
+    if c < -1 + 1e-9:
+        perp = unit(np.cross(a, [1.0, 0, 0]) if abs(a[0]) < 0.9 else np.cross(a, [0, 1.0, 0]))
+        return 2 * np.outer(perp, perp) - np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
+
+
+def frame_from(up: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """Rotation with columns (right, forward, up): ``up`` kept, ``right`` made orthogonal to it."""
+    z = unit(up)
+    x = np.asarray(right, float) - (np.asarray(right, float) @ z) * z
+    if np.linalg.norm(x) < 1e-9:
+        x = np.cross(z, [0, 0, 1.0]) if abs(z[2]) < 0.9 else np.cross(z, [0, 1.0, 0])
+    x = unit(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def cone_directions(centre: np.ndarray, half_angle: float, step: float) -> np.ndarray:
+    """Directions (K, 3) on a (theta, delta) grid within +-half_angle of ``centre`` (paper eqs. 9-10).
+
+    The angles are measured in a frame where ``centre`` lies on the equator, so
+    the grid does not degenerate near the world's poles. Radians.
+    """
+    n = max(0, int(np.floor(half_angle / step + 1e-9)))
+    a = np.arange(-n, n + 1) * step
+    th, de = np.meshgrid(a, a, indexing="ij")
+    local = np.stack([np.cos(de) * np.cos(th), np.cos(de) * np.sin(th), np.sin(de)], axis=-1).reshape(-1, 3)
+    c = unit(centre)
+    u = unit(np.cross(c, [0, 0, 1.0]) if abs(c[2]) < 0.9 else np.cross(c, [1.0, 0, 0]))
+    w = np.cross(c, u)
+    return local @ np.stack([c, u, w])
+
+
+def ring_directions(centre: np.ndarray, angle: float, count: int) -> np.ndarray:
+    """``count`` directions at ``angle`` radians around ``centre``, plus the centre itself first."""
+    c = unit(centre)
+    u = unit(np.cross(c, [0, 0, 1.0]) if abs(c[2]) < 0.9 else np.cross(c, [1.0, 0, 0]))
+    w = np.cross(c, u)
+    phi = np.arange(count) * 2 * np.pi / count
+    ring = np.cos(angle) * c + np.sin(angle) * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w)
+    return np.vstack([c, ring])
+
+
+class PoseState:
+    """A pose under construction: root position, root rotation (x right, y forward, z up), part axes."""
+
+    def __init__(self, body: BodyModel, root: np.ndarray, R: np.ndarray | None = None) -> None:
+        self.body = body
+        self.root = np.asarray(root, dtype=float).copy()
+        self.R = np.eye(3) if R is None else np.asarray(R, dtype=float).copy()
+        self.dirs = np.full((len(PART_NAMES), 3), np.nan)
+        self.dirs[0] = -self.R[:, 2]
+
+    def copy(self) -> PoseState:
+        s = PoseState(self.body, self.root, self.R)
+        s.dirs = self.dirs.copy()
+        return s
+
+    def set_root_rotation(self, R: np.ndarray) -> None:
+        self.R = np.asarray(R, dtype=float).copy()
+        self.dirs[0] = -self.R[:, 2]
+
+    @property
+    def chest_frame(self) -> np.ndarray:
+        d = self.dirs[1]
+        if np.any(np.isnan(d)):
+            return self.R
+        return rotation_between(self.R[:, 2], d) @ self.R
+
+    def start(self, i: int) -> np.ndarray:
+        """(3,) the near joint of part ``i`` (needs its parents fitted)."""
+        b = self.body
+        if i in (0, 1):
+            return self.root
+        if i == 2:
+            return self.end(1)
+        if i in (3, 5):
+            side = _SIDE if i == 3 else np.ones(3)
+            return self.end(1) + self.chest_frame @ (b.shoulder_offset * side)
+        if i in (7, 9):
+            side = _SIDE if i == 7 else np.ones(3)
+            return self.root + self.R @ (b.hip_offset * side)
+        return self.end(i - 1)
+
+    def end(self, i: int) -> np.ndarray:
+        return self.start(i) + self.body.lengths[i] * self.dirs[i]
+
+    def joints(self) -> np.ndarray:
+        """(15, 3) in core.JOINT_NAMES order."""
+        s, e = self.start, self.end
+        return np.array([self.root, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), s(7), e(7), e(8), s(9), e(9), e(10)])
+
+    def cylinder(self, i: int) -> Cylinder:
+        return Cylinder(PART_NAMES[i], self.start(i), self.end(i), float(self.body.radii[i]))
+
+    def cylinders(self) -> tuple[Cylinder, ...]:
+        return tuple(self.cylinder(i) for i in range(len(PART_NAMES)))
+
+    def swap_sides(self) -> None:
+        """Relabel left <-> right: the frame turns 180 degrees about the spine, limbs trade names."""
+        self.R = self.R @ np.diag([-1.0, -1.0, 1.0])
+        self.dirs = self.dirs[list(MIRROR)]
+
+    def to_pose(self, coverage: float, extras: dict | None = None) -> Pose:
+        return Pose(self.joints(), self.cylinders(), coverage, dict(extras or {}))
+
+
+def state_from_pose(body: BodyModel, pose: Pose) -> PoseState:
+    """Recover root, root rotation and part axes from a pose made by ``PoseState.to_pose``."""
+    j = pose.joints
+    state = PoseState(body, j[0])
+    pel = [c for c in pose.cylinders if c.name == "pelvis"]
+    up = -unit(np.asarray(pel[0].end) - pel[0].start) if pel else unit(j[1] - j[0])
+    state.set_root_rotation(frame_from(up, j[12] - j[9]))
+    ends = {1: (0, 1), 2: (1, 2), 3: (3, 4), 4: (4, 5), 5: (6, 7), 6: (7, 8), 7: (9, 10), 8: (10, 11), 9: (12, 13), 10: (13, 14)}
+    for i, (a, b) in ends.items():
+        state.dirs[i] = unit(j[b] - j[a])
+    return state

@@ -1,0 +1,188 @@
+"""Sub-skeletons on the Reeb graph (paper section 3.3 and 3.3.1).
+
+``WorkGraph`` is an editable copy of a ``core.ReebGraph``: nodes can be
+inserted on edges (the far joint's node n_e), each node carries the paper's
+flag (False = F, True = T: already part of a body part's sub-skeleton), and
+``claim_path`` runs the paper's steps 1-6 that duplicate shared nodes so that
+every body part ends up with its own independent path.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+
+from .core import ReebGraph
+
+
+class WorkGraph:
+    """An editable skeleton graph with per-node flags."""
+
+    def __init__(self, graph: ReebGraph) -> None:
+        self.pos: list[np.ndarray] = [np.asarray(p, dtype=float) for p in graph.positions]
+        self.adj: list[set[int]] = [set(a) for a in graph.neighbours()]
+        self.flag: list[bool] = [False] * len(self.pos)
+        self.original: list[int] = list(range(len(self.pos)))  # which input node a node copies
+        self.root = int(graph.root)
+        self.leaves = tuple(int(n) for n in graph.leaves)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.pos)
+
+    def positions(self) -> np.ndarray:
+        return np.array(self.pos).reshape(-1, 3)
+
+    def edge_list(self) -> np.ndarray:
+        return np.array([(a, b) for a in range(self.n_nodes) for b in self.adj[a] if a < b], dtype=int).reshape(-1, 2)
+
+    def add_node(self, point: np.ndarray, copy_of: int | None = None) -> int:
+        self.pos.append(np.asarray(point, dtype=float).copy())
+        self.adj.append(set())
+        self.flag.append(False)
+        self.original.append(self.original[copy_of] if copy_of is not None else -1)
+        return self.n_nodes - 1
+
+    def connect(self, a: int, b: int) -> None:
+        if a != b:
+            self.adj[a].add(b)
+            self.adj[b].add(a)
+
+    def disconnect(self, a: int, b: int) -> None:
+        self.adj[a].discard(b)
+        self.adj[b].discard(a)
+
+    def insert_on_edge(self, a: int, b: int, point: np.ndarray) -> int:
+        """Split edge (a, b) at ``point``; a node there inherits a flag only if both ends carry it."""
+        if np.allclose(point, self.pos[a]):
+            return a
+        if np.allclose(point, self.pos[b]):
+            return b
+        n = self.add_node(point)
+        self.disconnect(a, b)
+        self.connect(a, n)
+        self.connect(n, b)
+        self.flag[n] = self.flag[a] and self.flag[b]
+        return n
+
+    def sphere_intersections(self, centre: np.ndarray, radius: float) -> list[tuple[np.ndarray, int, int]]:
+        """Points where the sphere |x - centre| = radius crosses an edge: (point, a, b) per crossing."""
+        edges = self.edge_list()
+        if edges.size == 0:
+            return []
+        P = self.positions()
+        a, d = P[edges[:, 0]] - centre, P[edges[:, 1]] - P[edges[:, 0]]
+        # |a + t d|^2 = r^2  ->  (d.d) t^2 + 2 (a.d) t + (a.a - r^2) = 0
+        A = np.einsum("ij,ij->i", d, d)
+        B = 2 * np.einsum("ij,ij->i", a, d)
+        C = np.einsum("ij,ij->i", a, a) - radius * radius
+        disc = B * B - 4 * A * C
+        out = []
+        for k in np.flatnonzero((disc >= 0) & (A > 0)):
+            root = np.sqrt(disc[k])
+            for t in {(-B[k] - root) / (2 * A[k]), (-B[k] + root) / (2 * A[k])}:
+                if 0 <= t <= 1:
+                    out.append((P[edges[k, 0]] + t * d[k], int(edges[k, 0]), int(edges[k, 1])))
+        return out
+
+    def nearest_on_graph(self, point: np.ndarray) -> tuple[np.ndarray, int, int]:
+        """The closest point of any edge to ``point``: (closest point, a, b)."""
+        edges = self.edge_list()
+        P = self.positions()
+        if edges.size == 0:
+            k = int(np.argmin(np.linalg.norm(P - point, axis=1)))
+            return P[k], k, k
+        a, d = P[edges[:, 0]], P[edges[:, 1]] - P[edges[:, 0]]
+        t = np.clip(np.einsum("ij,ij->i", point - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12), 0, 1)
+        q = a + t[:, None] * d
+        k = int(np.argmin(np.linalg.norm(q - point, axis=1)))
+        return q[k], int(edges[k, 0]), int(edges[k, 1])
+
+    def attach(self, point: np.ndarray) -> int:
+        """The node at the graph point closest to ``point`` (inserted on its edge when needed)."""
+        q, a, b = self.nearest_on_graph(np.asarray(point, float))
+        return a if a == b else self.insert_on_edge(a, b, q)
+
+    def distances(self, src: int) -> np.ndarray:
+        """(n_nodes,) graph distance (Euclidean edge lengths) from ``src``; inf where unreachable."""
+        dist = np.full(self.n_nodes, np.inf)
+        dist[src] = 0.0
+        heap = [(0.0, src)]
+        while heap:
+            d, n = heapq.heappop(heap)
+            if d > dist[n]:
+                continue
+            for m in self.adj[n]:
+                nd = d + float(np.linalg.norm(self.pos[m] - self.pos[n]))
+                if nd < dist[m]:
+                    dist[m] = nd
+                    heapq.heappush(heap, (nd, m))
+        return dist
+
+    def downstream(self, start: int, slack: float = 0.0, toward_root: bool = False) -> set[int]:
+        """Nodes reached from ``start`` without stepping closer to the root than ``start`` (less ``slack``).
+
+        The paper views the graph as a tree from the root n_r to the leaves (Fig. 6): a
+        part's far joint lies beyond its near joint, not back toward the waist.
+        """
+        from_root = self.distances(self.root)
+        sign = -1.0 if toward_root else 1.0  # toward_root: the chain from a tip back to the waist
+        floor = sign * from_root[start] - slack
+        seen, todo = {start}, [start]
+        while todo:
+            n = todo.pop()
+            for m in self.adj[n]:
+                if m not in seen and sign * from_root[m] >= floor:
+                    seen.add(m)
+                    todo.append(m)
+        return seen
+
+    def shortest_path(self, src: int, dst: int) -> list[int]:
+        """Nodes of the shortest (Euclidean edge length) path src .. dst, [] if unreachable (eqs. 5-7)."""
+        dist, prev, heap = {src: 0.0}, {}, [(0.0, src)]
+        while heap:
+            d, n = heapq.heappop(heap)
+            if n == dst:
+                break
+            if d > dist.get(n, np.inf):
+                continue
+            for m in self.adj[n]:
+                nd = d + float(np.linalg.norm(self.pos[m] - self.pos[n]))
+                if nd < dist.get(m, np.inf):
+                    dist[m], prev[m] = nd, n
+                    heapq.heappush(heap, (nd, m))
+        if dst not in dist:
+            return []
+        path = [dst]
+        while path[-1] != src:
+            path.append(prev[path[-1]])
+        return path[::-1]
+
+    def claim_path(self, path: list[int]) -> list[int]:
+        """The paper's steps 1-6: duplicate nodes already flagged T, rewire, flag the path T.
+
+        The first node (the fixed joint's node, legitimately shared with the parent
+        part) is kept as it is. Returns the part's own path (copies where nodes were
+        shared).
+        """
+        if not path:
+            return []
+        own = [path[0]]
+        for i in range(1, len(path)):  # steps 1-2: i = 2 .. k
+            prev, node = path[i - 1], path[i]
+            copied_prev = own[-1] != prev  # n'_{i-1} exists (F_{i-1} = T, not the start node)
+            if self.flag[node]:  # step 3 -> 4: a copy at the same position
+                copy = self.add_node(self.pos[node], copy_of=node)
+                if not self.flag[prev]:  # step 5, F_{i-1} = F: move the edge onto the copy
+                    self.disconnect(prev, node)
+                self.connect(own[-1], copy)
+                own.append(copy)
+            else:  # step 6: F_{i-1} = T moves the edge from n_{i-1} to its copy
+                if copied_prev:
+                    self.disconnect(prev, node)
+                self.connect(own[-1], node)
+                own.append(node)
+        for n in own:
+            self.flag[n] = True
+        return own
