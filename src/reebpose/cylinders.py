@@ -104,7 +104,10 @@ class VoxelCloud:
         self.points = voxels.origin + voxels.spacing * sums / self.weights[:, None]  # (M, 3) cell centroids
         self.cell = k * voxels.spacing
         self.unit = voxels.spacing**3  # m^3 per voxel
-        self.tree = cKDTree(self.points)
+        cells = np.array(np.unravel_index(used, dims)).T
+        self.lookup = np.full(dims, -1, dtype=np.int64)  # coarse cell -> row of points, -1 = empty
+        self.lookup[tuple(cells.T)] = np.arange(len(used))
+        self.lookup_origin = voxels.origin + voxels.spacing * (k - 1) / 2
         self.explained = np.zeros(len(self.points))  # share of each cell already inside a fitted part
 
     @property
@@ -112,7 +115,15 @@ class VoxelCloud:
         return float(self.weights.sum())
 
     def near(self, centre: np.ndarray, reach: float) -> np.ndarray:
-        return np.asarray(self.tree.query_ball_point(np.asarray(centre, float), reach), dtype=int)
+        """Rows of the cells whose centroid lies within ``reach`` of ``centre`` (a crop of the cell grid)."""
+        c = np.asarray(centre, float)
+        dims = np.array(self.lookup.shape)
+        lo = np.clip(np.floor((c - reach - self.lookup_origin) / self.cell).astype(int) - 1, 0, dims)
+        hi = np.clip(np.ceil((c + reach - self.lookup_origin) / self.cell).astype(int) + 2, 0, dims)
+        rows = self.lookup[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]].ravel()
+        rows = rows[rows >= 0]
+        d = self.points[rows] - c
+        return rows[np.einsum("ij,ij->i", d, d) <= reach * reach]
 
     def scores(self, start: np.ndarray, dirs: np.ndarray, length: float, radius: float,
                exclusive: bool = False, shell: float = 0.0) -> np.ndarray:
@@ -130,30 +141,15 @@ class VoxelCloud:
         -------
         scores : (K,) float, in voxels.
         """
-        dirs = np.atleast_2d(np.asarray(dirs, dtype=float))
+        return self.around(start, length, radius, exclusive, shell).scores(dirs)
+
+    def around(self, start: np.ndarray, length: float, radius: float, exclusive: bool = False,
+               shell: float = 0.0) -> Around:
+        """The cells any cylinder from ``start`` can reach, ready to score many directions."""
         outer = radius * (1.5 if shell > 0 else 1.0)
         idx = self.near(start, np.hypot(length, outer))
-        if idx.size == 0:
-            return np.zeros(len(dirs))
-        p = self.points[idx] - start
-        if len(dirs) > 1:  # only cells within the cone the candidates span can be inside any of them
-            mean = dirs.mean(0)
-            mean = mean / max(np.linalg.norm(mean), 1e-12)
-            spread = np.arccos(np.clip(dirs @ mean, -1, 1)).max()
-            r = np.linalg.norm(p, axis=1)
-            slack = np.arctan2(outer, np.maximum(r - outer, 1e-9))
-            near_cone = np.arccos(np.clip(p @ mean / np.maximum(r, 1e-12), -1, 1)) <= spread + slack
-            near_cone |= r <= outer
-            idx, p = idx[near_cone], p[near_cone]
         w = self.weights[idx] * (1.0 - self.explained[idx]) if exclusive else self.weights[idx]
-        t = p @ dirs.T  # (M, K)
-        d2 = np.einsum("ij,ij->i", p, p)[:, None] - t * t
-        along = (t >= 0) & (t <= length)
-        score = w @ (along & (d2 <= radius * radius))
-        if shell > 0:
-            ring = along & (d2 > radius * radius) & (d2 <= outer * outer)
-            score = score - shell * (self.weights[idx] @ ring)
-        return score
+        return Around(self.points[idx] - np.asarray(start, float), w, self.weights[idx], length, radius, outer, shell)
 
     def capacity(self, length: float, radius: float) -> float:
         """Voxels a completely filled cylinder holds."""
@@ -168,3 +164,35 @@ class VoxelCloud:
 
     def reset(self) -> None:
         self.explained[:] = 0.0
+
+
+class Around:
+    """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes."""
+
+    def __init__(self, p: np.ndarray, w: np.ndarray, w_all: np.ndarray, length: float, radius: float,
+                 outer: float, shell: float) -> None:
+        self.p, self.w, self.w_all = p, w, w_all
+        self.r = np.linalg.norm(p, axis=1)
+        self.unit = p / np.maximum(self.r, 1e-12)[:, None]
+        self.length, self.r2, self.o2, self.shell = length, radius * radius, outer * outer, shell
+        self.slack = np.cos(np.minimum(np.arctan2(outer, np.maximum(self.r - outer, 1e-9)), np.pi))
+
+    def scores(self, dirs: np.ndarray) -> np.ndarray:
+        dirs = np.atleast_2d(np.asarray(dirs, dtype=float))
+        if len(self.p) == 0:
+            return np.zeros(len(dirs))
+        p, w, w_all = self.p, self.w, self.w_all
+        if len(dirs) > 1:  # only cells within the cone the candidates span can be inside any of them
+            mean = dirs.mean(0)
+            mean = mean / max(np.linalg.norm(mean), 1e-12)
+            spread = float(np.arccos(np.clip(dirs @ mean, -1, 1)).max())
+            ang = np.arccos(np.clip(self.unit @ mean, -1, 1)) - spread
+            keep = (ang <= 0) | (np.cos(np.minimum(ang, np.pi)) >= self.slack) | (self.r * self.r <= self.o2)
+            p, w, w_all = p[keep], w[keep], w_all[keep]
+        t = p @ dirs.T  # (M, K)
+        d2 = np.einsum("ij,ij->i", p, p)[:, None] - t * t
+        along = (t >= 0) & (t <= self.length)
+        score = w @ (along & (d2 <= self.r2))
+        if self.shell > 0:
+            score = score - self.shell * (w_all @ (along & (d2 > self.r2) & (d2 <= self.o2)))
+        return score

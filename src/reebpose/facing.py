@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cylinders import VoxelCloud, cylinder_mask
-from .kinematics import PoseState, frame_from, unit
+from .kinematics import PoseState, unit
 
 
 def _perp_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -44,25 +44,29 @@ def lateral_from_torso(cloud: VoxelCloud, root: np.ndarray, chest_dir: np.ndarra
 def lateral_from_girdles(cloud: VoxelCloud, state: PoseState, steps: int = 36) -> np.ndarray:
     """(3,) unit lateral axis (sign arbitrary) whose shoulder and hip lines hold the most voxels.
 
-    Needs the chest fitted. Each candidate turns the root frame about the spine; the
-    score is the voxels in a thin cylinder through both shoulders plus one through both hips.
+    Needs the chest and pelvis axes. Each candidate axis turns about the spine; the score is the
+    voxels in a thin cylinder through both shoulders plus one through both hips.
     """
     b = state.body
     up = -state.dirs[0]
-    best, best_s = None, -np.inf
     u, w = _perp_basis(up)
-    for phi in np.arange(steps) * np.pi / steps:
-        trial = state.copy()
-        trial.set_root_rotation(frame_from(up, np.cos(phi) * u + np.sin(phi) * w))
-        s = 0.0
-        for left, right, r in ((3, 5, b.radii[3]), (7, 9, b.radii[7])):
-            a, c = trial.start(left), trial.start(right)
-            span = c - a
-            ext = unit(span) * r
-            s += float(cloud.scores(a - ext, unit(span)[None], np.linalg.norm(span) + 2 * r, r)[0])
-        if s > best_s:
-            best, best_s = trial.R[:, 0], s
-    return best
+    phi = np.arange(steps) * np.pi / steps
+    total = np.zeros(steps)
+    chest_up = state.chest_frame[:, 2]
+    for centre, axis, half, r in (
+        (state.end(1) + b.shoulder_offset[2] * chest_up, chest_up, b.shoulder_offset[0] + b.radii[3], b.radii[3]),
+        (state.root + b.hip_offset[2] * up, up, b.hip_offset[0] + b.radii[7], b.radii[7]),
+    ):
+        cu, cw = _perp_basis(axis)
+        trial = np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w
+        trial = unit(trial - (trial @ axis)[:, None] * axis)  # the same turn, on this girdle's own plane
+        idx = cloud.near(centre, np.hypot(half, r))
+        p = cloud.points[idx] - centre
+        t = p @ trial.T
+        d2 = np.einsum("ij,ij->i", p, p)[:, None] - t * t
+        total += cloud.weights[idx] @ ((np.abs(t) <= half) & (d2 <= r * r))
+    k = int(np.argmax(total))
+    return unit(np.cos(phi[k]) * u + np.sin(phi[k]) * w)
 
 
 def forward_cue(cloud: VoxelCloud, state: PoseState) -> np.ndarray:

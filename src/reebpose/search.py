@@ -27,6 +27,9 @@ class Score:
     def __call__(self, cloud: VoxelCloud, start: np.ndarray, dirs: np.ndarray, length: float, radius: float) -> np.ndarray:
         return cloud.scores(start, dirs, length, radius, exclusive=self.exclusive, shell=self.shell)
 
+    def around(self, cloud: VoxelCloud, start: np.ndarray, length: float, radius: float):
+        return cloud.around(start, length, radius, exclusive=self.exclusive, shell=self.shell)
+
 
 def grid_search(cloud: VoxelCloud, score: Score, start: np.ndarray, v_t: np.ndarray, length: float, radius: float,
                 half_angle: float, step: float) -> tuple[np.ndarray, float]:
@@ -45,14 +48,15 @@ def pattern_search(cloud: VoxelCloud, score: Score, start: np.ndarray, v_t: np.n
     ``limit`` = (axis, max angle): directions further than max angle from axis are not taken.
     Returns (direction, score).
     """
+    near = score.around(cloud, start, length, radius)
     best = unit(v_t)
-    best_s = float(score(cloud, start, best[None], length, radius)[0])
+    best_s = float(near.scores(best[None])[0])
     step = first_step
     for _ in range(max_iter):
         cand = ring_directions(best, step, ring)[1:]
         if limit is not None:
             cand = cand[cand @ unit(limit[0]) >= np.cos(limit[1])]
-        s = score(cloud, start, cand, length, radius) if len(cand) else np.zeros(0)
+        s = near.scores(cand) if len(cand) else np.zeros(0)
         if len(s) and s.max() > best_s + 1e-9:
             k = int(np.argmax(s))
             best, best_s = cand[k], float(s[k])
