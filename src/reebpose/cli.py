@@ -9,15 +9,24 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 from collections.abc import Sequence
 
 from .errors import ReebposeError
 
-#: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = (
-    "estimate",
-)
+#: Subcommands listed first in ``--help``, in this order; any other module in
+#: ``reebpose.commands`` that defines ``NAME`` follows, alphabetically.
+FIRST: tuple[str, ...] = ("demo", "estimate", "synth", "evaluate", "view", "bench")
+
+
+def command_modules() -> list[str]:
+    """The subcommand modules: every module of ``reebpose.commands`` with a ``NAME``."""
+    from . import commands
+
+    names = [m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_")]
+    found = [n for n in names if hasattr(importlib.import_module(f"reebpose.commands.{n}"), "NAME")]
+    return sorted(found, key=lambda n: (FIRST.index(n) if n in FIRST else len(FIRST), n))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"reebpose {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    for name in command_modules():
         module = importlib.import_module(f"reebpose.commands.{name}")
         p = sub.add_parser(
             module.NAME,
