@@ -12,6 +12,7 @@ Nothing is estimated or filled in.
 from __future__ import annotations
 
 import importlib
+import os
 import resource
 import sys
 import time
@@ -22,6 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from .config import BenchParams, FitParams
+from .errors import ReebposeError
 from .metrics import evaluate
 
 #: Where each piece lives (module:attribute), in the names of API.md.
@@ -37,7 +39,9 @@ STEPS: dict[str, str] = {
     "default_body": "reebpose.body:default_body",
 }
 STAGES: tuple[str, ...] = ("hull", "surface", "mu", "reeb", "fit", "total")
-PEERS: tuple[str, ...] = ("kimimaro_teasar", "skimage_skeletonize")
+#: The peers of ``bench_reeb.peer_skeletoniser`` by its names, and the keys their figures go under.
+PEER_KEYS: dict[str, str] = {"kimimaro": "kimimaro_teasar", "skimage": "skimage_skeletonize"}
+PEERS: tuple[str, ...] = tuple(PEER_KEYS.values())
 
 
 def find_steps() -> tuple[dict[str, Callable], dict[str, str]]:
@@ -53,9 +57,11 @@ def find_steps() -> tuple[dict[str, Callable], dict[str, str]]:
 
 
 def _timed(times: dict, key: str, fn: Callable, *args, **kwargs):
-    t0 = time.perf_counter()
+    """Run ``fn``; record its CPU time under ``key`` and its wall time under ``key + "_wall"``."""
+    w0, c0 = time.perf_counter(), time.process_time()
     out = fn(*args, **kwargs)
-    times[key] = time.perf_counter() - t0
+    times[key] = time.process_time() - c0  # CPU time: on a shared machine wall time counts the neighbours' work
+    times[f"{key}_wall"] = time.perf_counter() - w0
     return out
 
 
@@ -90,26 +96,21 @@ def _fit_methods(steps: dict, graph, voxels, body, methods, previous, up, times:
     return poses
 
 
-def skeleton_ends_kimimaro(voxels, const_mm: float) -> np.ndarray:
-    """(K, 3) world positions of the ends of kimimaro's TEASAR skeleton of the voxels."""
-    import kimimaro
+def skeleton_ends(peer: str, skeleton, voxels) -> np.ndarray:
+    """(K, 3) world positions of the ends of a peer's skeleton (``bench_reeb.peer_skeletoniser`` output).
 
-    mm = voxels.spacing * 1000.0
-    skels = kimimaro.skeletonize(voxels.occupancy.astype(np.uint8), teasar_params={"scale": 1.5, "const": const_mm},
-                                 anisotropy=(mm, mm, mm), dust_threshold=0, progress=False, parallel=1)
-    ends = []
-    for sk in skels.values():
-        degree = np.bincount(sk.edges.ravel(), minlength=len(sk.vertices))
-        ends.append(voxels.origin + sk.vertices[degree == 1] / 1000.0)  # vertices: voxel index x anisotropy
-    return np.concatenate(ends) if ends else np.zeros((0, 3))
-
-
-def skeleton_ends_skimage(voxels) -> np.ndarray:
-    """(K, 3) world positions of the ends (one 26-neighbour) of scikit-image's 3-D skeleton."""
+    kimimaro gives ``{label: Skeleton}`` with vertices in voxel index x anisotropy (mm); an end is a
+    vertex of one edge. scikit-image gives a thinned bool grid; an end is a voxel of one 26-neighbour.
+    """
+    if peer == "kimimaro":
+        ends = []
+        for sk in skeleton.values():
+            degree = np.bincount(np.asarray(sk.edges).ravel(), minlength=len(sk.vertices))
+            ends.append(voxels.origin + np.asarray(sk.vertices)[degree == 1] / 1000.0)
+        return np.concatenate(ends) if ends else np.zeros((0, 3))
     from scipy.ndimage import convolve
-    from skimage.morphology import skeletonize
 
-    skel = skeletonize(voxels.occupancy).astype(bool)
+    skel = np.asarray(skeleton, dtype=bool)
     neighbours = convolve(skel.astype(np.uint8), np.ones((3, 3, 3), np.uint8), mode="constant") - 1
     return voxels.origin + voxels.spacing * np.argwhere(skel & (neighbours == 1))
 
@@ -123,16 +124,18 @@ def tips_found(ends: np.ndarray, tips: np.ndarray, radius: float) -> int:
 
 
 def _peers(voxels, params: BenchParams, tips, times: dict, found: dict, missing: dict) -> None:
-    ends = {"kimimaro_teasar": lambda: skeleton_ends_kimimaro(voxels, params.teasar_const_mm),
-            "skimage_skeletonize": lambda: skeleton_ends_skimage(voxels)}
-    for name, fn in ends.items():
+    """Time each peer skeletoniser on the frame's voxels; count the true tips its skeleton's ends find."""
+    from .bench_reeb import peer_skeletoniser
+
+    for name, key in PEER_KEYS.items():
         try:
-            e = _timed(times, name, fn)
-        except ImportError as exc:
-            missing[name] = f"not installed ({exc}): pip install 'reebpose[peers]'"
+            skeletonise = peer_skeletoniser(name)
+        except (ReebposeError, ImportError) as exc:
+            missing[key] = str(exc)
             continue
+        skeleton = _timed(times, key, skeletonise, voxels)
         if tips is not None:
-            found.setdefault(name, []).append(tips_found(e, tips, params.tip_radius))
+            found.setdefault(key, []).append(tips_found(skeleton_ends(name, skeleton, voxels), tips, params.tip_radius))
 
 
 class _SequenceBench:
@@ -178,18 +181,22 @@ class _SequenceBench:
         if self.params.peers:
             _peers(voxels, self.params, tips, times, self.tips, self.missing)
         if "fit_improved" in times:
-            times["fit"] = times["fit_improved"]
+            times["fit"], times["fit_wall"] = times["fit_improved"], times["fit_improved_wall"]
         if all(s in times for s in STAGES[:-1]):  # no total without every stage, hull included
             times["total"] = sum(times[s] for s in STAGES[:-1])
+            times["total_wall"] = sum(times[f"{s}_wall"] for s in STAGES[:-1])
         return times
 
 
 def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str], None]) -> dict:
     """Time and score every frame of one rendered sequence: raw per-frame data."""
+    from .bench_reeb import one_core
+
     run = _SequenceBench(steps["SequenceDir"](seq_dir), steps, params)
-    for i in range(len(run.seq)):
-        times = run.frame(i)
-        log(f"  frame {i}: " + ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in times.items()))
+    with one_core():  # as the step benchmarks do: one core, so two runs on the shared machine compare
+        for i in range(len(run.seq)):
+            times = run.frame(i)
+            log(f"  frame {i}: " + ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in times.items() if not k.endswith("_wall")))
     return {"frames": run.frames, "failures": run.failures, "tips": run.tips, "missing": run.missing,
             "accuracy": _accuracy(run.preds, run.truth), "memory_mb": _stage_memory(steps, run.seq, run.grid)}
 
@@ -270,7 +277,8 @@ def run_bench(params: BenchParams = BenchParams(), log: Callable[[str], None] = 
             log(f"bench: {clip} at {size * 100:g} cm, frames {params.start}..{params.start + params.frames - 1}")
             seq_dir = steps["cached_sequence"](clip, slice(params.start, params.start + params.frames), voxel_size=size)
             run = bench_sequence(seq_dir, steps, params, log)
-            run.update(clip=clip, voxel_size=size, peak_rss_mb=peak_rss_mb())
+            run.update(clip=clip, voxel_size=size, peak_rss_mb=peak_rss_mb(),
+                       load=os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
             raw["runs"].append(run)
     return raw
 
@@ -291,13 +299,10 @@ def accuracy_summary(runs: list[dict], method: str) -> dict | None:
             "swapped": ev.swapped, "coverage_min": ev.coverage_min, "coverage_median": ev.coverage_median}
 
 
-def _stats_ms(values: list[float]) -> dict:
-    v = 1000.0 * np.asarray(values, dtype=float)
-    return {"median_ms": float(np.median(v)), "p90_ms": float(np.percentile(v, 90)), "n": int(v.size)}
-
-
 def summarise(raw: dict) -> dict:
     """Figures per voxel size: stage timings (median, p90), fps, memory, peers, ratios, accuracy."""
+    from .bench_reeb import summary
+
     out = {"missing": dict(raw.get("missing", {})), "by_voxel_size": {}}
     for r in raw["runs"]:
         out["missing"].update(r.get("missing", {}))
@@ -306,15 +311,17 @@ def summarise(raw: dict) -> dict:
         runs = [r for r in raw["runs"] if r["voxel_size"] == size]
         frames = [t for r in runs for t in r["frames"]]
         keys = [*STAGES, "fit_paper", "fit_baseline", *PEERS]
-        timing = {k: _stats_ms([t[k] for t in frames if k in t]) for k in keys if any(k in t for t in frames)}
+        keys += [f"{k}_wall" for k in keys]
+        timing = {k: summary([t[k] for t in frames if k in t]) for k in keys if any(k in t for t in frames)}
         entry = {"clips": [r["clip"] for r in runs], "frames": len(frames), "timing": timing,
                  "failures": [dict(f, clip=r["clip"]) for r in runs for f in r["failures"]],
                  "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
+                 "load": max(r.get("load", float("nan")) for r in runs),
                  "stage_peak_mb": _max_dicts([r["memory_mb"] for r in runs]),
                  "accuracy": {m: accuracy_summary(runs, m) for m in raw["params"]["methods"].split(",") if m},
                  "tips_found": {k: float(np.mean(v)) for k, v in _merge_lists([r["tips"] for r in runs]).items()}}
-        if "total" in timing:
-            entry["fps"] = 1000.0 / timing["total"]["median_ms"]
+        if "total_wall" in timing:
+            entry["fps"] = 1000.0 / timing["total_wall"]["median_ms"]  # what a user waits for: wall time
         entry["ratios"] = _ratios(timing)
         out["by_voxel_size"][f"{size:g}"] = entry
     if len(sizes) >= 2:

@@ -74,7 +74,6 @@ class BenchParams:
     voxel_sizes: str = "0.02,0.01"  # the two benchmark resolutions (m): 2 cm and the paper-like 1 cm
     methods: str = "paper,improved,baseline"  # fit methods compared side by side
     peers: bool = True  # also time kimimaro's TEASAR and scikit-image's skeletonize on the same volumes
-    teasar_const_mm: float = 50.0  # TEASAR invalidation ball: drops finger-size spurs, keeps the limbs
     tip_radius: float = 0.1  # a body tip counts as found by a skeleton end within 10 cm of it
 
 

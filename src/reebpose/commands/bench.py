@@ -87,16 +87,19 @@ def _pct(share) -> str:
 
 def _timing_table(summary: dict, sizes: list[str]) -> list[str]:
     heads = [f"{float(s) * 100:g} cm" for s in sizes]
-    rows = ["| stage (ms per frame, median / p90) | " + " | ".join(heads) + " |", "|---" * (len(sizes) + 1) + "|"]
+    rows = ["| stage (CPU ms per frame on one core, median / p90) | " + " | ".join(heads) + " |",
+            "|---" * (len(sizes) + 1) + "|"]
     by = summary["by_voxel_size"]
     labels = {"hull": "hull (carve)", "surface": "surface", "mu": "mu (integral geodesic)", "reeb": "Reeb graph",
               "fit": "fit (improved)", "total": "total", "fit_paper": "fit (paper)", "fit_baseline": "fit (baseline)",
               "kimimaro_teasar": "peer: kimimaro TEASAR", "skimage_skeletonize": "peer: scikit-image skeletonize"}
     for key, label in labels.items():
         rows.append(f"| {label} | " + " | ".join(_cell(by[s]["timing"].get(key)) for s in sizes) + " |")
-    rows.append("| frames per second (1 / median total) | " + " | ".join(_num(by[s].get("fps"), "{:.2f}") for s in sizes) + " |")
+    rows.append("| total, wall time | " + " | ".join(_cell(by[s]["timing"].get("total_wall")) for s in sizes) + " |")
+    rows.append("| frames per second (1 / median wall total) | " + " | ".join(_num(by[s].get("fps"), "{:.2f}") for s in sizes) + " |")
     rows.append("| peak memory, whole process (RSS, MB) | " + " | ".join(_num(by[s]["peak_rss_mb"], "{:.0f}") for s in sizes) + " |")
     rows.append("| frames timed | " + " | ".join(str(by[s]["frames"]) for s in sizes) + " |")
+    rows.append("| machine load (1-minute average, highest) | " + " | ".join(_num(by[s].get("load"), "{:.1f}") for s in sizes) + " |")
     return rows
 
 
