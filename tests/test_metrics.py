@@ -39,7 +39,7 @@ def test_one_joint_off_counts_in_its_joint_and_its_limb():
 
 def test_a_left_right_swap_is_detected_and_scored():
     ev = metrics.evaluate(frames(metrics.swap_left_right(TRUTH)), frames(TRUTH))
-    assert ev.swapped == {"arms": 1, "legs": 1}
+    assert ev.swapped == {"arms": 1, "legs": 1} and ev.swapped_frames == {"arms": [0], "legs": [0]}
     # arm joints 0.4 m off (shoulders 0.4 apart), leg joints 0.2 m, the 3 mid joints 0
     assert ev.mpjpe_mm == pytest.approx((6 * 400 + 6 * 200) / 15)
     # legs: 200 mm mean end error <= 225 mm (half of 0.45 m) pass; arms fail; torso and head pass

@@ -170,6 +170,7 @@ class Evaluation:
     pcp: float
     per_limb_pcp: dict[str, float]
     swapped: dict[str, int]  # "arms"/"legs" -> frames whose left and right are exchanged
+    swapped_frames: dict[str, list[int]]  # "arms"/"legs" -> those frames' indices
     coverage_min: float
     coverage_median: float
     worst: list[dict]  # [{"index": frame index, "error_mm": float or None (failed)}]
@@ -224,6 +225,7 @@ def evaluate(pred: np.ndarray, truth: np.ndarray, coverage: np.ndarray | None = 
         pcp=float(limbs.mean()) if limbs.size else float("nan"),
         per_limb_pcp={n: float(c) for n, c in zip(LIMB_NAMES, limbs.mean(axis=0))} if limbs.size else {},
         swapped={g: int(swaps[:, k].sum()) for k, g in enumerate(SWAP_GROUPS)},
+        swapped_frames={g: [indices[i] for i in np.flatnonzero(swaps[:, k])] for k, g in enumerate(SWAP_GROUPS)},
         coverage_min=float(finite_cov.min()) if finite_cov.size else float("nan"),
         coverage_median=float(np.median(finite_cov)) if finite_cov.size else float("nan"),
         worst=[{"index": indices[i], "error_mm": _mm(fe[i])} for i in worst_frames(fe, worst)],
