@@ -26,8 +26,10 @@ import numpy as np
 
 from .config import SequenceParams
 from .core import JOINT_NAMES, FrameInput, Pose, SequenceInfo, Voxels
+from .errors import ReebposeError
 from .io.sequence import write_frame_voxels, write_sequence_info
 from .sequence import RUN_KEY, FrameStore, FrameTask, OnFrameInput, run_sequence
+from .sequence.task import open_sequence
 
 #: Where each joint sits relative to the voxels' centroid in the synthetic workload (metres).
 WORKLOAD_OFFSETS = np.linspace([-0.3, -0.2, -0.7], [0.3, 0.2, 0.7], len(JOINT_NAMES))
@@ -86,6 +88,17 @@ def voxel_workload(frame: FrameInput, passes: int = 1) -> Pose:
     return Pose(joints=centre + WORKLOAD_OFFSETS, coverage=coverage)
 
 
+def _synthetic(seq_dir: Path, frames: int, voxel_size: float) -> Path:
+    """The synthetic sequence, written unless ``seq_dir`` already holds this one."""
+    try:
+        info = open_sequence(str(seq_dir)).info
+        if info.frames == frames and info.voxel_size == voxel_size:
+            return seq_dir
+    except ReebposeError:
+        pass
+    return write_synthetic_sequence(seq_dir, frames, voxel_size)
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -136,7 +149,7 @@ def memory_per_worker(out_dir: str | Path, frames: int) -> dict[str, dict[str, f
     store = FrameStore(out_dir)
     seen: dict[str, list[tuple[int, float]]] = defaultdict(list)
     for result in store.collect(range(frames)):
-        run = (result.pose.extras if result.pose is not None else result.extras).get(RUN_KEY, {})
+        run = _runner(result)
         if "worker" in run:
             seen[run["worker"]].append((result.index, run["peak_rss_mb"]))
     report = {}
@@ -148,12 +161,20 @@ def memory_per_worker(out_dir: str | Path, frames: int) -> dict[str, dict[str, f
     return report
 
 
-def _measure(label: str, frame_fn: FrameTask, seq: Path, out: Path, frames: int, **kw) -> dict:
+def _measure(label: str, frame_fn: FrameTask, seq: Path, out: Path, frames: int, workers: int, **kw) -> dict:
+    """One timed run. ``busy`` = the workers' summed frame time / (wall time x workers): near 1 when
+    the runner keeps every worker busy, whatever else loads the machine (see ``load_before``)."""
+    load = os.getloadavg()[0]
     summary = run_sequence(seq, out, frame_fn, progress=False, **kw)
-    memory = memory_per_worker(out, frames)
+    busy = sum(_runner(r).get("seconds", 0.0) for r in FrameStore(out).collect(range(frames)))
     return {"run": label, "frames": summary.frames, "done": summary.done, "failed": summary.failed,
             "seconds": round(summary.seconds, 2), "frames_per_second": round(summary.frames_per_second, 2),
-            "workers": memory}
+            "busy": round(busy / (summary.seconds * workers), 3), "load_before": round(load, 2),
+            "workers": memory_per_worker(out, frames)}
+
+
+def _runner(result) -> dict:
+    return (result.pose.extras if result.pose is not None else result.extras).get(RUN_KEY, {})
 
 
 def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float = 0.01, workers: tuple[int, ...] = (1, 2),
@@ -164,7 +185,7 @@ def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float
     (a temporary directory by default); ``frame_fn`` to ``voxel_workload``.
     """
     work = Path(work_dir or tempfile.mkdtemp(prefix="reebpose-bench-"))
-    seq = Path(seq_dir) if seq_dir else write_synthetic_sequence(work / "sequence", frames, voxel_size)
+    seq = Path(seq_dir) if seq_dir else _synthetic(work / "sequence", frames, voxel_size)
     frame_fn = frame_fn or OnFrameInput(partial(voxel_workload, passes=1))
     name = frame_fn
     while hasattr(name, "func") or hasattr(name, "fn"):  # partial / OnFrameInput: name the function inside
@@ -173,11 +194,11 @@ def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float
               "cpu_count": os.cpu_count(), "runs": []}
     for n in workers:
         params = SequenceParams(workers=n, assemble_every=0)
-        report["runs"].append(_measure(f"local, {n} worker(s)", frame_fn, seq, work / f"out-local-{n}", frames, params=params))
+        report["runs"].append(_measure(f"local, {n} worker(s)", frame_fn, seq, work / f"out-local-{n}", frames, n, params=params))
     if dask_workers:
         with dask_cluster(dask_workers, log_dir=work) as (address, _):
             report["runs"].append(_measure(f"dask, {dask_workers} worker(s)", frame_fn, seq, work / "out-dask", frames,
-                                           params=SequenceParams(assemble_every=0), scheduler=address))
+                                           dask_workers, params=SequenceParams(assemble_every=0), scheduler=address))
     fps = {r["run"]: r["frames_per_second"] for r in report["runs"]}
     if len(workers) >= 2:
         report["speedup"] = round(fps[f"local, {workers[-1]} worker(s)"] / fps[f"local, {workers[0]} worker(s)"], 2)
@@ -193,10 +214,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--passes", type=int, default=1, help="distance transforms per frame of the synthetic workload")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--dask-workers", type=int, default=2, help="0 = skip the Dask run")
-    parser.add_argument("--work-dir", default=None)
+    parser.add_argument("--work-dir", default=None, help="keeps the synthetic sequence: a second run reuses it")
     args = parser.parse_args(argv)
     started = time.perf_counter()
-    report = run(OnFrameInput(partial(voxel_workload, passes=args.passes)), args.frames, args.voxel_size, tuple(args.workers),
+    from reebpose.bench_sequence import voxel_workload as workload  # by its module name, not __main__, for pickling
+
+    report = run(OnFrameInput(partial(workload, passes=args.passes)), args.frames, args.voxel_size, tuple(args.workers),
                  args.dask_workers, work_dir=args.work_dir)
     report["bench_seconds"] = round(time.perf_counter() - started, 1)
     print(json.dumps(report, indent=1))

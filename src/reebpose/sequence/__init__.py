@@ -85,14 +85,8 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     store = FrameStore(out_dir)
     store.start(source, info.frames, resume)
     skipped = store.done(indices) if resume else set()
-    todo = (i for i in indices if i not in skipped)
-    if len(skipped) == len(indices):
-        results = iter(())
-    elif scheduler:
-        results = run_dask(frame_fn, source, todo, scheduler, retries=params.retries)
-    else:
-        results = run_local(frame_fn, source, todo, min(default_workers(params.workers), max(1, len(indices) - len(skipped))),
-                            retries=params.retries, start_method=params.start_method)
+    todo = [i for i in indices if i not in skipped]
+    results = _execute(frame_fn, source, todo, params, scheduler)
     done, failures = _consume(results, store, indices, info.fps, len(skipped), params.assemble_every, progress)
     outputs, notes = store.assemble(indices, info.fps)
     summary = RunSummary(frames=len(indices), done=done, failed=len(failures), skipped=len(skipped),
@@ -101,6 +95,16 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     if progress:
         print(summary.format(), file=sys.stderr)
     return summary
+
+
+def _execute(frame_fn: FrameTask, source: str, todo: list[int], params: SequenceParams, scheduler: str | None):
+    """The results of the frames ``todo``, as they finish, from the Dask cluster or local processes."""
+    if not todo:
+        return iter(())
+    if scheduler:
+        return run_dask(frame_fn, source, todo, scheduler, retries=params.retries)
+    workers = min(default_workers(params.workers), len(todo))
+    return run_local(frame_fn, source, todo, workers, retries=params.retries, start_method=params.start_method)
 
 
 def _indices(frames: Iterable[int] | None, count: int, source: str) -> list[int]:

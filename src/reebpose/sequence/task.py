@@ -49,9 +49,21 @@ def run_frame(task: FrameTask, source: str, index: int) -> FrameResult:
     return dataclasses.replace(result, extras={**result.extras, RUN_KEY: run})
 
 
-@functools.lru_cache(maxsize=4)
 def open_sequence(source: str):
-    """The ``SequenceDir`` at ``source``, opened once per process (opening lists every frame file)."""
+    """The ``SequenceDir`` at ``source``, opened once per process while its sequence.json is unchanged.
+
+    Opening lists every frame file, so a worker does it once, not once per frame; a long-lived
+    (Dask) worker still sees a sequence rewritten in place.
+    """
+    try:
+        stamp = os.stat(Path(source) / "sequence.json").st_mtime_ns
+    except OSError:
+        stamp = None  # SequenceDir says what is missing
+    return _open_sequence(source, stamp)
+
+
+@functools.lru_cache(maxsize=4)
+def _open_sequence(source: str, stamp: int | None):
     from ..io.sequence import SequenceDir
 
     return SequenceDir(source)
