@@ -163,13 +163,17 @@ def memory_per_worker(out_dir: str | Path, frames: int) -> dict[str, dict[str, f
 
 def _measure(label: str, frame_fn: FrameTask, seq: Path, out: Path, frames: int, workers: int, **kw) -> dict:
     """One timed run. ``busy`` = the workers' summed frame time / (wall time x workers): near 1 when
-    the runner keeps every worker busy, whatever else loads the machine (see ``load_before``)."""
+    the runner keeps every worker busy, whatever else loads the machine (see ``load_before``);
+    ``cpu_share_of_frame_time`` < 1 says the frames waited for a core (other processes had it)."""
     load = os.getloadavg()[0]
     summary = run_sequence(seq, out, frame_fn, progress=False, **kw)
-    busy = sum(_runner(r).get("seconds", 0.0) for r in FrameStore(out).collect(range(frames)))
+    runs = [_runner(r) for r in FrameStore(out).collect(range(frames))]
+    busy = sum(r.get("seconds", 0.0) for r in runs)
+    cpu = sum(r.get("cpu_seconds", 0.0) for r in runs)
     return {"run": label, "frames": summary.frames, "done": summary.done, "failed": summary.failed,
             "seconds": round(summary.seconds, 2), "frames_per_second": round(summary.frames_per_second, 2),
-            "busy": round(busy / (summary.seconds * workers), 3), "load_before": round(load, 2),
+            "busy": round(busy / (summary.seconds * workers), 3), "cpu_share_of_frame_time": round(cpu / busy, 3),
+            "load_before": round(load, 2),
             "workers": memory_per_worker(out, frames)}
 
 

@@ -35,16 +35,16 @@ def run_frame(task: FrameTask, source: str, index: int) -> FrameResult:
 
     A ``ReebposeError`` fails the frame with its message; any other exception with
     its type, message and the line that raised it, so one bad frame never stops others.
-    ``extras["runner"]`` records the seconds taken, the worker (host:pid) and its peak memory.
+    ``extras["runner"]`` records the wall and CPU seconds taken, the worker (host:pid) and its peak memory.
     """
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     try:
         result = _as_result(task(source, index), index)
     except ReebposeError as exc:
         result = FrameResult(index=index, status="failed", error=str(exc))
     except Exception as exc:  # noqa: BLE001 - the frame's failure is recorded, the run goes on
         result = FrameResult(index=index, status="failed", error=describe_exception(exc))
-    run = {"seconds": round(time.perf_counter() - start, 6), "worker": f"{socket.gethostname()}:{os.getpid()}",
+    run = {"seconds": round(time.perf_counter() - start, 6), "cpu_seconds": round(time.process_time() - cpu, 6), "worker": f"{socket.gethostname()}:{os.getpid()}",
            "peak_rss_mb": peak_rss_mb(), "rss_mb": rss_mb()}
     return dataclasses.replace(result, extras={**result.extras, RUN_KEY: run})
 
