@@ -72,10 +72,10 @@ def test_a_frame_with_a_bug_fails_alone_and_the_summary_says_so(seq, tmp_path):
     text = summary.format()
     assert text.startswith("4 frames: 2 done, 2 failed, 0 skipped (resume), ")
     assert "frame 4 failed: " in text and "000004.npz: no person found" in text
-    if not any(p.name == "poses.bvh" for p in summary.outputs):
-        assert "poses.bvh not written" in text
-    assert [f["index"] for f in json.loads((tmp_path / "poses.json").read_text())["frames"]] == [0, 2, 4, 5]
-
+    frames = json.loads((tmp_path / "poses.json").read_text())["frames"]
+    assert [f["index"] for f in frames] == [0, 2, 4, 5]
+    assert tmp_path / "poses.bvh" in summary.outputs and "Frames: 4" in (tmp_path / "poses.bvh").read_text()
+    assert [f.get("bvh_filled_from") for f in frames] == [None, 0, 5, None]  # the nearest good frame
 
 def test_a_killed_worker_costs_only_its_frame_which_is_retried(seq, tmp_path):
     task = partial(frame_task, kill_once=(3, 7), marker_dir=str(tmp_path))
@@ -144,6 +144,10 @@ def test_outputs_assembled_mid_run_list_the_frames_not_done_yet(seq, tmp_path):
     frames = json.loads(written[0].read_text())["frames"]
     assert [(f["index"], f["status"]) for f in frames[:3]] == [(0, "ok"), (1, "failed"), (2, "failed")]
     assert frames[1]["error"] == "not estimated: the run stopped before this frame" and len(frames) == 12
+    (tmp_path / "frames" / "000000.json").unlink()
+    written, notes = assemble_outputs(tmp_path)
+    assert notes == ["poses.bvh not written: poses.bvh: none of the 12 frames has a pose, so there is nothing to export"]
+    assert not (tmp_path / "poses.bvh").exists() and tmp_path / "poses.bvh" not in written
 
 
 def test_a_task_that_cannot_start_in_a_worker_is_an_error_not_failed_frames(seq, tmp_path):

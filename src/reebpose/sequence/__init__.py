@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..config import SequenceParams
+from ..config import BvhParams, SequenceParams
 from ..errors import InputError
 from .cluster import run_dask
 from .local import default_workers, run_local
@@ -59,14 +59,14 @@ class RunSummary:
 
 def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, params: SequenceParams = SequenceParams(),
                  scheduler: str | None = None, resume: bool = False, progress: bool = True,
-                 frames: Iterable[int] | None = None) -> RunSummary:
+                 frames: Iterable[int] | None = None, bvh: BvhParams = BvhParams()) -> RunSummary:
     """Run ``frame_fn(source, i)`` on every frame of the sequence directory ``source``; write ``out_dir``.
 
     Parameters
     ----------
     source : a sequence directory (``sequence.json``); only its path reaches the workers.
     out_dir : gets ``frames/NNNNNN.json`` (one per frame, written as it finishes), ``poses.json``,
-        ``poses.csv`` and, when the BVH exporter is present, ``poses.bvh``.
+        ``poses.csv`` and ``poses.bvh`` (unless no frame has a pose; ``RunSummary.notes`` says so).
     frame_fn : picklable ``(source: str, index: int) -> FrameResult | Pose``; it reads frame
         ``index`` itself, inside the worker (``read_frame``). ``OnFrameInput(fn)`` makes one of a
         ``fn(FrameInput) -> FrameResult | Pose``. Exceptions fail only their frame.
@@ -75,6 +75,7 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     resume : keep the frames ``out_dir`` already holds as done and run only the rest.
     progress : a progress bar on stderr (when it is a terminal) and the summary at the end.
     frames : a subset of frame indices (default: all).
+    bvh : the up axis and units of poses.bvh.
     """
     if not callable(frame_fn):
         raise InputError(f"frame_fn must be callable as frame_fn(source, index), got {type(frame_fn).__name__}")
@@ -87,8 +88,9 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     skipped = store.done(indices) if resume else set()
     todo = [i for i in indices if i not in skipped]
     results = _execute(frame_fn, source, todo, params, scheduler)
-    done, failures = _consume(results, store, indices, info.fps, len(skipped), params.assemble_every, progress)
-    outputs, notes = store.assemble(indices, info.fps)
+    done, failures = _consume(results, store, len(indices), len(skipped), progress, params.assemble_every,
+                              lambda: store.assemble(indices, info, bvh))
+    outputs, notes = store.assemble(indices, info, bvh)
     summary = RunSummary(frames=len(indices), done=done, failed=len(failures), skipped=len(skipped),
                          seconds=time.perf_counter() - start, out_dir=Path(out_dir), failures=failures,
                          outputs=tuple(outputs), notes=tuple(notes))
@@ -117,15 +119,15 @@ def _indices(frames: Iterable[int] | None, count: int, source: str) -> list[int]
     return indices
 
 
-def _consume(results, store: FrameStore, indices: Sequence[int], fps: float, skipped: int,
-             assemble_every: float, progress: bool) -> tuple[int, dict[int, str]]:
-    """Write each result as it arrives; count them; keep only the failures' reasons."""
+def _consume(results, store: FrameStore, total: int, skipped: int, progress: bool, assemble_every: float,
+             assemble: Callable[[], object]) -> tuple[int, dict[int, str]]:
+    """Write each result as it arrives; count them; keep only the failures' reasons; ``assemble()`` now and then."""
     from tqdm import tqdm
 
     done, failures = 0, {}
     last_assembly = time.monotonic()
     enabled = progress and sys.stderr.isatty()
-    with tqdm(total=len(indices), initial=skipped, unit="frame", file=sys.stderr, disable=not enabled,
+    with tqdm(total=total, initial=skipped, unit="frame", file=sys.stderr, disable=not enabled,
               dynamic_ncols=True, smoothing=0.1) as bar:
         for result in _closing(results):
             store.write(result)
@@ -136,7 +138,7 @@ def _consume(results, store: FrameStore, indices: Sequence[int], fps: float, ski
                 bar.set_postfix(failed=len(failures), refresh=False)
             bar.update(1)
             if assemble_every > 0 and time.monotonic() - last_assembly > assemble_every:
-                store.assemble(indices, fps)
+                assemble()
                 last_assembly = time.monotonic()
     return done, failures
 
@@ -157,4 +159,4 @@ def assemble_outputs(out_dir: str | Path) -> tuple[list[Path], list[str]]:
     manifest = store.manifest()
     if manifest is None:
         raise InputError(f"{out_dir}: not the output of a sequence run (no {store.out_dir / 'run.json'})")
-    return store.assemble(range(manifest["frames"]), open_sequence(manifest["source"]).info.fps)
+    return store.assemble(range(manifest["frames"]), open_sequence(manifest["source"]).info)

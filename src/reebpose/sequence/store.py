@@ -14,9 +14,11 @@ import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from ..core import FrameResult
-from ..errors import FormatError, InputError
+from ..config import BvhParams
+from ..core import FrameResult, SequenceInfo
+from ..errors import EstimationError, FormatError, InputError
 from ..io.atomic import atomic_write_text
+from ..io.bvh_export import mark_filled, write_poses_bvh
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
 
 MANIFEST = "run.json"
@@ -82,19 +84,22 @@ class FrameStore:
             results.append(result)
         return results
 
-    def assemble(self, indices: Sequence[int], fps: float) -> tuple[list[Path], list[str]]:
-        """Write poses.json, poses.csv and poses.bvh from the frame files; return (written, notes)."""
+    def assemble(self, indices: Sequence[int], info: SequenceInfo, bvh: BvhParams = BvhParams()) -> tuple[list[Path], list[str]]:
+        """Write poses.bvh, poses.json and poses.csv from the frame files; return (written, notes).
+
+        poses.bvh fills a failed frame with the nearest good pose; poses.json marks those
+        frames (``bvh_filled_from``). With no good frame at all there is no poses.bvh, and a note says why.
+        """
         results = self.collect(indices)
-        written = [self.out_dir / "poses.json", self.out_dir / "poses.csv"]
-        write_poses_json(results, written[0], fps)
-        write_poses_csv(results, written[1])
-        notes = []
+        written, notes = [], []
         try:
-            from ..io.bvh_export import write_bvh
-        except ImportError:
-            notes.append("poses.bvh not written: the BVH exporter (reebpose.io.bvh_export) is not installed in this build")
+            export = write_poses_bvh(results, self.out_dir / "poses.bvh", info.fps, world_up=info.up, params=bvh)
+        except EstimationError as exc:
+            (self.out_dir / "poses.bvh").unlink(missing_ok=True)  # never leave an older run's file beside new poses
+            notes.append(f"poses.bvh not written: {exc}")
         else:
-            path = self.out_dir / "poses.bvh"
-            write_bvh(results, path, fps)
-            written.append(path)
-        return written, notes
+            results = mark_filled(results, export.filled)
+            written.append(export.path)
+        write_poses_json(results, self.out_dir / "poses.json", info.fps)
+        write_poses_csv(results, self.out_dir / "poses.csv")
+        return [self.out_dir / "poses.json", self.out_dir / "poses.csv", *written], notes
