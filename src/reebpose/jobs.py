@@ -1,0 +1,206 @@
+"""Whole jobs: a sequence directory or a single-frame file -> an output directory.
+
+This is the glue between io (reading frames), the pipeline (one frame) and the
+sequence runner (many frames in parallel, resumable). The per-frame task is a
+small picklable object, so only a path and a frame index cross process borders.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .body import BodyModel, default_body, read_body
+from .config import BvhParams, SceneParams, SequenceParams
+from .core import FrameInput, FrameResult, SequenceInfo, Voxels
+from .errors import InputError
+from .pipeline import PipelineParams, Stages, frame_voxels, result_of, run_stages
+from .sequence import FrameStore, RunSummary, run_sequence
+from .sequence.task import open_sequence, run_frame
+
+#: How many frames, spread over the sequence, the body size is estimated from.
+BODY_SAMPLE_FRAMES = 9
+
+
+@dataclass(frozen=True)
+class EstimateTask:
+    """``task(source, index)``: estimate frame ``index`` of the sequence at ``source``.
+
+    With ``scene`` set, also writes the viewer's scene file (voxels, surface, graph, pose).
+    """
+
+    body: BodyModel
+    params: PipelineParams = PipelineParams()
+    out_dir: str | None = None
+    scene: bool = True
+    scene_params: SceneParams = SceneParams()
+    frame_source: str | None = None  # voxels, silhouettes or meshes; None = the sequence's default
+
+    def __call__(self, source: str, index: int) -> FrameResult:
+        seq = open_frames(source, self.frame_source)
+        frame = seq.frame(index)
+        return self.finish(index, run_stages(frame, self.body, self.params, seq.info.grid, seq.info.up_vector))
+
+    def finish(self, index: int, stages: Stages) -> FrameResult:
+        """Write the frame's scene file for the viewer (when asked) and return its result."""
+        if self.scene and self.out_dir is not None:
+            from .viz.scene import write_scene_frame
+
+            write_scene_frame(self.out_dir, index, stages.voxels, stages.mesh, stages.graph, stages.pose,
+                              self.scene_params)
+        return result_of(index, stages)
+
+
+@functools.lru_cache(maxsize=4)
+def open_frames(source: str, frame_source: str | None = None):
+    """The sequence at ``source`` reading ``frame_source`` frames, opened once per process."""
+    if frame_source is None:
+        return open_sequence(source)
+    from .io.sequence import SequenceDir
+
+    return SequenceDir(source, source=frame_source)
+
+
+def person_height(voxels: Voxels, up: np.ndarray | None) -> float:
+    """The person's extent along ``up`` (or along the shape's longest principal axis when up is unknown)."""
+    pts = voxels.points
+    if up is None:
+        centred = pts - pts.mean(axis=0)
+        _, _, vt = np.linalg.svd(centred[:: max(1, len(pts) // 20000)], full_matrices=False)
+        up = vt[0]
+    h = pts @ np.asarray(up, dtype=float)
+    return float(h.max() - h.min() + voxels.spacing)
+
+
+def estimate_body(frames: list[Voxels], up: np.ndarray | None) -> BodyModel:
+    """A body scaled to the person: the median over frames of the height the voxels reach.
+
+    The median is robust to the frames where the person crouches or raises the arms (which
+    shorten or lengthen the extent) as long as most frames are upright, as in most captures.
+    """
+    if not frames:
+        raise InputError("estimate_body: no frame with voxels to measure the person from")
+    heights = [person_height(v, up) for v in frames]
+    return default_body(float(np.median(heights)))
+
+
+def sequence_body(source: str, body_file: str | None, params: PipelineParams,
+                  frame_source: str | None = None) -> BodyModel:
+    """The body model of a run: the user's file, or one estimated from a few frames of the sequence."""
+    if body_file:
+        return read_body(body_file)
+    seq = open_frames(source, frame_source)
+    picks = np.unique(np.linspace(0, max(seq.info.frames - 1, 0), BODY_SAMPLE_FRAMES).round().astype(int))
+    frames = []
+    for i in picks:
+        try:
+            vox = frame_voxels(seq.frame(int(i)), seq.info.grid, params, Stages())
+        except Exception:  # noqa: BLE001 - a bad frame just doesn't vote; its failure is reported by the run
+            continue
+        if vox.count:
+            frames.append(vox)
+    return estimate_body(frames, seq.info.up_vector)
+
+
+def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineParams = PipelineParams(),
+                      body_file: str | None = None, sequence: SequenceParams = SequenceParams(),
+                      scheduler: str | None = None, resume: bool = False, progress: bool = True,
+                      scene: bool = True, bvh: BvhParams = BvhParams(), frame_source: str | None = None) -> RunSummary:
+    """Every frame of a sequence directory -> ``out_dir`` (poses.json/csv/bvh, frames/, scene/, body.json).
+
+    ``frame_source`` picks the input of a directory that has several (voxels, silhouettes, meshes).
+    """
+    source = str(Path(source).resolve())
+    out = Path(out_dir)
+    body = sequence_body(source, body_file, params, frame_source)
+    out.mkdir(parents=True, exist_ok=True)
+    from .body import write_body
+
+    write_body(body, out / "body.json")
+    task = EstimateTask(body=body, params=params, out_dir=str(out), scene=scene, frame_source=frame_source)
+    if params.fit.method == "baseline":
+        return _track_sequence(source, out, task, resume, progress, bvh)
+    return run_sequence(source, out, task, sequence, scheduler=scheduler, resume=resume, progress=progress, bvh=bvh)
+
+
+def _track_sequence(source: str, out: Path, inner: EstimateTask, resume: bool, progress: bool,
+                    bvh: BvhParams) -> RunSummary:
+    """The baseline is a tracker: frames in order, each from the previous pose, so one process."""
+    import sys
+    import time
+
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    seq = open_sequence(source)
+    store = FrameStore(out)
+    store.start(source, seq.info.frames, resume)
+    task = _TrackTask(inner)
+    failures = {}
+    bar = tqdm(range(seq.info.frames), desc="baseline", unit="frame", disable=not (progress and sys.stderr.isatty()))
+    for i in bar:
+        result = run_frame(task, source, i)
+        store.write(result)
+        if not result.ok:
+            failures[i] = result.error
+    outputs, notes = store.assemble(range(seq.info.frames), seq.info, bvh)
+    summary = RunSummary(frames=seq.info.frames, done=seq.info.frames - len(failures), failed=len(failures), skipped=0,
+                         seconds=time.perf_counter() - start, out_dir=out, failures=failures, outputs=tuple(outputs),
+                         notes=tuple(notes))
+    if progress:
+        print(summary.format(), file=sys.stderr)
+    return summary
+
+
+class _TrackTask:
+    """The baseline's per-frame task: it keeps the previous frame's pose (a failed frame restarts it)."""
+
+    def __init__(self, inner: EstimateTask) -> None:
+        self.inner = inner
+        self.previous = None
+
+    def __call__(self, source: str, index: int) -> FrameResult:
+        seq = open_frames(source, self.inner.frame_source)
+        try:
+            stages = run_stages(seq.frame(index), self.inner.body, self.inner.params, seq.info.grid,
+                                seq.info.up_vector, previous=self.previous)
+        except Exception:
+            self.previous = None
+            raise
+        self.previous = stages.pose
+        return self.inner.finish(index, stages)
+
+
+def estimate_file(path: str | Path, out_dir: str | Path, params: PipelineParams = PipelineParams(),
+                  body_file: str | None = None, voxel_size: float | None = None, scene: bool = True,
+                  bvh: BvhParams = BvhParams()) -> FrameResult:
+    """One single-frame file (.npz, .npy, .binvox, mesh) -> ``out_dir`` with a one-frame poses.json/csv/bvh.
+
+    A file that cannot be read raises (the CLI reports it); a frame that cannot be fitted is a failed frame.
+    """
+    from .body import write_body
+    from .io import load_frame
+
+    out = Path(out_dir)
+    frame = load_frame(path, voxel_size=voxel_size)
+    body = read_body(body_file) if body_file else estimate_body([frame.voxels], None)
+    store = FrameStore(out)
+    store.start(str(Path(path).resolve()), 1, resume=False)
+    task = _SingleFrame(frame, EstimateTask(body, params, str(out), scene))
+    result = run_frame(task, str(path), 0)
+    store.write(result)
+    store.assemble([0], SequenceInfo(frames=1, fps=30.0), bvh)
+    write_body(body, out / "body.json")
+    return result
+
+
+@dataclass(frozen=True)
+class _SingleFrame:
+    frame: FrameInput
+    inner: EstimateTask
+
+    def __call__(self, source: str, index: int) -> FrameResult:
+        return self.inner.finish(index, run_stages(self.frame, self.inner.body, self.inner.params))
