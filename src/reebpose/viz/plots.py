@@ -48,17 +48,22 @@ def _failed_marks(ax, x: np.ndarray, failed: np.ndarray, top: float) -> None:
                    label=f"failed ({int(failed.sum())})", zorder=3)
 
 
-def plot_error_per_frame(frame_error_mm: Sequence[float | None], path: str | Path,
+def plot_error_per_frame(frame_error_mm: Sequence[float | None] | dict[str, Sequence[float | None]], path: str | Path,
                          indices: Sequence[int] | None = None, title: str = "") -> Path:
-    """Mean joint error (mm) of each frame; failed frames (None or NaN) as red crosses at the top."""
+    """Mean joint error (mm) of each frame; failed frames (None or NaN) as red crosses at the top.
+
+    ``frame_error_mm`` is one series, or a dict of labelled series drawn together.
+    """
     plt = _pyplot()
-    err = np.array([np.nan if e is None else e for e in frame_error_mm], dtype=float)
-    x = np.arange(len(err)) if indices is None else np.asarray(indices)
-    failed = ~np.isfinite(err)
-    top = float(np.nanmax(err)) * 1.05 if (~failed).any() else 1.0
+    series = frame_error_mm if isinstance(frame_error_mm, dict) else {"mean joint error": frame_error_mm}
+    errs = {k: np.array([np.nan if e is None else e for e in v], dtype=float) for k, v in series.items()}
+    finite = [e[np.isfinite(e)] for e in errs.values()]
+    top = max((float(f.max()) for f in finite if f.size), default=1.0 / 1.05) * 1.05
     fig, ax = plt.subplots(figsize=(8, 3.2))
-    ax.plot(x, err, color="tab:blue", marker=".", label="mean joint error")
-    _failed_marks(ax, x, failed, top)
+    for label, err in errs.items():
+        x = np.arange(len(err)) if indices is None else np.asarray(indices)
+        ax.plot(x, err, marker=".", label=label)
+        _failed_marks(ax, x, ~np.isfinite(err), top)
     ax.set(xlabel="frame", ylabel="error (mm)", title=title or "Error per frame", ylim=(0, top * 1.08))
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
@@ -66,17 +71,23 @@ def plot_error_per_frame(frame_error_mm: Sequence[float | None], path: str | Pat
     return _save(fig, path)
 
 
-def plot_coverage_per_frame(coverage: Sequence[float], path: str | Path, indices: Sequence[int] | None = None,
-                            title: str = "") -> Path:
-    """E_f = V_f / V of each frame (paper eq. 11, Fig. 11); failed frames (NaN) as red crosses."""
+def plot_coverage_per_frame(coverage: Sequence[float] | dict[str, Sequence[float]], path: str | Path,
+                            indices: Sequence[int] | None = None, title: str = "") -> Path:
+    """E_f = V_f / V of each frame (paper eq. 11, Fig. 11); failed frames (NaN) as red crosses.
+
+    ``coverage`` is one series, or a dict of labelled series drawn together (e.g. our method
+    against the baseline, as in the paper's Fig. 11).
+    """
     plt = _pyplot()
-    cov = np.asarray(coverage, dtype=float)
-    x = np.arange(len(cov)) if indices is None else np.asarray(indices)
-    failed = ~np.isfinite(cov)
+    series = coverage if isinstance(coverage, dict) else {"E_f": coverage}
     fig, ax = plt.subplots(figsize=(8, 3.2))
-    ax.plot(x, cov, color="tab:green", marker=".", label="E_f")
     ax.axhspan(0.8, 0.9, color="0.85", label="paper's range (0.8-0.9)", zorder=0)
-    _failed_marks(ax, x, failed, 1.0)
+    markers = iter(["+", "x", ".", "^", "s"])
+    for label, values in series.items():
+        cov = np.asarray(values, dtype=float)
+        x = np.arange(len(cov)) if indices is None else np.asarray(indices)
+        ax.plot(x, cov, marker=next(markers, "."), linestyle="-", linewidth=0.8, label=label)
+        _failed_marks(ax, x, ~np.isfinite(cov), 1.0)
     ax.set(xlabel="frame", ylabel="E_f = V_f / V", title=title or "Coverage per frame", ylim=(0, 1.05))
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)

@@ -35,10 +35,6 @@ def _img(uri: str, alt: str) -> str:
     return f'<img src="{uri}" alt="{html.escape(alt)}">'
 
 
-def _rows(pairs: Sequence[tuple[str, str]]) -> str:
-    return "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in pairs)
-
-
 def _fmt(value: float | None, digits: int = 1, unit: str = "", missing: str = "n/a") -> str:
     return missing if value is None or not np.isfinite(value) else f"{value:.{digits}f}{unit}"
 
@@ -57,6 +53,17 @@ def summary_rows(results: Sequence[FrameResult], fps: float, ev: Evaluation | No
         rows += [("PCP (10 limbs)", _fmt(100 * ev.pcp, 1, " %")),
                  ("left/right swapped (arms, legs)", f"{ev.swapped['arms']}, {ev.swapped['legs']}")]
     return rows
+
+
+def _summary_table(runs: dict[str, Sequence[FrameResult]], fps: float, evs: dict) -> str:
+    """One column per run, one row per figure."""
+    columns = {k: summary_rows(v, fps, evs[k]) for k, v in runs.items()}
+    first = next(iter(columns.values()))
+    head = "<tr><th></th>" + "".join(f"<th>{html.escape(k)}</th>" for k in columns) + "</tr>"
+    body = "".join(
+        "<tr><td>" + html.escape(name) + "</td>" + "".join(f"<td>{html.escape(rows[i][1])}</td>" for rows in columns.values())
+        + "</tr>" for i, (name, _) in enumerate(first))
+    return f"<table>{head}{body}</table>"
 
 
 def _frames_to_draw(results: Sequence[FrameResult], count: int) -> list[int]:
@@ -82,7 +89,8 @@ def _frame_items(results, picks, truth, voxels_of) -> list[dict]:
 
 def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth | None = None,
                 voxels_of: Callable[[int], Voxels | None] | None = None, title: str = "reebpose report",
-                up: str = "z", draw: int = 4) -> str:
+                up: str = "z", draw: int = 4, label: str = "reebpose",
+                compare: dict[str, Sequence[FrameResult]] | None = None) -> str:
     """The report page as one HTML string.
 
     Parameters
@@ -91,16 +99,21 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
     truth : the sequence's ground truth, or None (then no error figures).
     voxels_of : frame index -> that frame's voxels (drawn behind the fit), or None.
     draw : how many frames to draw (evenly spread over the sequence).
+    label : the name of ``results`` in the tables and plots.
+    compare : other runs over the same frames (e.g. ``{"baseline": ...}``), summarised and plotted beside it.
     """
-    ev = evaluate_results(results, truth) if truth is not None else None
+    runs = {label: results, **(compare or {})}
+    evs = {k: evaluate_results(v, truth) if truth is not None else None for k, v in runs.items()}
+    ev = evs[label]
     indices = [r.index for r in results]
-    _, cov = stack_results(results)
-    parts = [f"<h1>{html.escape(title)}</h1>", "<h2>Summary</h2>", f"<table>{_rows(summary_rows(results, fps, ev))}</table>",
+    covs = {k: stack_results(v)[1] for k, v in runs.items()}
+    parts = [f"<h1>{html.escape(title)}</h1>", "<h2>Summary</h2>", _summary_table(runs, fps, evs),
              "<h2>Coverage per frame (paper Fig. 11)</h2>",
-             _img(_png(lambda f: plots.plot_coverage_per_frame(cov, f, indices=indices)), "coverage per frame")]
+             _img(_png(lambda f: plots.plot_coverage_per_frame(covs, f, indices=indices)), "coverage per frame")]
     if ev is not None:
+        errors = {k: e.frame_error_mm for k, e in evs.items()}
         parts += ["<h2>Error per frame</h2>",
-                  _img(_png(lambda f: plots.plot_error_per_frame(ev.frame_error_mm, f, indices=indices)), "error per frame"),
+                  _img(_png(lambda f: plots.plot_error_per_frame(errors, f, indices=indices)), "error per frame"),
                   "<h3>Worst frames</h3>",
                   "<table><tr><th>frame</th><th>mean joint error</th></tr>" + "".join(
                       f"<tr><td>{w['index']}</td><td>{_fmt(w['error_mm'], 1, ' mm', missing='failed')}</td></tr>"
