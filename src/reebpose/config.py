@@ -78,6 +78,19 @@ class BenchParams:
     tip_radius: float = 0.1  # a body tip counts as found by a skeleton end within 10 cm of it
 
 
+# --- viewer ---------------------------------------------------------------
+@dataclass(frozen=True)
+class SceneParams:
+    max_voxels: int = 6000  # coarse shell voxels kept per frame: keeps frame changes quick and the page small (<= ~0.1 MB a frame with the surface)
+    max_faces: int = 6000  # decimated surface triangles per frame, for the same reason
+    decimals: int = 4  # scene coordinates rounded to 0.1 mm: far below any voxel size, keeps the JSON small
+
+
+@dataclass(frozen=True)
+class ViewerParams:
+    port: int = 8000  # local port of 'reebpose view' (127.0.0.1 only); 0 = any free port
+
+
 # --- synth ----------------------------------------------------------------
 @dataclass(frozen=True)
 class SynthParams:
