@@ -16,10 +16,11 @@ _CHUNK = 2_000_000  # pixel tests per numpy batch: bounds the memory, about 50 M
 
 def render_silhouettes(mesh: Mesh, cameras: Cameras, conservative: bool = True) -> list[np.ndarray]:
     """One (H, W) bool mask per camera, in camera order (see :func:`render_silhouette`)."""
-    return [render_silhouette(mesh, cam, conservative) for cam in cameras]
+    outward = _outward(mesh)
+    return [render_silhouette(mesh, cam, conservative, outward) for cam in cameras]
 
 
-def render_silhouette(mesh: Mesh, camera: Camera, conservative: bool = True) -> np.ndarray:
+def render_silhouette(mesh: Mesh, camera: Camera, conservative: bool = True, outward: bool | None = None) -> np.ndarray:
     """The (H, W) bool mask of the pixels that see the mesh.
 
     Parameters
@@ -27,6 +28,7 @@ def render_silhouette(mesh: Mesh, camera: Camera, conservative: bool = True) -> 
     conservative : True: a pixel is set when the mesh covers any part of its
         square (as matting keeps partly covered edge pixels); False: only when
         its centre is covered. Pixel centres are at integer coordinates.
+    outward : whether the faces wind counter-clockwise seen from outside (computed when None).
     """
     uv, in_front = camera.project(mesh.vertices)
     faces = mesh.faces[np.all(in_front[mesh.faces], axis=1)]
@@ -35,7 +37,7 @@ def render_silhouette(mesh: Mesh, camera: Camera, conservative: bool = True) -> 
     # of every ray is one): half the work. Outward faces turned to the camera run clockwise in
     # the image (v down); a mesh wound the other way keeps its counter-clockwise faces instead.
     turned = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]) <= 0
-    if _outward(mesh) is False:
+    if not (_outward(mesh) if outward is None else outward):
         turned = ~turned
     mask = np.zeros((camera.height, camera.width), dtype=bool)
     for _, px, py in triangle_pixels(tri[turned], camera.width, camera.height, 0.5 if conservative else 0.0):
@@ -79,20 +81,24 @@ def triangle_pixels(tri: np.ndarray, width: int, height: int, pad: float = 0.0):
 
 
 def _box_hits(tri: np.ndarray, lo: np.ndarray, s: int, pad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The points of an s x s box from ``lo`` inside each triangle (dilated by ``pad``)."""
-    gy, gx = np.mgrid[0:s, 0:s]
-    px = lo[:, 0, None] + gx.ravel()[None]  # (T, s*s)
-    py = lo[:, 1, None] + gy.ravel()[None]
-    inside = np.ones(px.shape, dtype=bool)
+    """The points of an s x s box from ``lo`` inside each triangle (dilated by ``pad``).
+
+    Each edge function is affine in the grid offset (gx, gy): e = e0 + A gx + B gy,
+    so a box costs two multiply-adds per point and edge.
+    """
+    gy, gx = (g.ravel().astype(np.float32)[None] for g in np.mgrid[0:s, 0:s])
     area = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    sign = np.where(area >= 0, 1.0, -1.0)[:, None]  # either winding: the interior is where all edges agree
+    sign = np.where(area >= 0, 1.0, -1.0)  # either winding: the interior is where all edges agree
+    inside = None
     for i in range(3):
         a, b = tri[:, i], tri[:, (i + 1) % 3]
-        ex, ey = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
-        e = sign * (ex[:, None] * (py - a[:, 1, None]) - ey[:, None] * (px - a[:, 0, None]))
-        inside &= e >= -pad * (np.abs(ex) + np.abs(ey))[:, None] - 1e-9
+        ex, ey = sign * (b[:, 0] - a[:, 0]), sign * (b[:, 1] - a[:, 1])
+        # e(p) = ex (py - ay) - ey (px - ax), at p = lo + (gx, gy); the pad widens it by pad (|ex| + |ey|)
+        e0 = ex * (lo[:, 1] - a[:, 1]) - ey * (lo[:, 0] - a[:, 0]) + pad * (np.abs(ex) + np.abs(ey)) + 1e-9
+        e = e0.astype(np.float32)[:, None] + ex.astype(np.float32)[:, None] * gy - ey.astype(np.float32)[:, None] * gx
+        inside = e >= 0 if inside is None else inside & (e >= 0)
     t, k = np.nonzero(inside)
-    return t, px[t, k], py[t, k]
+    return t, lo[t, 0] + gx[0, k].astype(int), lo[t, 1] + gy[0, k].astype(int)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
