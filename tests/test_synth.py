@@ -197,6 +197,31 @@ def test_hip_offset_bones_stay_rigid_with_the_pelvis(bodies):
     np.testing.assert_allclose(rt.rotations[:, b.bone("LHipJoint")], rt.rotations[:, 0], atol=1e-12)
 
 
+@anny
+@needs_clips
+def test_aligning_the_hip_offset_bones_pushes_the_legs_into_each_other(bodies):
+    """The known pitfall, measured: laid along the actor's offsets, anny's thighs swing inward and collide."""
+    from reebpose.synth.retarget import retarget, rig_points
+
+    b = bodies["default"]
+    motion = bvh.resample(bvh.read_bvh(MOCAP / "cmu_55_01.bvh"), 30.0)
+    overlap, knees = {}, {}
+    for align in (False, True):
+        rt = retarget(motion, b, align_hip_offsets=align, frames=slice(0, None, 40))
+        posed = b.pose(rt.rotations, rt.root)
+        overlap[align] = [_overlap_cm3(Mesh(v, b.faces)) for v in posed.vertices]
+        heads, _ = rig_points(b, rt.rotations, rt.root)
+        knees[align] = np.median(np.linalg.norm(heads[:, b.bone("LeftLeg")] - heads[:, b.bone("RightLeg")], axis=1))
+    assert knees[True] < knees[False] - 0.03
+    assert sum(overlap[True]) > 10 * max(sum(overlap[False]), 1.0)
+
+
+def _overlap_cm3(mesh: Mesh) -> float:
+    lo = mesh.vertices.min(axis=0) - 0.02
+    grid = Grid(lo, 0.01, tuple(np.ceil((mesh.vertices.max(axis=0) - lo) / 0.01).astype(int) + 2))
+    return float(np.count_nonzero(winding_numbers(mesh, grid) >= 2))  # 1 cm3 voxels
+
+
 # --- a rendered CMU sequence (the shared session fixture) --------------------------------------
 @anny
 @needs_clips
@@ -210,6 +235,12 @@ def test_sequence_directory_reads_back_with_tips(cmu_sequence):
     assert gt.joints.shape == (30, 15, 3) and gt.tips.shape == (30, 5, 3)
     report = json.loads((cmu_sequence / "synth.json").read_text())
     assert len(report["self_overlap_cm3"]) == 30 and min(report["self_overlap_cm3"]) >= 0
+    import trimesh
+
+    from reebpose.io.meshes import read_mesh
+
+    mesh = read_mesh(cmu_sequence / "meshes" / "000029.ply")
+    assert trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).is_watertight
 
 
 @anny
