@@ -148,11 +148,22 @@ def load_body(name: str = "default") -> Body:
 
 @functools.lru_cache(maxsize=1)
 def _anny_model():
+    import contextlib
+    import io
+
     require("torch", "synth")
     anny_paths = require("anny.paths", "synth")
     anny_paths.set_anny_cache_path(cache_dir() / "anny")
-    anny = require("anny", "synth")
-    return anny.Anny(rig=RIG, topology=TOPOLOGY)
+    with contextlib.redirect_stdout(io.StringIO()):  # warp's start-up banner on CPU-only machines
+        anny = require("anny", "synth")
+        model = anny.Anny(rig=RIG, topology=TOPOLOGY)
+        try:
+            import warp
+
+            warp.config.log_level = warp.LOG_WARNING  # not its per-kernel "Module ... load" lines
+        except ImportError:  # anny without warp skins in torch
+            pass
+    return model
 
 
 def _tip_vertices(body: Body, model) -> np.ndarray:
