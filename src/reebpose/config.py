@@ -17,26 +17,49 @@ class HullParams:
     crop: bool = True  # return only the grid block around the hull (+1 empty voxel): same voxels, 20 MB less per 1 cm frame
 
 
+@dataclass(frozen=True)
+class CalibCheckParams:
+    voxel_size: float = 0.02  # metres; the check carves C + 1 hulls per frame, 2 cm keeps that about a second
+    frames: int = 3  # frames checked, spread over the sequence (a pose can hide an error a movement shows)
+    consistent_share: float = 0.97  # every silhouette explained at least this much = calibration agrees (measured 0.994 on a true rig)
+    unexplained_ratio: float = 0.5  # without the suspect at most this share of the pixels left unexplained without any other camera (measured <= 0.4 at 2 deg)
+
+
+@dataclass(frozen=True)
+class SilhouetteParams:
+    chroma_threshold: float = 0.12  # colour change (relative to the background's brightness) that marks the person
+    shadow_low: float = 0.45  # a pixel darkened to no less than this share of the background, same colour = shadow
+    bright_high: float = 1.25  # brighter than this share of the background = person (a light shirt on a dark wall)
+    dark_level: float = 12.0  # grey levels (0-255) below which colour is unreliable: the absolute difference decides
+    dark_threshold: float = 30.0  # grey levels of absolute difference that mark the person where the background is dark
+    open_radius: int = 0  # pixels; 0 = no opening: even 1 px erases forearms 2-3 px wide (the component filter drops specks)
+    close_radius: int = 1  # pixels; closing fills cracks; 2+ px also fills the gaps between arm and body (measured IoU 0.99 / 0.98 / 0.96 at 1 / 2 / 3)
+    min_component_share: float = 0.02  # components smaller than this share of the largest are dropped: specks go, a limb cut off by a crack stays
+    fill_holes: bool = False  # False: gaps between arm and body are real holes of the silhouette
+
+
 # --- surface --------------------------------------------------------------
 @dataclass(frozen=True)
 class SurfaceParams:
     min_component_share: float = 0.0  # 0 = keep only the largest connected part (the person)
     fill_cavities: bool = True  # closed holes inside the body would add an inner surface with its own mu
+    coarse_level: float = 0.25  # iso-level of the block-averaged occupancy: 0.5 erodes parts thinner than a block (a 1.5 cm hand vanished: its leaf sat 8 cm short); 0.25 keeps them, ~5 mm fatter
     mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged): mu is smooth, and 1 cm bodies would give 4x the vertices
 
 
 # --- geodesic -------------------------------------------------------------
 @dataclass(frozen=True)
 class GeodesicParams:
-    base_points: int = 24  # measured (README, bench_reeb.mu_accuracy): mu's error vs exact is flat from 16 up; Hilaga et al. used 150. 0 = every vertex
-    cluster_size: float = 0.0  # metres; > 0 runs Dijkstra on vertex clusters of this size (faster, coarser)
-    graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured to halve the graph's metric error
+    base_points: int = 24  # measured (README): mu's error vs exact stops falling past ~24 (Hilaga et al. used 150); 0 = every vertex
+    cluster_size: float = 0.03  # metres; Dijkstra runs on 3 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.04 instead of 0.022 (0 = on the mesh)
+    graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured to cut the graph's metric error by 3x for 2x the cost
 
 
 # --- reeb -----------------------------------------------------------------
 @dataclass(frozen=True)
 class ReebParams:
     levels: int = 32  # mu ranges (aMRG-style; a power of 2 so L/2 is the parent resolution): ~3 cm bands along a limb
+    root_range: float = 0.1  # the lowest range is [0, 0.1): mu is flat round the waist, so a thin first range would cut the trunk's band into front and back patches
     smooth_iterations: int = 3  # 1-ring averages of mu before cutting it into ranges: graph distances are jagged, and jagged mu cuts bands into specks
     min_region_area: float = 0.002  # m^2 (20 cm^2, ~6 vertices at 2 cm): smaller regions are specks of a band edge, absorbed by a neighbour
     prune_mu: float = 0.06  # a tip branch rising less than this in mu above its junction is noise (2 ranges); the head rises ~0.2
@@ -47,6 +70,17 @@ class ReebParams:
 class FitParams:
     method: str = "improved"  # "paper", "improved" or "baseline"
     search_half_angle_deg: float = 15.0  # paper eqs. 9-10: +-delta_eps around v_t
+    search_step_deg: float = 3.0  # the paper's grid step: 11 x 11 directions within +-15 degrees
+    cell: float = 0.02  # voxels pooled into 2 cm cells for scoring: 8x fewer points at 1 cm, same counts
+    tip_match_distance: float = 0.15  # a fitted tip this close to a leaf node (m) counts as matched (paper 3.2)
+    downstream_slack: float = 0.05  # m: a child's far node may lie this much closer to the root than its near node (graph noise)
+    exclusive: bool = True  # improved: score only voxels no fitted part explains yet (parts stop sharing voxels)
+    shell_weight: float = 0.5  # improved: minus this x voxels in the ring r..1.5r (an axis buried in the torso has a full ring)
+    first_step_deg: float = 20.0  # improved: the pattern search's first ring; wide, so a far-off v_t still converges
+    last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
+    candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
+    min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
+    baseline_half_angle_deg: float = 30.0  # baseline: each part searched within this cone of its previous direction
 
 
 # --- export (poses.bvh) ------------------------------------------------------
@@ -74,7 +108,6 @@ class BenchParams:
     voxel_sizes: str = "0.02,0.01"  # the two benchmark resolutions (m): 2 cm and the paper-like 1 cm
     methods: str = "paper,improved,baseline"  # fit methods compared side by side
     peers: bool = True  # also time kimimaro's TEASAR and scikit-image's skeletonize on the same volumes
-    teasar_const_mm: float = 50.0  # TEASAR invalidation ball: drops finger-size spurs, keeps the limbs
     tip_radius: float = 0.1  # a body tip counts as found by a skeleton end within 10 cm of it
 
 
