@@ -86,7 +86,7 @@ def _box_hits(tri: np.ndarray, lo: np.ndarray, s: int, pad: float) -> tuple[np.n
     Each edge function is affine in the grid offset (gx, gy): e = e0 + A gx + B gy,
     so a box costs two multiply-adds per point and edge.
     """
-    gy, gx = (g.ravel().astype(np.float32)[None] for g in np.mgrid[0:s, 0:s])
+    gy, gx = (g.ravel().astype(float)[None] for g in np.mgrid[0:s, 0:s])  # float64: the winding numbers need exact ties
     area = _cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     sign = np.where(area >= 0, 1.0, -1.0)  # either winding: the interior is where all edges agree
     inside = None
@@ -95,7 +95,7 @@ def _box_hits(tri: np.ndarray, lo: np.ndarray, s: int, pad: float) -> tuple[np.n
         ex, ey = sign * (b[:, 0] - a[:, 0]), sign * (b[:, 1] - a[:, 1])
         # e(p) = ex (py - ay) - ey (px - ax), at p = lo + (gx, gy); the pad widens it by pad (|ex| + |ey|)
         e0 = ex * (lo[:, 1] - a[:, 1]) - ey * (lo[:, 0] - a[:, 0]) + pad * (np.abs(ex) + np.abs(ey)) + 1e-9
-        e = e0.astype(np.float32)[:, None] + ex.astype(np.float32)[:, None] * gy - ey.astype(np.float32)[:, None] * gx
+        e = e0[:, None] + ex[:, None] * gy - ey[:, None] * gx
         inside = e >= 0 if inside is None else inside & (e >= 0)
     t, k = np.nonzero(inside)
     return t, lo[t, 0] + gx[0, k].astype(int), lo[t, 1] + gy[0, k].astype(int)
