@@ -51,9 +51,10 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
     """
     masks = check_silhouettes(cameras, silhouettes)
     boxes, tables = zip(*(kernels.silhouette_table(mask) for mask in masks))
-    starts = np.cumsum([0] + [t.size for t in tables[:-1]])
-    cams, ints = kernels.camera_tables(list(cameras), boxes, starts)
-    flat = np.concatenate([t.ravel() for t in tables])
+    crops = [mask[b[0] : b[1], b[2] : b[3]].ravel() for mask, b in zip(masks, boxes)]
+    starts, crop_starts = (np.cumsum([0] + [a.size for a in arrays[:-1]]) for arrays in (tables, crops))
+    cams, ints = kernels.camera_tables(list(cameras), boxes, starts, crop_starts)
+    flat, crops = np.concatenate([t.ravel() for t in tables]), np.concatenate(crops).view(np.uint8)
     shape = np.array(grid.shape, dtype=np.int64)
     top = max(0, int(np.ceil(np.log2(max(grid.shape) / _TOP_CELLS))))
     cells = np.indices(-(-shape // (1 << top))).reshape(3, -1).T.astype(np.int64)
@@ -63,7 +64,8 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
     for level in range(top, -1, -1):
         size = 1 << level
         centres = grid.origin + grid.spacing * (cells * size + (size - 1) / 2.0)
-        kernels.carve_level(centres, grid.spacing * (size - 1) / 2.0, undecided, outs, params.min_cameras, cams, ints, flat)
+        half = grid.spacing * (size - 1) / 2.0
+        kernels.carve_level(centres, half, undecided, outs, params.min_cameras, cams, ints, flat, crops)
         full, cells, undecided, outs = kernels.next_level(cells, undecided, outs, params.min_cameras, shape, size)
         kept.append((full, size))
     return assemble(kept, grid, params.crop)

@@ -17,8 +17,9 @@ from .core import distort
 
 # Columns of the float table: R (row-major), t, K (fx, s, cx, fy, cy), dist (k1 k2 p1 p2 k3), |R row 2|_1, distorted.
 CAM_R, CAM_T, CAM_K, CAM_DIST, CAM_SPREAD, CAM_DISTORTED, CAM_COLUMNS = 0, 9, 12, 17, 22, 23, 24
-# Columns of the int table: width, height, row0, row1, col0, col1 (the silhouette's box, exclusive ends), table start.
-INT_COLUMNS = 7
+# Columns of the int table: width, height, row0, row1, col0, col1 (the silhouette's box, exclusive ends),
+# where the camera's summed-area table starts in ``tables`` and its mask (cropped to the box) in ``crops``.
+INT_COLUMNS = 8
 Z_MIN = 1e-9  # as Camera.project: a point is in front of a camera when its depth exceeds this
 SLACK_PX = 1e-6  # widens every box so float rounding never makes a bound too tight
 
@@ -27,15 +28,16 @@ _distort_xy = njit(cache=True, nogil=True)(distort)  # the very formula of Camer
 
 
 @njit(cache=True, nogil=True)
-def _distort(cam, x, y):
-    return _distort_xy(x, y, cam[CAM_DIST : CAM_DIST + 5])
+def _distort(cams, c, x, y):
+    d = CAM_DIST
+    return _distort_xy(x, y, (cams[c, d], cams[c, d + 1], cams[c, d + 2], cams[c, d + 3], cams[c, d + 4]))
 
 
 @njit(cache=True, nogil=True)
-def _lipschitz(cam, radius):
+def _lipschitz(cams, c, radius):
     """Bound of the distortion Jacobian's spectral norm on the disc |m| <= radius (see hull.py)."""
-    k1, k2, p1, p2, k3 = (abs(cam[CAM_DIST]), abs(cam[CAM_DIST + 1]), abs(cam[CAM_DIST + 2]),
-                          abs(cam[CAM_DIST + 3]), abs(cam[CAM_DIST + 4]))
+    k1, k2, p1, p2, k3 = (abs(cams[c, CAM_DIST]), abs(cams[c, CAM_DIST + 1]), abs(cams[c, CAM_DIST + 2]),
+                          abs(cams[c, CAM_DIST + 3]), abs(cams[c, CAM_DIST + 4]))
     r2 = radius * radius
     return 1.0 + r2 * (3 * k1 + r2 * (5 * k2 + 7 * k3 * r2)) + 12.0 * (p1 + p2) * radius
 
@@ -46,9 +48,9 @@ def _pixel(coord, limit, slack):
 
 
 @njit(cache=True, nogil=True)
-def _count(ints, tables, lo_r, hi_r, lo_c, hi_c):
+def _count(ints, k, tables, lo_r, hi_r, lo_c, hi_c):
     """Silhouette pixels in the inclusive pixel box [lo_r, hi_r] x [lo_c, hi_c] (summed-area table)."""
-    r0, r1, c0, c1, start = ints[2], ints[3], ints[4], ints[5], ints[6]
+    r0, r1, c0, c1, start = ints[k, 2], ints[k, 3], ints[k, 4], ints[k, 5], ints[k, 6]
     a = min(max(lo_r - r0, 0), r1 - r0)
     b = min(max(hi_r + 1 - r0, 0), r1 - r0)
     c = min(max(lo_c - c0, 0), c1 - c0)
@@ -59,29 +61,33 @@ def _count(ints, tables, lo_r, hi_r, lo_c, hi_c):
 
 
 @njit(cache=True, nogil=True)
-def _classify(cam, ints, tables, px, py, pz, half):
+def _classify(cams, ints, k, tables, px, py, pz, half):
     """-1: every voxel centre of the cube is outside; 1: every one inside; 0: undecided."""
-    spread = half * cam[CAM_SPREAD]
+    spread = half * cams[k, CAM_SPREAD]
     if pz + spread <= Z_MIN:
         return -1
     if pz - spread <= Z_MIN:
         return 0
     zmin = pz - spread
     mx, my = px / pz, py / pz
-    ex = (abs(cam[0] - mx * cam[6]) + abs(cam[1] - mx * cam[7]) + abs(cam[2] - mx * cam[8])) * half / zmin
-    ey = (abs(cam[3] - my * cam[6]) + abs(cam[4] - my * cam[7]) + abs(cam[5] - my * cam[8])) * half / zmin
-    if cam[CAM_DISTORTED] != 0:
+    ex = ey = 0.0
+    for j in range(3):  # |R0 - m_x R2|_1 and |R1 - m_y R2|_1
+        ex += abs(cams[k, j] - mx * cams[k, 6 + j])
+        ey += abs(cams[k, 3 + j] - my * cams[k, 6 + j])
+    ex, ey = ex * half / zmin, ey * half / zmin
+    if cams[k, CAM_DISTORTED] != 0:
         reach = math.sqrt(ex * ex + ey * ey)
-        lip = _lipschitz(cam, math.sqrt(mx * mx + my * my) + reach)
-        mx, my = _distort(cam, mx, my)
+        lip = _lipschitz(cams, k, math.sqrt(mx * mx + my * my) + reach)
+        mx, my = _distort(cams, k, mx, my)
         ex = ey = lip * reach
-    fx, s, cx, fy, cy = cam[CAM_K], cam[CAM_K + 1], cam[CAM_K + 2], cam[CAM_K + 3], cam[CAM_K + 4]
+    fx, s, cx = cams[k, CAM_K], cams[k, CAM_K + 1], cams[k, CAM_K + 2]
+    fy, cy = cams[k, CAM_K + 3], cams[k, CAM_K + 4]
     uc, vc = fx * mx + s * my + cx, fy * my + cy
     du, dv = (fx * ex + abs(s) * ey) * (1 + 1e-9), fy * ey * (1 + 1e-9)
-    width, height = ints[0], ints[1]
+    width, height = ints[k, 0], ints[k, 1]
     lo_c, hi_c = _pixel(uc - du, width, -SLACK_PX), _pixel(uc + du, width, SLACK_PX)
     lo_r, hi_r = _pixel(vc - dv, height, -SLACK_PX), _pixel(vc + dv, height, SLACK_PX)
-    count = _count(ints, tables, lo_r, hi_r, lo_c, hi_c)
+    count = _count(ints, k, tables, lo_r, hi_r, lo_c, hi_c)
     if count == 0:
         return -1
     if lo_c >= 0 and hi_c < width and lo_r >= 0 and hi_r < height and count == (hi_r - lo_r + 1) * (hi_c - lo_c + 1):
@@ -90,23 +96,24 @@ def _classify(cam, ints, tables, px, py, pz, half):
 
 
 @njit(cache=True, nogil=True)
-def _inside(cam, ints, tables, px, py, pz):
+def _inside(cams, ints, k, crops, px, py, pz):
     """The exact test of one point (camera coordinates): its pixel is a silhouette pixel."""
     if not pz > Z_MIN:
         return False
     x, y = px / pz, py / pz
-    if cam[CAM_DISTORTED] != 0:
-        x, y = _distort(cam, x, y)
-    u = cam[CAM_K] * x + cam[CAM_K + 1] * y + cam[CAM_K + 2]
-    v = cam[CAM_K + 3] * y + cam[CAM_K + 4]
-    col, row = _pixel(u, ints[0], 0.0), _pixel(v, ints[1], 0.0)
-    if col < 0 or col >= ints[0] or row < 0 or row >= ints[1]:
+    if cams[k, CAM_DISTORTED] != 0:
+        x, y = _distort(cams, k, x, y)
+    u = cams[k, CAM_K] * x + cams[k, CAM_K + 1] * y + cams[k, CAM_K + 2]
+    v = cams[k, CAM_K + 3] * y + cams[k, CAM_K + 4]
+    col, row = _pixel(u, ints[k, 0], 0.0), _pixel(v, ints[k, 1], 0.0)
+    r0, r1, c0, c1 = ints[k, 2], ints[k, 3], ints[k, 4], ints[k, 5]
+    if row < r0 or row >= r1 or col < c0 or col >= c1:  # outside the silhouette's box (or the image)
         return False
-    return _count(ints, tables, row, row, col, col) == 1
+    return crops[ints[k, 7] + (row - r0) * (c1 - c0) + col - c0] != 0
 
 
 @njit(cache=True, nogil=True)
-def carve_level(centres, half, undecided, outs, limit, cams, ints, tables):
+def carve_level(centres, half, undecided, outs, limit, cams, ints, tables, crops):
     """Test every undecided (cell, camera) pair of one level in place.
 
     centres : (N, 3) cube centres (world); half : the cubes' half-extent (0 = single voxels, exact test).
@@ -120,25 +127,24 @@ def carve_level(centres, half, undecided, outs, limit, cams, ints, tables):
                 break
             if not undecided[i, c]:
                 continue
-            cam = cams[c]
-            px = cam[0] * X + cam[1] * Y + cam[2] * Z + cam[CAM_T]
-            py = cam[3] * X + cam[4] * Y + cam[5] * Z + cam[CAM_T + 1]
-            pz = cam[6] * X + cam[7] * Y + cam[8] * Z + cam[CAM_T + 2]
+            px = cams[c, 0] * X + cams[c, 1] * Y + cams[c, 2] * Z + cams[c, CAM_T]
+            py = cams[c, 3] * X + cams[c, 4] * Y + cams[c, 5] * Z + cams[c, CAM_T + 1]
+            pz = cams[c, 6] * X + cams[c, 7] * Y + cams[c, 8] * Z + cams[c, CAM_T + 2]
             if half == 0.0:
-                verdict = 1 if _inside(cam, ints[c], tables, px, py, pz) else -1
+                verdict = 1 if _inside(cams, ints, c, crops, px, py, pz) else -1
             else:
-                verdict = _classify(cam, ints[c], tables, px, py, pz, half)
+                verdict = _classify(cams, ints, c, tables, px, py, pz, half)
             if verdict != 0:
                 undecided[i, c] = False
                 if verdict < 0:
                     outs[i] += 1
 
 
-def camera_tables(cameras, boxes, starts) -> tuple[np.ndarray, np.ndarray]:
+def camera_tables(cameras, boxes, starts, crop_starts) -> tuple[np.ndarray, np.ndarray]:
     """The float (C, CAM_COLUMNS) and int (C, INT_COLUMNS) tables of ``carve_level``."""
     cams = np.zeros((len(cameras), CAM_COLUMNS))
     ints = np.zeros((len(cameras), INT_COLUMNS), dtype=np.int64)
-    for i, (cam, box, start) in enumerate(zip(cameras, boxes, starts)):
+    for i, (cam, box, start, crop) in enumerate(zip(cameras, boxes, starts, crop_starts)):
         cams[i, CAM_R : CAM_R + 9] = cam.R.ravel()
         cams[i, CAM_T : CAM_T + 3] = cam.t
         cams[i, CAM_K : CAM_K + 5] = [cam.K[0, 0], cam.K[0, 1], cam.K[0, 2], cam.K[1, 1], cam.K[1, 2]]
@@ -146,7 +152,7 @@ def camera_tables(cameras, boxes, starts) -> tuple[np.ndarray, np.ndarray]:
             cams[i, CAM_DIST : CAM_DIST + 5] = cam.dist
             cams[i, CAM_DISTORTED] = 1.0
         cams[i, CAM_SPREAD] = np.abs(cam.R[2]).sum()
-        ints[i] = [cam.width, cam.height, *box, start]
+        ints[i] = [cam.width, cam.height, *box, start, crop]
     return cams, ints
 
 
@@ -193,7 +199,8 @@ def next_level(cells, undecided, outs, limit, shape, size):
                 if a * half >= shape[0] or b * half >= shape[1] or c * half >= shape[2]:
                     continue
                 kids[k, 0], kids[k, 1], kids[k, 2] = a, b, c
-                kid_undecided[k] = undecided[i]
+                for cam in range(ncam):
+                    kid_undecided[k, cam] = undecided[i, cam]
                 kid_outs[k] = outs[i]
                 k += 1
     return full, kids[:k], kid_undecided[:k], kid_outs[:k]
