@@ -17,7 +17,13 @@ table of the silhouette counts the silhouette pixels in that box, so a cell is
 decided for one camera when the box holds no silhouette pixel (all out) or only
 silhouette pixels (all in). Only cells still undecided are split, and each child
 re-tests only the cameras its parent left undecided; single voxels take the exact
-per-centre test.
+per-centre test. The loops are compiled with numba (``hull_kernels``): the first call
+in a fresh install compiles them (seconds) and caches the result in ``__pycache__``.
+
+Measured (``python -m reebpose.bench_hull``: 8 cameras 640x480, a 300x300x220 grid of
+1 cm, a capsule person, one core of a shared, loaded machine): 6.9 ms CPU per frame
+(median), wall median 12.3 ms / p90 16.6 ms / min 6.1 ms. The best pure-numpy version
+of the same scheme took 34 ms CPU.
 """
 
 from __future__ import annotations
