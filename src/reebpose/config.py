@@ -42,18 +42,27 @@ class SilhouetteParams:
 @dataclass(frozen=True)
 class SurfaceParams:
     min_component_share: float = 0.0  # 0 = keep only the largest connected part (the person)
+    fill_cavities: bool = True  # closed holes inside the body would add an inner surface with its own mu
+    coarse_level: float = 0.25  # iso-level of the block-averaged occupancy: 0.5 erodes parts thinner than a block (a 1.5 cm hand vanished: its leaf sat 8 cm short); 0.25 keeps them, ~5 mm fatter
+    mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged): mu is smooth, and 1 cm bodies would give 4x the vertices
 
 
 # --- geodesic -------------------------------------------------------------
 @dataclass(frozen=True)
 class GeodesicParams:
-    base_points: int = 150  # Hilaga et al. 2001 use ~150 well-spread base points
+    base_points: int = 24  # measured (README): mu's error vs exact stops falling past ~24 (Hilaga et al. used 150); 0 = every vertex
+    cluster_size: float = 0.03  # metres; Dijkstra runs on 3 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.04 instead of 0.022 (0 = on the mesh)
+    graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured to cut the graph's metric error by 3x for 2x the cost
 
 
 # --- reeb -----------------------------------------------------------------
 @dataclass(frozen=True)
 class ReebParams:
-    levels: int = 32  # mu ranges of the finest resolution (aMRG-style)
+    levels: int = 32  # mu ranges (aMRG-style; a power of 2 so L/2 is the parent resolution): ~3 cm bands along a limb
+    root_range: float = 0.1  # the lowest range is [0, 0.1): mu is flat round the waist, so a thin first range would cut the trunk's band into front and back patches
+    smooth_iterations: int = 3  # 1-ring averages of mu before cutting it into ranges: graph distances are jagged, and jagged mu cuts bands into specks
+    min_region_area: float = 0.002  # m^2 (20 cm^2, ~6 vertices at 2 cm): smaller regions are specks of a band edge, absorbed by a neighbour
+    prune_mu: float = 0.06  # a tip branch rising less than this in mu above its junction is noise (2 ranges); the head rises ~0.2
 
 
 # --- fit ------------------------------------------------------------------
@@ -61,6 +70,24 @@ class ReebParams:
 class FitParams:
     method: str = "improved"  # "paper", "improved" or "baseline"
     search_half_angle_deg: float = 15.0  # paper eqs. 9-10: +-delta_eps around v_t
+    search_step_deg: float = 3.0  # the paper's grid step: 11 x 11 directions within +-15 degrees
+    cell: float = 0.02  # voxels pooled into 2 cm cells for scoring: 8x fewer points at 1 cm, same counts
+    tip_match_distance: float = 0.15  # a fitted tip this close to a leaf node (m) counts as matched (paper 3.2)
+    downstream_slack: float = 0.05  # m: a child's far node may lie this much closer to the root than its near node (graph noise)
+    exclusive: bool = True  # improved: score only voxels no fitted part explains yet (parts stop sharing voxels)
+    shell_weight: float = 0.5  # improved: minus this x voxels in the ring r..1.5r (an axis buried in the torso has a full ring)
+    first_step_deg: float = 20.0  # improved: the pattern search's first ring; wide, so a far-off v_t still converges
+    last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
+    candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
+    min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
+    baseline_half_angle_deg: float = 30.0  # baseline: each part searched within this cone of its previous direction
+
+
+# --- export (poses.bvh) ------------------------------------------------------
+@dataclass(frozen=True)
+class BvhParams:
+    up: str = "y"  # the file's up axis: Blender's BVH importer expects Y up by default
+    units: str = "m"  # m, cm, mm or in; Blender's importer (scale 1.0) reads metres
 
 
 # --- sequence -------------------------------------------------------------
@@ -68,6 +95,33 @@ class FitParams:
 class SequenceParams:
     workers: int = 0  # 0 = all cores
     retries: int = 1  # a frame whose worker died is retried this many times
+    start_method: str = "forkserver"  # local workers start from a clean server process: safe when the parent has threads, unlike fork
+    assemble_every: float = 30.0  # seconds between rewrites of poses.json/csv/bvh during a run, so they can be read mid-run (0 = at the end only)
+
+
+# --- bench ----------------------------------------------------------------
+@dataclass(frozen=True)
+class BenchParams:
+    clips: str = "cmu_05_06,cmu_131_03,cmu_55_01"  # the three CMU takes of shared/data: three subjects, three skeleton styles
+    frames: int = 10  # frames per clip and resolution: a median and a 90th percentile in minutes on 2 cores
+    start: int = 0  # first frame of each clip (at the synth frame rate)
+    voxel_sizes: str = "0.02,0.01"  # the two benchmark resolutions (m): 2 cm and the paper-like 1 cm
+    methods: str = "paper,improved,baseline"  # fit methods compared side by side
+    peers: bool = True  # also time kimimaro's TEASAR and scikit-image's skeletonize on the same volumes
+    tip_radius: float = 0.1  # a body tip counts as found by a skeleton end within 10 cm of it
+
+
+# --- viewer ---------------------------------------------------------------
+@dataclass(frozen=True)
+class SceneParams:
+    max_voxels: int = 6000  # coarse shell voxels kept per frame: keeps frame changes quick and the page small (<= ~0.1 MB a frame with the surface)
+    max_faces: int = 6000  # decimated surface triangles per frame, for the same reason
+    decimals: int = 4  # scene coordinates rounded to 0.1 mm: far below any voxel size, keeps the JSON small
+
+
+@dataclass(frozen=True)
+class ViewerParams:
+    port: int = 8000  # local port of 'reebpose view' (127.0.0.1 only); 0 = any free port
 
 
 # --- synth ----------------------------------------------------------------
@@ -78,4 +132,10 @@ class SynthParams:
     width: int = 640
     height: int = 480
     voxel_size: float = 0.01  # 1 cm, the benchmark resolution
-    body: str = "default"
+    body: str = "default"  # an anny body shape of reebpose.synth.body.BODIES: default (1.63 m) or tall_heavy (1.85 m)
+    ring_clearance: float = 2.5  # metres from the capture volume's half-diagonal to the camera ring
+    camera_height: float = 2.0  # metres: cameras slightly above head height, looking down at the volume centre
+    volume_margin: float = 0.15  # metres of free space around the body's furthest reach in the capture volume
+    conservative_silhouettes: bool = True  # a pixel partly covered by the body is person (as matting keeps edges)
+    align_hip_offsets: bool = False  # True lays LHipJoint/RHipJoint along the actor's: swings anny's thighs into each other
+    write_meshes: bool = True  # also write meshes/NNNNNN.ply (the posed body) and body_voxels/ (its exact voxels)
