@@ -108,7 +108,9 @@ def test_cli_writes_the_silhouettes_of_a_sequence(tmp_path):
         Image.fromarray(plate).save(plates / f"{name}.png")
         for i in range(3):
             Image.fromarray(frame).save(raw / name / f"img_{i:03d}.png")
-    assert cli.main(["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(plates)]) == 0
+    args = ["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(plates)]
+    assert cli.main(args) == 1  # no sequence.json yet and no --bounds
+    assert cli.main(args + ["--bounds=-1,-1,0,1,1,2"]) == 0
     frames = SequenceDir(seq)
     assert len(frames) == 3 and frames.source == "silhouettes"
     for name, mask in zip(cams.names, frames.frame(2).silhouettes):

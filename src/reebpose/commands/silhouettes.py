@@ -12,14 +12,17 @@ from . import add_params, params_from
 NAME = "silhouettes"
 HELP = """Separate the person from the background in every camera's images; write SEQ/silhouettes/.
 
-  reebpose silhouettes SEQ --images RAW [--backgrounds PLATES] [--fps 30]
+  reebpose silhouettes SEQ --images RAW [--backgrounds PLATES] [--bounds X0,Y0,Z0,X1,Y1,Z1]
 
 SEQ holds cameras.json (see `reebpose calibration import`). RAW/CAM is a folder of images
 (sorted by name) or RAW/CAM.mp4 (or .avi, .mov, ...) a video, one per camera of cameras.json.
 PLATES/CAM.png (or .jpg) is that camera's clean plate (the empty studio); without
 --backgrounds the plate is the per-pixel median of --plate-frames frames spread over the
 camera's images (works when the person keeps moving). Writes SEQ/silhouettes/CAM/NNNNNN.png
-and, when missing, SEQ/sequence.json with the frame count."""
+and, when missing, SEQ/sequence.json with the frame count, --fps, --voxel-size and --bounds
+(the capture volume in world coordinates, metres; needed then)."""
+
+VOXEL_SIZE = 0.01  # metres: a new sequence.json carves at 1 cm, the resolution of formats.md's example
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,6 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backgrounds", help="folder with one clean plate image per camera (CAM.png / CAM.jpg)")
     parser.add_argument("--plate-frames", type=int, default=25, help="frames for a median plate without --backgrounds (default: 25)")
     parser.add_argument("--fps", type=float, default=30.0, help="frame rate written to a new sequence.json (default: 30)")
+    parser.add_argument("--voxel-size", type=float, default=VOXEL_SIZE, help=f"voxel size for a new sequence.json (default: {VOXEL_SIZE})")
+    parser.add_argument("--bounds", help="capture volume for a new sequence.json: --bounds=X0,Y0,Z0,X1,Y1,Z1 (min and max corners, metres)")
     add_params(parser, SilhouetteParams)
 
 
@@ -41,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
 
     seq = Path(args.sequence)
     cameras = read_cameras(seq / "cameras.json")
+    bounds = None if (seq / "sequence.json").exists() else _bounds(args.bounds)
     params = params_from(args, SilhouetteParams)
     counts = {}
     for cam in cameras:
@@ -68,8 +74,22 @@ def run(args: argparse.Namespace) -> int:
     else:
         from ..core import SequenceInfo
 
-        write_sequence_info(SequenceInfo(frames=frames, fps=args.fps), seq)
+        write_sequence_info(SequenceInfo(frames=frames, fps=args.fps, voxel_size=args.voxel_size, bounds=bounds), seq)
     return 0
+
+
+def _bounds(text: str | None):
+    import numpy as np
+
+    if text is None:
+        raise FormatError("there is no sequence.json yet: give the capture volume --bounds X0,Y0,Z0,X1,Y1,Z1 (metres)")
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 6:
+        raise FormatError(f"--bounds must be six numbers X0,Y0,Z0,X1,Y1,Z1, got {text!r}")
+    return np.array(values).reshape(2, 3)
 
 
 class _Frames:
