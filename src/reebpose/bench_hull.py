@@ -1,8 +1,8 @@
 """Benchmark of the visual hull: milliseconds per frame on one core (``reebpose bench`` calls ``benchmark``).
 
 The scene is ``studio.capsule_person`` in a few poses, seen by a ring of cameras; the
-silhouettes are exact (ray-cast), rendered once before timing. Run it alone with
-``python -m reebpose.bench_hull``.
+silhouettes are exact (ray-cast), rendered once before timing; or a sequence's own
+silhouettes and cameras. Run it alone with ``python -m reebpose.bench_hull [SEQ]``.
 """
 
 from __future__ import annotations
@@ -21,8 +21,13 @@ BOUNDS = np.array([[-1.5, -1.5, 0.0], [1.5, 1.5, 2.2]])  # formats.md's example 
 
 
 def benchmark(cameras: int = 8, width: int = 640, height: int = 480, voxel_size: float = 0.01,
-              poses: int = 4, repeats: int = 10, params: HullParams = HullParams(), one_core: bool = True) -> dict:
+              poses: int = 4, repeats: int = 10, params: HullParams = HullParams(), one_core: bool = True,
+              sequence: str | None = None) -> dict:
     """Time ``hull.carve`` on ``poses`` different frames, ``repeats`` times each.
+
+    With ``sequence`` (a sequence directory with silhouettes/) its cameras and first
+    ``poses`` frames are carved instead of the capsule person (``cameras``, ``width`` and
+    ``height`` are then the sequence's).
 
     Returns
     -------
@@ -30,12 +35,8 @@ def benchmark(cameras: int = 8, width: int = 640, height: int = 480, voxel_size:
     (process CPU time), ``grid_shape``, ``voxels`` (mean count kept), ``cameras``, ``image``,
     ``frames_timed`` and ``one_core`` (whether the process was pinned to one core).
     """
-    rig = studio.ring_cameras(cameras, width=width, height=height, focal=560.0 * width / 640)
+    rig, frames = _scene(cameras, width, height, poses) if sequence is None else _sequence(sequence, poses)
     grid = Grid.from_bounds(BOUNDS, voxel_size)
-    frames = []
-    for i in range(poses):
-        person = studio.capsule_person(arm_raise=0.2 + 0.4 * i, stride=0.1 + 0.1 * i, turn=0.7 * i)
-        frames.append([studio.render_capsules(cam, person) for cam in rig])
     counts = [carve(rig, masks, grid, params).count for masks in frames]  # also compiles the kernels
     pinned = _pin_to_one_core() if one_core else None
     try:
@@ -53,9 +54,26 @@ def benchmark(cameras: int = 8, width: int = 640, height: int = 480, voxel_size:
     return {
         "median_ms": float(np.median(wall_ms)), "p90_ms": float(np.percentile(wall_ms, 90)),
         "min_ms": float(wall_ms.min()), "cpu_median_ms": float(np.median(cpu_ms)),
-        "grid_shape": list(grid.shape), "voxels": int(np.mean(counts)), "cameras": cameras,
-        "image": [width, height], "frames_timed": len(wall), "one_core": pinned is not None,
+        "grid_shape": list(grid.shape), "voxels": int(np.mean(counts)), "cameras": len(rig),
+        "image": [rig[0].width, rig[0].height], "frames_timed": len(wall), "one_core": pinned is not None,
+        "scene": sequence or "capsule person",
     }
+
+
+def _scene(cameras: int, width: int, height: int, poses: int):
+    rig = studio.ring_cameras(cameras, width=width, height=height, focal=560.0 * width / 640)
+    frames = []
+    for i in range(poses):
+        person = studio.capsule_person(arm_raise=0.2 + 0.4 * i, stride=0.1 + 0.1 * i, turn=0.7 * i)
+        frames.append([studio.render_capsules(cam, person) for cam in rig])
+    return rig, frames
+
+
+def _sequence(path: str, poses: int):
+    from .io.sequence import SequenceDir
+
+    seq = SequenceDir(path, source="silhouettes")
+    return seq.cameras, [seq.frame(i).silhouettes for i in range(min(poses, len(seq)))]
 
 
 def _pin_to_one_core():
@@ -72,10 +90,12 @@ def format_report(result: dict) -> str:
         f"hull: {result['cameras']} cameras {result['image'][0]}x{result['image'][1]}, grid "
         f"{'x'.join(map(str, result['grid_shape']))}, ~{result['voxels']} voxels kept: "
         f"median {result['median_ms']:.1f} ms, p90 {result['p90_ms']:.1f} ms, min {result['min_ms']:.1f} ms per frame "
-        f"(cpu median {result['cpu_median_ms']:.1f} ms; {result['frames_timed']} frames"
+        f"(cpu median {result['cpu_median_ms']:.1f} ms; {result['frames_timed']} frames of {result['scene']}"
         f"{', one core' if result['one_core'] else ''})"
     )
 
 
 if __name__ == "__main__":  # pragma: no cover
-    print(format_report(benchmark()))
+    import sys
+
+    print(format_report(benchmark(sequence=sys.argv[1] if len(sys.argv) > 1 else None)))
