@@ -116,3 +116,12 @@ def test_cli_writes_the_silhouettes_of_a_sequence(tmp_path):
     for name, mask in zip(cams.names, frames.frame(2).silhouettes):
         assert _iou(mask, truths[name]) >= 0.97
     assert cli.main(["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(tmp_path)]) == 1
+
+
+def test_a_video_without_a_decoder_says_how_to_get_one(tmp_path):
+    from reebpose.errors import MissingDependencyError
+
+    video = tmp_path / "cam0.mp4"
+    video.write_bytes(b"not really a video")
+    with pytest.raises((MissingDependencyError, FormatError), match="reebpose\\[video\\]|cannot decode"):
+        list(read_frames(frame_source(video)))
