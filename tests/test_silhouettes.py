@@ -118,6 +118,7 @@ def test_cli_writes_the_silhouettes_of_a_sequence(tmp_path):
     assert cli.main(["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(tmp_path)]) == 1
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # imageio tries its legacy plugins on the way
 def test_a_video_without_a_decoder_says_how_to_get_one(tmp_path):
     from reebpose.errors import MissingDependencyError
 
