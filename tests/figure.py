@@ -61,6 +61,7 @@ def posed_state(body: BodyModel, name: str, facing_deg: float = 30.0, root=(0.1,
 def _capsules(state: PoseState, fat: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
     b = state.body
     caps = [(state.start(i), state.end(i), b.radii[i] * fat) for i in range(11)]
+    caps[2] = (state.start(2), state.end(2) - b.radii[2] * fat * state.dirs[2], b.radii[2] * fat)  # crown = top of the head
     fwd = state.R[:, 1]
     cf = state.chest_frame
     for sign in (-1, 1):  # torsos are wider than deep: two more capsules beside the spine
@@ -68,7 +69,7 @@ def _capsules(state: PoseState, fat: float) -> list[tuple[np.ndarray, np.ndarray
         caps.append((state.root + sign * 0.07 * state.R[:, 0], state.end(0) + sign * 0.06 * state.R[:, 0], 0.11 * fat))
     for shank in (8, 10):  # feet: from the ankle forward and down to the toes
         ankle = state.end(shank)
-        caps.append((ankle - 0.04 * fwd - 0.03 * state.dirs[shank], ankle + 0.15 * fwd - 0.04 * state.dirs[shank], 0.035))
+        caps.append((ankle - 0.04 * fwd + 0.03 * state.dirs[shank], ankle + 0.15 * fwd + 0.05 * state.dirs[shank], 0.035))
     for fore in (4, 6):  # hands
         caps.append((state.end(fore), state.end(fore) + 0.08 * state.dirs[fore], 0.03))
     return caps

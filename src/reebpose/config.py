@@ -57,6 +57,10 @@ class FitParams:
     last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
     candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
     min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
+    refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
+    root_search_down: float = 0.2  # m searched down the spine (measured root 8-21 cm above the hips on test figures)
+    root_search_up: float = 0.08  # m searched up the spine
+    root_search_step: float = 0.02  # m: a 2 cm grid (the cells' size)
     baseline_half_angle_deg: float = 30.0  # baseline: each part searched within this cone of its previous direction
 
 

@@ -55,8 +55,7 @@ class Fitter:
                 limit: tuple[np.ndarray, float] | None = None) -> list[tuple[float, np.ndarray, tuple]]:
         """Refined candidates for part ``i``: (score, direction, hit), best first."""
         start, length, radius = self.state.start(i), self.body.lengths[i], self.body.radii[i]
-        allowed = None if start_node == self.wg.root else self.wg.downstream(start_node, self.params.downstream_slack)
-        hits = candidates(self.wg, self.cloud, score or self.score, start, length, radius, away_from, allowed)
+        hits = candidates(self.wg, self.cloud, score or self.score, start, length, radius, away_from)
         out = []
         for hit in hits[: self.params.candidates]:
             d, s = self.search(i, hit[1] - start, score, limit)
@@ -126,6 +125,72 @@ class Fitter:
         self.accept(lower, n_lo, child[0] if child else None, self.state.dirs[upper])
 
 
+def translation_scores(cloud: VoxelCloud, state: PoseState, offsets: np.ndarray) -> np.ndarray:
+    """(T,) voxels inside the 11 cylinders (summed per part) with the whole body moved by each offset."""
+    total = np.zeros(len(offsets))
+    reach = float(np.linalg.norm(offsets, axis=1).max())
+    for i in range(len(state.body.names)):
+        a, b, r = state.start(i), state.end(i), state.body.radii[i]
+        length = float(np.linalg.norm(b - a))
+        idx = cloud.near((a + b) / 2, np.hypot(length / 2, r) + reach)
+        p = cloud.points[idx][:, None, :] - offsets[None] - a  # (M, T, 3)
+        axis = (b - a) / max(length, 1e-12)
+        t = p @ axis
+        d2 = np.einsum("mtk,mtk->mt", p, p) - t * t
+        total += cloud.weights[idx] @ ((t >= 0) & (t <= length) & (d2 <= r * r))
+    return total
+
+
+def refine_root(f: Fitter) -> np.ndarray:
+    """Move the whole fitted body to where its cylinders hold the most voxels; returns the move (3,).
+
+    The Reeb graph's root is the centre of the lowest-mu band, which sits above the hip
+    joints and climbs when the arms go up; the move is searched mostly along the spine.
+    """
+    p = f.params
+    spine = unit(f.state.end(1) - f.state.root)
+    u = unit(np.cross(spine, [1.0, 0, 0]) if abs(spine[0]) < 0.9 else np.cross(spine, [0, 1.0, 0]))
+    w = np.cross(spine, u)
+    s = np.arange(-p.root_search_down, p.root_search_up + 1e-9, p.root_search_step)
+    a = np.array([-1.0, 0.0, 1.0]) * p.root_search_step * 1.5
+    S, A, B = np.meshgrid(s, a, a, indexing="ij")
+    offsets = S.reshape(-1, 1) * spine + A.reshape(-1, 1) * u + B.reshape(-1, 1) * w
+    along = head_anchor(f, spine)
+    if along is not None:  # the crown is the head branch's leaf: that fixes the height along the spine
+        offsets = offsets[np.isclose(S.ravel(), 0.0)] + along * spine
+    scores = translation_scores(f.cloud, f.state, offsets)
+    return offsets[int(np.argmax(scores))]
+
+
+def head_anchor(f: Fitter, spine: np.ndarray) -> float | None:
+    """How far along the spine the head's end must move to reach the head leaf (None: no such leaf)."""
+    crown, axis = f.state.end(2), f.state.dirs[2]
+    leaves = np.asarray(f.wg.leaves, dtype=int)
+    if leaves.size == 0:
+        return None
+    d = f.wg.positions()[leaves] - crown
+    dist = np.linalg.norm(d, axis=1)
+    ok = (dist <= f.params.tip_match_distance * 1.5) & (np.abs(d @ axis) >= 0.5 * dist)
+    if not ok.any():
+        return None
+    k = int(np.argmin(np.where(ok, dist, np.inf)))
+    return float(np.clip(d[k] @ spine, -f.params.root_search_down, f.params.root_search_up))
+
+
+def refit_limbs(f: Fitter) -> None:
+    """Search every part's axis again from where it is (after the root moved), exclusive scores afresh."""
+    f.cloud.reset()
+    for i in (1, 0, 2, 7, 8, 9, 10, 3, 4, 5, 6):
+        if i == 0:
+            c = f.state.dirs[1]
+            d, _ = f.search(0, f.state.dirs[0], score=Score(), limit=(-c, np.radians(60)), first=10.0)
+            f.state.set_root_rotation(frame_from(-d, f.state.R[:, 0]))
+        else:
+            d, _ = f.search(i, f.state.dirs[i], score=Score() if i == 1 else None, first=10.0)
+            f.state.dirs[i] = d
+        f.cloud.explain(f.state.start(i), f.state.end(i), f.body.radii[i])
+
+
 def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
                       up: np.ndarray | None = None) -> tuple[PoseState, dict]:
     """The improved whole fit; returns the state and what happened."""
@@ -134,6 +199,11 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     f.torso(None if up is None else unit(up))
     for chain in CHAINS:
         f.limb(chain)
+    move = np.zeros(3)
+    if params.refine_root:
+        move = refine_root(f)
+        f.state.root = f.state.root + move
+        refit_limbs(f)
     if facing_is_swapped(cloud, f.state):
         f.state.swap_sides()
-    return f.state, {"failed_parts": f.failed}
+    return f.state, {"failed_parts": f.failed, "root_move": move.tolist()}

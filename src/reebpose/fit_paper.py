@@ -38,11 +38,11 @@ def candidates(wg: WorkGraph, cloud: VoxelCloud, score: Score, start: np.ndarray
                ) -> list[tuple[float, np.ndarray, int, int]]:
     """Sphere-graph intersections r_i scored by eq. 4, best first: (E, point, a, b) (a == b: a node).
 
-    ``allowed``: only edges between these nodes count (the part's side of the tree).
+    ``allowed``: only edges with an end among these nodes count, unless none does.
     """
     hits = wg.sphere_intersections(start, length)
     if allowed is not None:
-        hits = [h for h in hits if h[1] in allowed and h[2] in allowed]
+        hits = [h for h in hits if h[1] in allowed or h[2] in allowed] or hits
     if not hits:  # the branch is shorter than the bone: the farthest node within reach
         P = wg.positions()
         d = np.linalg.norm(P - start, axis=1)
@@ -70,7 +70,7 @@ def fit_part(i: int, state: PoseState, wg: WorkGraph, cloud: VoxelCloud, start_n
     """Fit part ``i`` from its fixed joint; returns its far node n_e (None when the graph gives nothing)."""
     body = state.body
     start, length, radius = state.start(i), body.lengths[i], body.radii[i]
-    allowed = None if start_node == wg.root else wg.downstream(start_node, params.downstream_slack)
+    allowed = {n for n in range(wg.n_nodes) if not wg.flag[n]}  # flag F: no part has claimed it yet
     hits = candidates(wg, cloud, PLAIN, start, length, radius, away_from, allowed)
     if not hits:
         return None
@@ -132,7 +132,7 @@ def refit_from_tip(state: PoseState, graph: ReebGraph, cloud: VoxelCloud, params
     node = wg.attach(far)
     chain = chain_to_root(tip_part)
     for i in chain:
-        allowed = wg.downstream(node, params.downstream_slack, toward_root=True)
+        allowed = {n for n in range(wg.n_nodes) if not wg.flag[n]}
         hits = candidates(wg, cloud, PLAIN, far, body.lengths[i], body.radii[i], allowed=allowed)
         if hits:
             n_near = place_end(wg, hits[0])
