@@ -1,0 +1,101 @@
+import json
+
+import numpy as np
+import pytest
+
+from figure import posed_state
+from reebpose.body import (
+    PARENTS,
+    PART_NAMES,
+    BodyModel,
+    body_from_joints,
+    default_body,
+    read_body,
+    robust_body,
+    write_body,
+)
+from reebpose.errors import FormatError, InputError
+from reebpose.kinematics import PoseState
+
+
+def test_default_body_adds_up_to_its_height():
+    body = default_body(1.80)
+    assert body.height == pytest.approx(1.80, abs=0.03)
+    assert body.lengths[PART_NAMES.index("left_thigh")] == body.lengths[PART_NAMES.index("right_thigh")]
+    assert PARENTS[PART_NAMES.index("left_forearm")] == PART_NAMES.index("left_upper_arm")
+
+
+def test_default_body_rejects_impossible_heights():
+    with pytest.raises(InputError, match="between 0.5 and 2.6 m"):
+        default_body(4.0)
+
+
+def test_write_then_read_gives_the_same_sizes(tmp_path):
+    body = default_body(1.62).scaled(1.1)
+    write_body(body, tmp_path / "b.json")
+    back = read_body(tmp_path / "b.json")
+    np.testing.assert_allclose(back.lengths, body.lengths)
+    np.testing.assert_allclose(back.radii, body.radii)
+    np.testing.assert_allclose(back.shoulder_offset, body.shoulder_offset)
+
+
+def test_read_body_accepts_sizes_by_part_name(tmp_path):
+    body = default_body()
+    data = {"format": "reebpose-body", "lengths": dict(zip(PART_NAMES, (body.lengths * 2).tolist())),
+            "radii": body.radii.tolist()}
+    (tmp_path / "b.json").write_text(json.dumps(data))
+    np.testing.assert_allclose(read_body(tmp_path / "b.json").lengths, body.lengths * 2)
+
+
+@pytest.mark.parametrize("data, match", [
+    ({"format": "other"}, "expected a JSON object with \"format\": \"reebpose-body\""),
+    ({"format": "reebpose-body", "radii": [0.1] * 11}, r"missing field\(s\) \['lengths'\]"),
+    ({"format": "reebpose-body", "lengths": [0.3] * 10, "radii": [0.1] * 11}, "'lengths' must be 11 finite numbers"),
+    ({"format": "reebpose-body", "lengths": {"pelvis": 0.1}, "radii": [0.1] * 11}, "must name every part"),
+    ({"format": "reebpose-body", "lengths": [0.3] * 11, "radii": [-0.1] * 11}, "must be positive"),
+])
+def test_read_body_says_what_is_wrong_and_where(tmp_path, data, match):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(FormatError, match=match) as info:
+        read_body(path)
+    assert "bad.json" in str(info.value)
+
+
+def test_read_body_missing_file(tmp_path):
+    with pytest.raises(FormatError, match="body file not found"):
+        read_body(tmp_path / "nope.json")
+
+
+def test_body_from_joints_measures_the_bones_of_posed_figures():
+    true = default_body(1.70)
+    frames = np.stack([posed_state(true, name, facing_deg=deg).joints()
+                       for name, deg in (("standing", 0), ("kick", 40), ("arms_up", 120))])
+    est = body_from_joints(frames)
+    np.testing.assert_allclose(est.lengths[1:], true.lengths[1:], atol=1e-6)
+    np.testing.assert_allclose(est.shoulder_offset, true.shoulder_offset, atol=1e-6)
+    np.testing.assert_allclose(est.hip_offset, true.hip_offset, atol=1e-6)
+
+
+def test_robust_body_takes_medians():
+    a, b, c = default_body(1.6), default_body(1.7), default_body(2.4)
+    np.testing.assert_allclose(robust_body([a, b, c]).lengths, b.lengths)
+
+
+def test_body_model_rejects_wrong_parts():
+    body = default_body()
+    with pytest.raises(FormatError, match="body parts must be"):
+        BodyModel(body.lengths, body.radii, body.shoulder_offset, body.hip_offset, names=tuple(reversed(PART_NAMES)))
+
+
+def test_pose_state_joints_follow_the_documented_frames():
+    body = default_body(1.75)
+    s = PoseState(body, np.zeros(3))  # x right, y forward, z up
+    s.dirs[1:] = [0, 0, 1.0]
+    s.dirs[[3, 4, 5, 6, 7, 8, 9, 10]] = [0, 0, -1.0]
+    j = s.joints()
+    assert j[3][0] < 0 < j[6][0]  # left shoulder on -x (the person's left), right on +x
+    assert j[9][0] < 0 < j[12][0]
+    np.testing.assert_allclose(j[1], [0, 0, body.lengths[1]])
+    s.swap_sides()
+    np.testing.assert_allclose(s.joints()[3], j[6], atol=1e-12)

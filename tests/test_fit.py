@@ -1,0 +1,137 @@
+import numpy as np
+import pytest
+
+from figure import figure_graph, figure_voxels, make_figure, posed_state
+from reebpose.body import default_body
+from reebpose.config import FitParams
+from reebpose.core import JOINT_INDEX, Cylinder, ReebGraph, Voxels
+from reebpose.cylinders import VoxelCloud, coverage, cylinder_mask
+from reebpose.errors import EstimationError, InputError
+from reebpose.fit import fit_pose
+from reebpose.kinematics import cone_directions
+from reebpose.subskeleton import WorkGraph
+
+
+def test_cylinder_mask_known_points():
+    pts = np.array([[0, 0, 0.5], [0.09, 0, 0.5], [0.11, 0, 0.5], [0, 0, 1.01], [0, 0, -0.01], [0.05, 0.05, 1.0]])
+    inside = cylinder_mask(pts, np.zeros(3), np.array([0, 0, 1.0]), 0.1)
+    assert inside.tolist() == [True, True, False, False, False, True]
+
+
+def _block(n=20, spacing=0.01):
+    occ = np.zeros((n, n, n), bool)
+    occ[5:15, 5:15, :] = True  # a 10 cm square bar along z
+    return Voxels(occ, origin=[0, 0, 0], spacing=spacing)
+
+
+def test_coverage_is_the_share_of_voxels_inside():
+    vox = _block()
+    # a cylinder around the bar's axis, radius 5 cm: its disc holds 76 of the 100 voxel centres of a section
+    axis = Cylinder("c", np.array([0.095, 0.095, -0.01]), np.array([0.095, 0.095, 0.2]), 0.05)
+    ctr = vox.points[:, :2] - 0.095
+    expected = np.mean(np.einsum("ij,ij->i", ctr, ctr) <= 0.05**2)
+    assert coverage(vox, [axis]) == pytest.approx(expected)
+    half = Cylinder("c", axis.start, np.array([0.095, 0.095, 0.095]), 0.05)
+    assert coverage(vox, [half]) == pytest.approx(expected / 2, abs=0.01)
+    assert coverage(vox, [axis, half]) == pytest.approx(expected)
+
+
+def test_cloud_scores_count_exactly_with_one_voxel_cells():
+    vox = _block()
+    cloud = VoxelCloud(vox, cell=0.01)
+    start = np.array([0.095, 0.095, 0.0])
+    dirs = cone_directions(np.array([0, 0, 1.0]), np.radians(30), np.radians(10))
+    got = cloud.scores(start, dirs, 0.15, 0.04)
+    want = [cylinder_mask(vox.points, start, start + 0.15 * d, 0.04).sum() for d in dirs]
+    np.testing.assert_allclose(got, want)
+    pooled = VoxelCloud(vox, cell=0.02).scores(start, dirs, 0.15, 0.04)
+    assert np.abs(pooled - want).max() <= 0.12 * max(want)
+
+
+def test_cone_directions_stay_within_the_range():
+    c = np.array([0.3, -0.2, 0.9])
+    dirs = cone_directions(c, np.radians(15), np.radians(3))
+    assert len(dirs) == 121
+    ang = np.degrees(np.arccos(np.clip(dirs @ (c / np.linalg.norm(c)), -1, 1)))
+    assert ang.max() <= 15 * np.sqrt(2) + 1e-6 and ang.min() < 1e-6
+
+
+def _y_graph():
+    # root 0 at the origin; a trunk up to 2 and a fork 2 -> 3, 2 -> 4
+    pos = np.array([[0, 0, 0], [0, 0, 0.5], [0, 0, 1.0], [0.5, 0, 1.5], [-0.5, 0, 1.5]], float)
+    edges = np.array([[0, 1], [1, 2], [2, 3], [2, 4]])
+    return ReebGraph(pos, np.linspace(0, 1, 5), np.zeros((5, 2)), np.ones(5), edges, root=0, leaves=(3, 4))
+
+
+def test_sphere_meets_the_graph_where_expected():
+    wg = WorkGraph(_y_graph())
+    hits = wg.sphere_intersections(np.zeros(3), 0.75)
+    np.testing.assert_allclose([h[0] for h in hits], [[0, 0, 0.75]])
+    hits = wg.sphere_intersections(np.array([0, 0, 1.0]), np.sqrt(0.125))
+    got = np.array(sorted(tuple(h[0]) for h in hits))
+    np.testing.assert_allclose(got, [(-0.25, 0, 1.25), (0, 0, 1 - np.sqrt(0.125)), (0.25, 0, 1.25)], atol=1e-9)
+
+
+def test_inserted_node_splits_its_edge_and_paths_run_through_it():
+    wg = WorkGraph(_y_graph())
+    point, a, b = wg.sphere_intersections(np.zeros(3), 0.75)[0]
+    n = wg.insert_on_edge(a, b, point)
+    assert wg.adj[n] == {1, 2} and 2 not in wg.adj[1]
+    assert wg.shortest_path(0, 3) == [0, 1, n, 2, 3]
+
+
+def test_claim_path_duplicates_shared_nodes_steps_1_to_6():
+    wg = WorkGraph(_y_graph())
+    first = wg.claim_path(wg.shortest_path(0, 3))  # part A claims 0-1-2-3
+    assert first == [0, 1, 2, 3] and all(wg.flag[n] for n in first)
+    second = wg.claim_path(wg.shortest_path(0, 4))  # part B runs over 1 and 2, already T
+    c1, c2 = second[1], second[2]
+    assert second[0] == 0 and second[-1] == 4 and c1 >= 5 and c2 >= 5
+    np.testing.assert_allclose(wg.pos[c1], wg.pos[1])
+    np.testing.assert_allclose(wg.pos[c2], wg.pos[2])
+    assert wg.original[c1] == 1 and wg.original[c2] == 2
+    assert wg.adj[c1] == {0, c2} and wg.adj[c2] == {c1, 4}  # B's own path
+    assert wg.adj[2] == {1, 3}  # A keeps its path; the edge 2-4 moved to the copy (step 6)
+    assert all(wg.flag[n] for n in second)
+
+
+@pytest.mark.parametrize("method, name", [("paper", "standing"), ("paper", "kick"), ("paper", "t_pose"),
+                                          ("improved", "standing"), ("improved", "kick"), ("improved", "t_pose"),
+                                          ("improved", "hands_on_hips"), ("improved", "crouch")])
+def test_fit_on_an_ideal_graph_finds_the_true_joints(method, name):
+    state = posed_state(default_body(1.75), name)
+    vox = figure_voxels(state, spacing=0.02)
+    graph = figure_graph(state)
+    pose = fit_pose(graph, vox, state.body, FitParams(method=method))
+    err = np.linalg.norm(pose.joints - state.joints(), axis=1)
+    assert err.mean() < 0.02 and err.max() < 0.06, (name, method, err.round(3))
+    assert pose.extras["status"] == "ok" and 0.6 < pose.coverage <= 1.0
+
+
+def test_improved_fit_survives_a_noisy_graph_with_a_hand_loop():
+    vox, graph, truth, body = make_figure("hands_on_hips", spacing=0.02, noise=0.015,
+                                          contacts=(("left_wrist", "left_hip"), ("right_wrist", "right_hip")))
+    pose = fit_pose(graph, vox, body, FitParams(method="improved"))
+    err = np.linalg.norm(pose.joints - truth, axis=1)
+    assert err.mean() < 0.04, err.round(3)
+    # no left/right swap: the left wrist is nearer the true left wrist than the true right one
+    lw = pose.joints[JOINT_INDEX["left_wrist"]]
+    assert np.linalg.norm(lw - truth[JOINT_INDEX["left_wrist"]]) < np.linalg.norm(lw - truth[JOINT_INDEX["right_wrist"]])
+
+
+def test_fit_rejects_an_empty_graph_and_unknown_methods():
+    vox, graph, _, body = make_figure("standing", spacing=0.03)
+    empty = ReebGraph(np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2), int), 0, ())
+    with pytest.raises(EstimationError, match="the Reeb graph is empty"):
+        fit_pose(empty, vox, body, FitParams(method="paper"))
+    with pytest.raises(InputError, match="fit method must be one of"):
+        fit_pose(graph, vox, body, FitParams(method="magic"))
+
+
+def test_paper_fit_takes_the_wrong_arm_when_hands_touch_the_hips():
+    """The paper's known failure (its section 5): eq. 4 picks a wrong intersection; ours does not."""
+    state = posed_state(default_body(1.75), "hands_on_hips")
+    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(state)
+    errs = {m: np.linalg.norm(fit_pose(graph, vox, state.body, FitParams(method=m)).joints - state.joints(), axis=1)
+            for m in ("paper", "improved")}
+    assert errs["paper"].max() > 0.2 and errs["improved"].max() < 0.06
