@@ -18,12 +18,13 @@ import pytest
 
 from reebpose import cli
 from reebpose.config import SceneParams
-from reebpose.core import JOINT_INDEX, JOINT_NAMES, Cylinder, FrameResult, Mesh, Pose, ReebGraph, Voxels
+from reebpose.core import JOINT_INDEX, JOINT_NAMES, Cylinder, FrameResult, GroundTruth, Mesh, Pose, ReebGraph, Voxels
 from reebpose.errors import FormatError, InputError
+from reebpose.io.ground_truth import write_ground_truth
 from reebpose.io.poses import write_poses_json
 from reebpose.viz import scene as scene_mod
 from reebpose.viz.scene import coarse_shell, decimate_mesh, read_scene_dir, read_scene_frame, write_scene_frame
-from reebpose.viz.viewer import export_html, guess_up, make_server, viewer_data, viewer_html
+from reebpose.viz.viewer import export_html, guess_up, make_server, pack, unpack, viewer_data, viewer_html
 
 FAILED_FRAME = 3
 N_FRAMES = 6
@@ -213,10 +214,36 @@ def test_viewer_data_joins_poses_and_scene_frames(stick_out):
     assert len(ok["cylinders"]) == 11 and ok["coverage"] == pytest.approx(0.88)
     np.testing.assert_allclose(ok["joints"], stick_joints(1.0), atol=5e-5)  # 0.1 mm in the page
     assert ok["graph"]["root"] == 0 and ok["graph"]["leaves"] == [2, 5, 8, 11, 14]
-    assert len(ok["mesh"]["faces"]) % 3 == 0 and len(ok["voxels"]["ijk"]) % 3 == 0
+    scene = read_scene_frame(scene_mod.scene_path(stick_out, 5))
+    np.testing.assert_array_equal(unpack(ok["voxels"]["ijk"]).reshape(-1, 3), scene.voxel_ijk)
+    assert ok["voxels"]["count"] == len(scene.voxel_ijk) and ok["voxels"]["ijk"]["type"] == "u1"  # a 2 cm grid < 256 a side
+    np.testing.assert_array_equal(unpack(ok["mesh"]["faces"]).reshape(-1, 3), scene.mesh.faces)
+    vertices = np.array(ok["mesh"]["lo"]) + np.array(ok["mesh"]["step"]) * unpack(ok["mesh"]["vertices"]).reshape(-1, 3)
+    assert np.abs(vertices - scene.mesh.vertices).max() < 2e-5  # 16-bit steps over a 2 m box: 0.03 mm
     # the raised arms: frame 5's highest voxel is above the head, frame 0's is the head
-    top = [max(f["voxels"]["origin"][2] + f["voxels"]["size"] * k for k in f["voxels"]["ijk"][2::3]) for f in (data["frames"][0], ok)]
+    top = [read_scene_frame(scene_mod.scene_path(stick_out, i)).voxel_points[:, 2].max() for i in (0, 5)]
     assert top[0] == pytest.approx(1.78 + 0.09, abs=0.03) and top[1] > 1.9
+    # the bounds cover every frame: the raised hands of frame 5 and the feet
+    lo, hi = np.array(data["bounds"])
+    assert hi[2] == pytest.approx(top[1], abs=0.03) and lo[2] == pytest.approx(0.08 - 0.055, abs=0.02)
+
+
+def test_pack_uses_the_smallest_unsigned_type_and_round_trips():
+    for values, kind in (([0, 255, 7], "u1"), ([256, 3], "u2"), ([70000, 1], "u4")):
+        packed = pack(np.array(values))
+        assert packed["type"] == kind
+        np.testing.assert_array_equal(unpack(packed), values)
+
+
+def test_frames_option_picks_a_slice(stick_out, tmp_path):
+    data = viewer_data(stick_out, frames=slice(1, None, 2))
+    assert [f["index"] for f in data["frames"]] == [1, 3, 5]
+    target = tmp_path / "v.html"
+    assert cli.main(["view", str(stick_out), "--frames", "2:4", "--export", str(target)]) == 0
+    frames = json.loads(_DATA_BLOCK.search(target.read_text(encoding="utf-8")).group(1))["frames"]
+    assert [f["index"] for f in frames] == [2, 3]
+    with pytest.raises(SystemExit):
+        cli.main(["view", str(stick_out), "--frames", "1:2:0", "--export", str(target)])
 
 
 def test_the_html_is_self_contained_and_carries_the_data(stick_out, tmp_path):
@@ -295,12 +322,19 @@ CHROMIUM_FLAGS = (
 )
 
 
+def _executable(variable: str, name: str) -> str | None:
+    """$variable if set (None when it is not a file), else ``name`` on PATH or in /usr/bin."""
+    if os.environ.get(variable):
+        return os.environ[variable] if os.path.isfile(os.environ[variable]) else None
+    return shutil.which(name) or (f"/usr/bin/{name}" if os.path.isfile(f"/usr/bin/{name}") else None)
+
+
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory):
-    chromium = shutil.which("chromium") or ("/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None)
-    driver_path = shutil.which("chromedriver") or ("/usr/bin/chromedriver" if os.path.exists("/usr/bin/chromedriver") else None)
+    chromium, driver_path = _executable("REEBPOSE_CHROMIUM", "chromium"), _executable("REEBPOSE_CHROMEDRIVER", "chromedriver")
     if not chromium or not driver_path:
-        pytest.skip("the browser test needs Debian's chromium and chromedriver: apt-get install chromium chromium-driver")
+        pytest.skip(f"the browser test needs Debian's chromium and chromedriver (found {chromium} and {driver_path}): "
+                    "apt-get install chromium chromium-driver, or point REEBPOSE_CHROMIUM / REEBPOSE_CHROMEDRIVER at them")
     webdriver = pytest.importorskip("selenium.webdriver", reason="the browser test needs selenium: pip install 'reebpose[test]'")
     from selenium.webdriver.chrome.service import Service
 
@@ -351,6 +385,7 @@ def test_the_viewer_draws_and_the_slider_changes_the_picture(browser, stick_out,
     background = np.array([0x11, 0x13, 0x18], dtype=float)
     drawn = np.abs(first - background).sum(axis=2) > 30
     assert first.std() > 10 and drawn.mean() > 0.03, "the canvas is blank"  # measured: std 21, 5.5 % drawn
+    assert not browser.find_element("id", "truth-toggle").is_displayed()  # no ground truth given
     # the figure's colours are there: an orange left arm and a blue right arm
     assert np.any((first[..., 0] > 200) & (first[..., 2] < 120)) and np.any((first[..., 2] > 200) & (first[..., 0] < 120))
 
@@ -430,3 +465,39 @@ def test_every_body_part_has_its_own_colour_left_warm_right_cool(browser, stick_
             assert r > b, f"{name} should be warm, got {rgb[name]}"
         elif name.startswith("right_"):
             assert b > r, f"{name} should be cool, got {rgb[name]}"
+
+
+def _shifted_truth(frames: int = N_FRAMES, shift: float = 0.03) -> GroundTruth:
+    """The stick figure's joints moved ``shift`` metres along x: every joint error is exactly ``shift``."""
+    return GroundTruth(np.array([stick_joints(i / (frames - 1)) + [shift, 0, 0] for i in range(frames)]))
+
+
+def test_ground_truth_is_carried_with_each_frames_error(stick_out, tmp_path):
+    data = viewer_data(stick_out, truth=_shifted_truth())
+    assert [f["error_mm"] for f in data["frames"]] == [30.0, 30.0, 30.0, None, 30.0, 30.0]
+    np.testing.assert_allclose(data["frames"][FAILED_FRAME]["truth"], stick_joints(FAILED_FRAME / 5) + [0.03, 0, 0], atol=5e-5)
+    short = viewer_data(stick_out, truth=_shifted_truth(frames=2))  # truth for frames 0 and 1 only
+    assert [f["truth"] is not None for f in short["frames"]] == [True, True, False, False, False, False]
+    write_ground_truth(_shifted_truth(), tmp_path / "ground_truth.json")
+    target = tmp_path / "v.html"
+    assert cli.main(["view", str(stick_out), "--truth", str(tmp_path / "ground_truth.json"), "--export", str(target)]) == 0
+    assert json.loads(_DATA_BLOCK.search(target.read_text(encoding="utf-8")).group(1))["frames"][0]["error_mm"] == 30.0
+
+
+def test_the_truth_layer_shows_and_hides(browser, stick_out, tmp_path):
+    shots = Path(os.environ.get("REEBPOSE_VIEWER_SHOTS", tmp_path))
+    shots.mkdir(parents=True, exist_ok=True)
+    data = viewer_data(stick_out, truth=_shifted_truth(shift=0.12))
+    page = tmp_path / "truth.html"
+    page.write_text(viewer_html(data), encoding="utf-8")
+    _open(browser, page)
+    assert "joint error 120 mm" in browser.find_element("id", "status").text
+    toggle = browser.find_element("id", "layer-truth")
+    assert toggle.is_displayed() and toggle.is_selected()
+    with_truth = _canvas_shot(browser, shots / "viewer_truth_on.png")
+    toggle.click()
+    without = _canvas_shot(browser, shots / "viewer_truth_off.png")
+    # the white true joints are gone: fewer near-white pixels, and the picture changed
+    white = lambda im: int(((im > 225).all(axis=2)).sum())  # noqa: E731
+    assert white(with_truth) > white(without) + 50
+    assert (np.abs(with_truth - without).sum(axis=2) > 60).mean() > 0.001

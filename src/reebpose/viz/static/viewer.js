@@ -36,23 +36,35 @@
     ['pelvis', 'left_hip'], ['left_hip', 'left_knee'], ['left_knee', 'left_ankle'], ['pelvis', 'right_hip'],
     ['right_hip', 'right_knee'], ['right_knee', 'right_ankle']];
 
+  // --- packed arrays ({type, b64}: little-endian bytes) become typed arrays on a frame's first show ---
+  const TYPES = { u1: Uint8Array, u2: Uint16Array, u4: Uint32Array };
+  function unpack(p) {
+    const bin = atob(p.b64), bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+    return new TYPES[p.type](bytes.buffer);
+  }
+  function decoded(f) {
+    if (f.decoded) return f;
+    if (f.voxels) f.voxels.ijk = unpack(f.voxels.ijk);
+    if (f.mesh) {
+      const q = unpack(f.mesh.vertices), lo = f.mesh.lo, step = f.mesh.step, v = new Float32Array(q.length);
+      for (let i = 0; i < q.length; i++) v[i] = lo[i % 3] + step[i % 3] * q[i];
+      f.mesh.vertices = v;
+      f.mesh.faces = unpack(f.mesh.faces);
+    }
+    f.decoded = true;
+    return f;
+  }
+
   // --- the extent of everything drawn, over all frames: frames the camera and sizes markers ---
   function bounds() {
     const box = new THREE.Box3();
-    const add = (x, y, z) => box.expandByPoint(new THREE.Vector3(x, y, z));
-    for (const f of frames) {
-      (f.joints || []).forEach((p) => add(...p));
-      (f.cylinders || []).forEach((c) => { add(...c.start); add(...c.end); });
-      if (f.voxels) {
-        const v = f.voxels, step = 3 * Math.max(1, Math.floor(v.ijk.length / 3 / 200));
-        for (let i = 0; i < v.ijk.length; i += step) add(...[0, 1, 2].map((a) => v.origin[a] + v.size * v.ijk[i + a]));
-      }
-      if (f.mesh) {
-        const m = f.mesh.vertices, step = 3 * Math.max(1, Math.floor(m.length / 3 / 200));
-        for (let i = 0; i < m.length; i += step) add(m[i], m[i + 1], m[i + 2]);
-      }
+    if (data.bounds) {
+      box.set(new THREE.Vector3(...data.bounds[0]), new THREE.Vector3(...data.bounds[1]));
+    } else {
+      box.set(new THREE.Vector3(-0.5, -0.5, 0), new THREE.Vector3(0.5, 0.5, 1.8)).applyMatrix4(
+        new THREE.Matrix4().makeRotationFromQuaternion(new THREE.Quaternion().setFromUnitVectors(new THREE.Vector3(0, 0, 1), UP)));
     }
-    if (box.isEmpty()) box.set(new THREE.Vector3(-1, -1, 0), new THREE.Vector3(1, 1, 2));
     return box;
   }
 
@@ -116,13 +128,15 @@
 
   // --- layers ----------------------------------------------------------------------------------
   const layers = {};
-  for (const name of ['voxels', 'mesh', 'graph', 'cylinders', 'joints']) {
+  $('truth-toggle').hidden = !frames.some((f) => f.truth);
+  for (const name of ['voxels', 'mesh', 'graph', 'cylinders', 'joints', 'truth']) {
     layers[name] = new THREE.Group();
     scene.add(layers[name]);
     const box = $('layer-' + name);
     box.addEventListener('change', () => { layers[name].visible = box.checked; renderNow(); });
   }
-  const maxVoxels = Math.max(1, ...frames.map((f) => (f.voxels ? f.voxels.ijk.length / 3 : 0)));
+  // one instanced mesh for all frames, with room for the largest
+  const maxVoxels = frames.reduce((m, f) => Math.max(m, f.voxels ? f.voxels.count : 0), 1);
   const voxelMesh = new THREE.InstancedMesh(new THREE.BoxGeometry(1, 1, 1),
     new THREE.MeshStandardMaterial({ color: '#8d9ab4', roughness: 0.9, transparent: true, opacity: 0.28, depthWrite: false }),
     maxVoxels);
@@ -175,7 +189,7 @@
     if (!m) return;
     const g = new THREE.BufferGeometry();
     g.setAttribute('position', new THREE.Float32BufferAttribute(m.vertices, 3));
-    g.setIndex(m.faces);
+    g.setIndex(new THREE.BufferAttribute(m.faces, 1));
     g.computeVertexNormals();
     layers.mesh.add(new THREE.Mesh(g, surfaceMaterial));
   }
@@ -221,28 +235,30 @@
     }
   }
 
-  function drawJoints(joints) {
-    clear(layers.joints);
+  // the estimate: joints coloured by body part; the ground truth: smaller white joints, grey bones
+  const truthMaterial = new THREE.MeshStandardMaterial({ color: '#ffffff', emissive: '#ffffff', emissiveIntensity: 0.3, opacity: 0.75 });
+  function drawSkeleton(group, joints, truth) {
+    clear(group);
     if (!joints) return;
     const J = data.joint_names;
     joints.forEach((p, i) => {
-      const s = onTop(new THREE.Mesh(unitSphere, overlay(partColour(J[i] || ''))), 12);
+      const s = onTop(new THREE.Mesh(unitSphere, truth ? truthMaterial : overlay(partColour(J[i] || ''))), truth ? 13 : 12);
       s.position.set(...p);
-      s.scale.setScalar(jointRadius);
-      layers.joints.add(s);
+      s.scale.setScalar(jointRadius * (truth ? 0.6 : 1));
+      group.add(s);
     });
     const pos = [], cols = [], c = new THREE.Color();
     for (const [a, b] of BONES) {
       const ia = J.indexOf(a), ib = J.indexOf(b);
       if (ia < 0 || ib < 0 || !joints[ia] || !joints[ib]) continue;
       pos.push(...joints[ia], ...joints[ib]);
-      c.set(partColour(b));
+      c.set(truth ? '#c8ccd6' : partColour(b));
       cols.push(...c.toArray(), ...c.toArray());
     }
     const g = new THREE.BufferGeometry();
     g.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
     g.setAttribute('color', new THREE.Float32BufferAttribute(cols, 3));
-    layers.joints.add(onTop(new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true })), 11));
+    group.add(onTop(new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true })), 11));
   }
 
   // --- frame, status line, timeline ------------------------------------------------------------
@@ -254,6 +270,7 @@
     if (f.status !== 'ok') return parts.concat([`FAILED: ${f.error || 'no reason given'}`]);
     parts.push('ok');
     if (f.coverage !== null && f.coverage !== undefined) parts.push(`coverage ${f.coverage.toFixed(3)}`);
+    if (f.error_mm !== null && f.error_mm !== undefined) parts.push(`joint error ${f.error_mm.toFixed(0)} mm`);
     if (f.cylinders && f.cylinders.length) parts.push(`${f.cylinders.length} cylinders`);
     if (f.voxels) parts.push(`${f.voxels.ijk.length / 3} shell voxels (${(f.voxels.size * 100).toFixed(1)} cm)`);
     if (f.mesh) parts.push(`${f.mesh.faces.length / 3} triangles`);
@@ -264,14 +281,15 @@
   function setFrame(i) {
     if (!frames.length) { status.textContent = 'no frames in this output'; return; }
     i = Math.max(0, Math.min(frames.length - 1, Math.round(Number(i)) || 0));
-    const f = frames[i], ok = f.status === 'ok';
+    const f = decoded(frames[i]), ok = f.status === 'ok';
     api.frame = i;
     slider.value = String(i);
     drawVoxels(f.voxels);
     drawMesh(f.mesh);
     drawGraph(f.graph);
     drawCylinders(ok ? f.cylinders : null);
-    drawJoints(ok ? f.joints : null);
+    drawSkeleton(layers.joints, ok ? f.joints : null, false);
+    drawSkeleton(layers.truth, f.truth, true);
     status.className = ok ? 'ok' : 'failed';
     status.textContent = '';
     describe(f).forEach((text, k) => {
@@ -303,12 +321,14 @@
     const names = new Set();
     frames.forEach((f) => (f.cylinders || []).forEach((c) => names.add(c.name)));
     if (!names.size) ['head', 'torso', 'left arm', 'left leg', 'right arm', 'right leg'].forEach((n) => names.add(n));
+    const rows = [...names].map((name) => [name.replace(/_/g, ' '), partColour(name)]);
+    if (frames.some((f) => f.truth)) rows.push(['ground truth', '#ffffff']);
     $('legend').innerHTML = '';
-    for (const name of names) {
+    for (const [label, colour] of rows) {
       const row = document.createElement('div'), sw = document.createElement('span');
       sw.className = 'sw';
-      sw.style.background = partColour(name);
-      row.append(sw, document.createTextNode(name.replace(/_/g, ' ')));
+      sw.style.background = colour;
+      row.append(sw, document.createTextNode(label));
       $('legend').append(row);
     }
   }
