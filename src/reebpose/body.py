@@ -182,3 +182,56 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
     return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"))
+
+
+def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:
+    """How tall the voxels stand: their extent along ``up``, or along their long axis (metres)."""
+    p = np.asarray(points, dtype=float)
+    if up is None:
+        centred = p - p.mean(0)
+        up = np.linalg.eigh(centred.T @ centred)[1][:, 2]
+    t = p @ (np.asarray(up, float) / np.linalg.norm(up))
+    return float(np.percentile(t, 99.9) - np.percentile(t, 0.1))
+
+
+def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
+                  scales: Sequence[float] = (0.9, 0.95, 1.0, 1.05, 1.1), max_frames: int = 8) -> BodyModel:
+    """One person's sizes from a sequence: height from the voxels, then a scale the fit prefers.
+
+    Parameters
+    ----------
+    voxels : the frames' ``core.Voxels``.
+    graphs : their Reeb graphs; when given, each body scale of ``scales`` is fitted (improved
+        method) on up to ``max_frames`` evenly spread frames and the scale whose cylinders best
+        overlap the voxels (median intersection-over-union) wins.
+    up : world up, optional.
+
+    Returns
+    -------
+    BodyModel : the default proportions at the estimated height (medians over frames).
+    """
+    if not len(voxels):
+        raise InputError("estimate_body: no frames given")
+    height = float(np.median([voxel_extent(v.points, up) for v in voxels if v.count]))
+    base = default_body(float(np.clip(height, 0.6, 2.5)))
+    if graphs is None:
+        return base
+    from .config import FitParams
+    from .cylinders import covered_grid
+    from .fit import fit_pose
+
+    pick = np.unique(np.linspace(0, len(voxels) - 1, min(max_frames, len(voxels))).astype(int))
+    best, best_iou = base, -1.0
+    for s in scales:
+        body = base.scaled(s)
+        ious = []
+        for k in pick:
+            try:
+                pose = fit_pose(graphs[k], voxels[k], body, FitParams(), up)
+            except Exception:  # noqa: BLE001 - a frame the fit cannot do says nothing about the size
+                continue
+            inside = covered_grid(voxels[k], pose.cylinders)
+            ious.append(np.count_nonzero(inside & voxels[k].occupancy) / max(np.count_nonzero(inside | voxels[k].occupancy), 1))
+        if ious and np.median(ious) > best_iou:
+            best, best_iou = body, float(np.median(ious))
+    return best

@@ -1,0 +1,140 @@
+"""Measure the fit methods side by side on sequence directories with ground truth.
+
+``run(sequence_dirs, methods) -> dict``: for every frame the Reeb graph is
+built once (voxels -> surface -> mu -> reeb), then each method fits it
+(``baseline`` tracks frame to frame, the first from the standard pose). Per
+method: MPJPE, PCK@100 mm, left/right swaps, coverage E_f (median, min), the
+fit's CPU time per frame, and per-frame arrays for the pictures (Fig. 11).
+
+Command line: ``python -m reebpose.bench_fit SEQ_DIR... [--methods paper,improved,baseline]
+[--frames N] [--body FILE] [--out results.json]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .body import BodyModel, estimate_body, read_body
+from .config import FitParams
+from .core import JOINT_NAMES, Voxels
+
+
+def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
+    from .geodesic import integral_geodesic
+    from .reeb import reeb_graph
+    from .surface import extract_surface
+
+    voxels, graphs, seconds = [], [], []
+    for i in range(count):
+        frame = seq.frame(i)
+        if frame.voxels is None:
+            from .hull import carve
+
+            v = carve(frame.cameras, frame.silhouettes, seq.info.grid)
+        else:
+            v = frame.voxels
+        t0 = time.process_time()
+        mesh = extract_surface(v)
+        graphs.append(reeb_graph(mesh, integral_geodesic(mesh)))
+        seconds.append(time.process_time() - t0)
+        voxels.append(v)
+    return voxels, graphs, seconds
+
+
+def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, method: str,
+                 up: np.ndarray | None, params: FitParams = FitParams()) -> dict:
+    """Fit every frame with ``method``: joints (F, 15, 3) (nan = failed), coverage, status, CPU seconds."""
+    from .baseline import fit_from_previous
+    from .fit import fit_pose
+
+    p = FitParams(**{**params.__dict__, "method": method})
+    joints = np.full((len(voxels), len(JOINT_NAMES), 3), np.nan)
+    cov, cpu, status, previous = np.full(len(voxels), np.nan), np.full(len(voxels), np.nan), [], None
+    for i, (v, g) in enumerate(zip(voxels, graphs)):
+        t0 = time.process_time()
+        try:
+            pose = fit_from_previous(v, body, previous, p, up) if method == "baseline" else fit_pose(g, v, body, p, up)
+        except Exception as exc:  # noqa: BLE001 - a failed frame is recorded, the others go on
+            status.append(f"failed: {type(exc).__name__}: {exc}")
+            continue
+        cpu[i] = time.process_time() - t0
+        previous = pose
+        joints[i], cov[i] = pose.joints, pose.coverage
+        status.append(pose.extras.get("status", "ok"))
+    return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status}
+
+
+def score(result: dict, truth: np.ndarray | None) -> dict:
+    """Summary numbers of one method on one sequence (millimetres, shares)."""
+    from .metrics import detect_swaps, frame_errors, joint_errors, mpjpe, pck
+
+    cov = result["coverage"]
+    out = {"frames": len(cov), "failed": int(sum(s.startswith("failed") for s in result["status"])),
+           "coverage_median": float(np.nanmedian(cov)), "coverage_min": float(np.nanmin(cov)),
+           "fit_ms_median": float(np.nanmedian(result["cpu"]) * 1000), "coverage_per_frame": cov.tolist()}
+    if truth is not None:
+        err = joint_errors(result["joints"], truth[: len(cov)])
+        swaps = detect_swaps(result["joints"], truth[: len(cov)])
+        out.update({"mpjpe_mm": mpjpe(err) * 1000, "pck100": pck(err, 0.1),
+                    "swapped_frames": int(swaps.any(axis=1).sum()),
+                    "error_per_frame_mm": (frame_errors(err) * 1000).tolist(),
+                    "per_joint_mm": dict(zip(JOINT_NAMES, (np.nanmean(err, axis=0) * 1000).round(1).tolist()))})
+    return out
+
+
+def run(sequence_dirs: Sequence[str | Path], methods: Sequence[str] = ("paper", "improved", "baseline"),
+        frames: int | None = None, body: BodyModel | str | Path | None = None, params: FitParams = FitParams()) -> dict:
+    """Fit and score each method on each sequence; ``body`` None = estimated from the sequence's voxels."""
+    from .io.sequence import SequenceDir
+
+    report: dict = {"methods": list(methods), "sequences": {}}
+    for path in sequence_dirs:
+        seq = SequenceDir(path)
+        count = len(seq) if frames is None else min(frames, len(seq))
+        voxels, graphs, graph_s = _graphs(seq, count)
+        up = seq.info.up_vector
+        b = read_body(body) if isinstance(body, (str, Path)) else body
+        b = estimate_body(voxels, graphs, up=up) if b is None else b
+        gt = seq.ground_truth
+        truth = None if gt is None else gt.joints
+        entry = {"graph_ms_median": float(np.median(graph_s) * 1000), "body_height": b.height}
+        for m in methods:
+            entry[m] = score(fit_sequence(voxels, graphs, b, m, up, params), truth)
+        report["sequences"][str(path)] = entry
+    return report
+
+
+def summary_table(report: dict) -> str:
+    """One line per sequence and method."""
+    lines = [f"{'sequence':40s} {'method':9s} {'MPJPE':>7s} {'PCK100':>7s} {'swaps':>5s} {'Ef med':>6s} {'Ef min':>6s} {'ms':>6s}"]
+    for seq, entry in report["sequences"].items():
+        for m in report["methods"]:
+            r = entry[m]
+            lines.append(f"{Path(seq).name[:40]:40s} {m:9s} {r.get('mpjpe_mm', float('nan')):7.1f} {r.get('pck100', float('nan')):7.3f} "
+                         f"{r.get('swapped_frames', 0):5d} {r['coverage_median']:6.3f} {r['coverage_min']:6.3f} {r['fit_ms_median']:6.1f}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m reebpose.bench_fit", description=__doc__.splitlines()[0])
+    ap.add_argument("sequences", nargs="+")
+    ap.add_argument("--methods", default="paper,improved,baseline")
+    ap.add_argument("--frames", type=int, default=None)
+    ap.add_argument("--body", default=None, help="a body JSON file (default: estimated from the voxels)")
+    ap.add_argument("--out", default=None, help="write the full results as JSON here")
+    args = ap.parse_args(argv)
+    report = run(args.sequences, args.methods.split(","), args.frames, args.body)
+    print(summary_table(report))
+    if args.out:
+        Path(args.out).write_text(json.dumps(report, indent=1))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
