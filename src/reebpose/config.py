@@ -80,6 +80,7 @@ class FitParams:
     last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
     candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
     min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
+    facing: str = "limbs"  # improved: "limbs" (the turn from which shoulders and hips grow the best limbs) or "girdles"
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
     root_search_down: float = 0.2  # m searched down the spine (measured root 8-21 cm above the hips on test figures)
     root_search_up: float = 0.08  # m searched up the spine

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cylinders import VoxelCloud, cylinder_mask
-from .kinematics import PoseState, unit
+from .kinematics import PoseState, frame_from, unit
 
 
 def _perp_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,3 +99,28 @@ def facing_is_swapped(cloud: VoxelCloud, state: PoseState) -> bool:
         return False
     right = np.cross(fwd, up)
     return bool(right @ state.R[:, 0] < 0)
+
+
+def lateral_from_limbs(cloud: VoxelCloud, state: PoseState, exclusive: bool = True, steps: int = 18) -> np.ndarray:
+    """(3,) unit lateral axis (sign arbitrary) from which both shoulders and both hips grow the best limbs.
+
+    For each candidate turn about the spine the four limb roots are placed, and from each the best
+    upper-arm / thigh axis is picked among directions spread over the sphere; the turn whose four
+    best limbs hold the most voxels (not yet explained by the torso) wins. Needs chest and pelvis.
+    """
+    from .kinematics import ring_directions
+
+    b = state.body
+    up = -state.dirs[0]
+    u, w = _perp_basis(up)
+    dirs = np.vstack([ring_directions(up, a, 12)[1:] for a in np.radians([30, 60, 90, 120, 150])] + [up[None], -up[None]])
+    phi = np.arange(steps) * np.pi / steps
+    total = np.zeros(steps)
+    for k, ang in enumerate(phi):
+        trial = state.copy()
+        trial.set_root_rotation(frame_from(up, np.cos(ang) * u + np.sin(ang) * w))
+        for i in (3, 5, 7, 9):
+            s = cloud.scores(trial.start(i), dirs, b.lengths[i], b.radii[i], exclusive=exclusive, shell=0.5)
+            total[k] += s.max()
+    k = int(np.argmax(total))
+    return unit(np.cos(phi[k]) * u + np.sin(phi[k]) * w)

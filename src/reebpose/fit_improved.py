@@ -23,7 +23,7 @@ from .body import BodyModel
 from .config import FitParams
 from .core import ReebGraph
 from .cylinders import VoxelCloud
-from .facing import facing_is_swapped, lateral_from_girdles
+from .facing import facing_is_swapped, lateral_from_girdles, lateral_from_limbs
 from .fit_paper import candidates, place_end
 from .kinematics import PoseState, frame_from, unit
 from .search import Score, fill, pattern_search
@@ -85,9 +85,12 @@ class Fitter:
         c = self.state.dirs[1]
         pelvis = self.options(0, root, score=Score(), away_from=c, limit=(-c, np.radians(60)))
         self.state.dirs[0] = pelvis[0][1] if pelvis else -c
-        lateral = lateral_from_girdles(self.cloud, self.state)
-        self.state.set_root_rotation(frame_from(-self.state.dirs[0], lateral))
         self.cloud.explain(self.state.start(0), self.state.end(0), self.body.radii[0])
+        if self.params.facing == "limbs":
+            lateral = lateral_from_limbs(self.cloud, self.state)
+        else:
+            lateral = lateral_from_girdles(self.cloud, self.state)
+        self.state.set_root_rotation(frame_from(-self.state.dirs[0], lateral))
 
     def start_node(self, i: int) -> int:
         parent = self.body.parents[i]
