@@ -195,7 +195,8 @@ def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:
 
 
 def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
-                  scales: Sequence[float] = (0.9, 0.95, 1.0, 1.05, 1.1), max_frames: int = 8) -> BodyModel:
+                  scales: Sequence[float] = (0.9, 0.95, 1.0, 1.05), max_frames: int = 6,
+                  radius_quantile: float = 0.9) -> BodyModel:
     """One person's sizes from a sequence: height from the voxels, then a scale the fit prefers.
 
     Parameters
@@ -205,14 +206,17 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
         method) on up to ``max_frames`` evenly spread frames and the scale whose cylinders best
         overlap the voxels (median intersection-over-union) wins.
     up : world up, optional.
+    radius_quantile : each part's radius holds this share of the voxels nearest its axis
+        (medians over the fitted frames; lengths keep the proportions of the height).
 
     Returns
     -------
-    BodyModel : the default proportions at the estimated height (medians over frames).
+    BodyModel : the default proportions at the estimated height, radii measured (medians over frames).
     """
     if not len(voxels):
         raise InputError("estimate_body: no frames given")
-    height = float(np.median([voxel_extent(v.points, up) for v in voxels if v.count]))
+    # raised arms lengthen a frame, a crouch shortens it: a low quartile of the frames' extents
+    height = float(np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 25))
     base = default_body(float(np.clip(height, 0.6, 2.5)))
     if graphs is None:
         return base
@@ -221,10 +225,10 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     from .fit import fit_pose
 
     pick = np.unique(np.linspace(0, len(voxels) - 1, min(max_frames, len(voxels))).astype(int))
-    best, best_iou = base, -1.0
+    best, best_iou, best_poses = base, -1.0, []
     for s in scales:
         body = base.scaled(s)
-        ious = []
+        ious, poses = [], []
         for k in pick:
             try:
                 pose = fit_pose(graphs[k], voxels[k], body, FitParams(), up)
@@ -232,6 +236,37 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
                 continue
             inside = covered_grid(voxels[k], pose.cylinders)
             ious.append(np.count_nonzero(inside & voxels[k].occupancy) / max(np.count_nonzero(inside | voxels[k].occupancy), 1))
+            poses.append((k, pose))
         if ious and np.median(ious) > best_iou:
-            best, best_iou = body, float(np.median(ious))
-    return best
+            best, best_iou, best_poses = body, float(np.median(ious)), poses
+    if not best_poses:
+        return best
+    radii = np.median([part_radii(voxels[k], pose.cylinders, radius_quantile) for k, pose in best_poses], axis=0)
+    radii = np.where(np.isfinite(radii), radii, best.radii)
+    radii = np.minimum(radii, radii[list(MIRROR)])  # one person, two equal sides: the slimmer side's
+    return BodyModel(best.lengths, np.clip(radii, 0.8 * best.radii, 1.4 * best.radii), best.shoulder_offset, best.hip_offset)
+
+
+def part_radii(voxels, cylinders, quantile: float = 0.9) -> np.ndarray:
+    """(11,) per part, the radius holding ``quantile`` of the voxels nearest its axis (nan: none).
+
+    Each voxel goes to the cylinder whose surface is nearest (segment distance minus radius);
+    only voxels beside the axis (between its ends) measure the radius.
+    """
+    p = voxels.points
+    dist = np.full((len(cylinders), len(p)), np.inf)
+    beside = np.zeros((len(cylinders), len(p)), bool)
+    for i, c in enumerate(cylinders):
+        a, b = np.asarray(c.start, float), np.asarray(c.end, float)
+        d = b - a
+        t = (p - a) @ d / max(float(d @ d), 1e-12)
+        dist[i] = np.linalg.norm(p - (a + np.clip(t, 0, 1)[:, None] * d), axis=1)
+        beside[i] = (t >= 0.15) & (t <= 0.85)  # away from the joints, where hands, feet and the torso join
+    radii = np.array([c.radius for c in cylinders])
+    nearest = np.argmin(dist - radii[:, None], axis=0)  # the nearest surface: the torso's voxels stay the torso's
+    out = np.full(len(cylinders), np.nan)
+    for i in range(len(cylinders)):
+        mine = (nearest == i) & beside[i]
+        if mine.sum() >= 20:
+            out[i] = np.quantile(dist[i, mine], quantile)
+    return out
