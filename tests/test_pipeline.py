@@ -3,23 +3,10 @@
 import json
 
 import numpy as np
-import pytest
 
 from reebpose import cli
 from reebpose.io.ground_truth import read_ground_truth
-from reebpose.jobs import estimate_body, person_height
 from reebpose.synth.sequence import sample_dir
-
-
-def test_person_height_of_a_box_is_its_extent():
-    from reebpose import Voxels
-
-    occ = np.zeros((5, 6, 40), bool)
-    occ[1:4, 1:5, 2:37] = True
-    vox = Voxels(occ, origin=[0, 0, 0], spacing=0.05)
-    assert person_height(vox, np.array([0, 0, 1.0])) == pytest.approx(35 * 0.05)
-    assert person_height(vox, None) == pytest.approx(35 * 0.05)
-    assert estimate_body([vox], np.array([0, 0, 1.0])).height == pytest.approx(1.75, rel=0.01)
 
 
 def test_single_frame_file_gives_a_one_frame_output(tmp_path):

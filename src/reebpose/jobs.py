@@ -8,16 +8,17 @@ small picklable object, so only a path and a frame index cross process borders.
 from __future__ import annotations
 
 import functools
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .body import BodyModel, default_body, read_body
+from .body import BodyModel, estimate_body, read_body
 from .config import BvhParams, SceneParams, SequenceParams
-from .core import FrameInput, FrameResult, SequenceInfo, Voxels
-from .errors import InputError
-from .pipeline import PipelineParams, Stages, frame_voxels, result_of, run_stages
+from .core import FrameInput, FrameResult, SequenceInfo
+from .errors import InputError, ReebposeError
+from .pipeline import PipelineParams, Stages, result_of, run_stages, skeleton_stages
 from .sequence import FrameStore, RunSummary, run_sequence
 from .sequence.task import open_sequence, run_frame
 
@@ -64,45 +65,29 @@ def open_frames(source: str, frame_source: str | None = None):
     return SequenceDir(source, source=frame_source)
 
 
-def person_height(voxels: Voxels, up: np.ndarray | None) -> float:
-    """The person's extent along ``up`` (or along the shape's longest principal axis when up is unknown)."""
-    pts = voxels.points
-    if up is None:
-        centred = pts - pts.mean(axis=0)
-        _, _, vt = np.linalg.svd(centred[:: max(1, len(pts) // 20000)], full_matrices=False)
-        up = vt[0]
-    h = pts @ np.asarray(up, dtype=float)
-    return float(h.max() - h.min() + voxels.spacing)
-
-
-def estimate_body(frames: list[Voxels], up: np.ndarray | None) -> BodyModel:
-    """A body scaled to the person: the median over frames of the height the voxels reach.
-
-    The median is robust to the frames where the person crouches or raises the arms (which
-    shorten or lengthen the extent) as long as most frames are upright, as in most captures.
-    """
-    if not frames:
-        raise InputError("estimate_body: no frame with voxels to measure the person from")
-    heights = [person_height(v, up) for v in frames]
-    return default_body(float(np.median(heights)))
-
-
 def sequence_body(source: str, body_file: str | None, params: PipelineParams,
                   frame_source: str | None = None) -> BodyModel:
-    """The body model of a run: the user's file, or one estimated from a few frames of the sequence."""
+    """The body model of a run: the user's file, or one estimated from a few frames spread over the sequence."""
     if body_file:
         return read_body(body_file)
     seq = open_frames(source, frame_source)
     picks = np.unique(np.linspace(0, max(seq.info.frames - 1, 0), BODY_SAMPLE_FRAMES).round().astype(int))
-    frames = []
-    for i in picks:
+    return body_from_frames((seq.frame(int(i)) for i in picks), params, seq.info.grid, seq.info.up_vector)
+
+
+def body_from_frames(frames: Iterable[FrameInput], params: PipelineParams, grid=None, up=None) -> BodyModel:
+    """``body.estimate_body`` over the frames' voxels and Reeb graphs; a frame that fails just doesn't vote."""
+    voxels, graphs = [], []
+    for frame in frames:
         try:
-            vox = frame_voxels(seq.frame(int(i)), seq.info.grid, params, Stages())
-        except Exception:  # noqa: BLE001 - a bad frame just doesn't vote; its failure is reported by the run
+            stages = skeleton_stages(frame, params, grid)
+        except ReebposeError:
             continue
-        if vox.count:
-            frames.append(vox)
-    return estimate_body(frames, seq.info.up_vector)
+        voxels.append(stages.voxels)
+        graphs.append(stages.graph)
+    if not voxels:
+        raise InputError("no frame could be read to measure the person's size from; give --body BODY.json")
+    return estimate_body(voxels, graphs, up)
 
 
 def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineParams = PipelineParams(),
@@ -186,7 +171,7 @@ def estimate_file(path: str | Path, out_dir: str | Path, params: PipelineParams 
 
     out = Path(out_dir)
     frame = load_frame(path, voxel_size=voxel_size)
-    body = read_body(body_file) if body_file else estimate_body([frame.voxels], None)
+    body = read_body(body_file) if body_file else body_from_frames([frame], params)
     store = FrameStore(out)
     store.start(str(Path(path).resolve()), 1, resume=False)
     task = _SingleFrame(frame, EstimateTask(body, params, str(out), scene))

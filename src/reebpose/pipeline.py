@@ -59,24 +59,33 @@ def frame_voxels(frame: FrameInput, grid: Grid | None, params: PipelineParams, s
     raise InputError(f"{frame.source or 'frame'}: frame {frame.index} has no voxels and no silhouettes with cameras")
 
 
+def skeleton_stages(frame: FrameInput, params: PipelineParams = PipelineParams(), grid: Grid | None = None,
+                    with_graph: bool = True) -> Stages:
+    """The steps before the fit: voxels, and (``with_graph``) surface, mu and the Reeb graph."""
+    stages = Stages()
+    where = frame.source or f"frame {frame.index}"
+    stages.voxels = frame_voxels(frame, grid, params, stages).require_nonempty(where)
+    if with_graph:
+        stages.mesh = stages.timed("surface", surface.extract_surface, stages.voxels, params.surface)
+        stages.mu = stages.timed("mu", geodesic.integral_geodesic, stages.mesh, params.geodesic)
+        stages.graph = stages.timed("reeb", reeb.reeb_graph, stages.mesh, stages.mu, params.reeb)
+    return stages
+
+
 def run_stages(frame: FrameInput, body: BodyModel, params: PipelineParams = PipelineParams(), grid: Grid | None = None,
                up: np.ndarray | None = None, previous: Pose | None = None) -> Stages:
     """Every step for one frame, keeping the intermediate results.
 
     ``previous`` is used only by ``method="baseline"`` (the paper's tracker, which skips the graph).
     """
-    stages = Stages()
     t0 = time.perf_counter()
-    where = frame.source or f"frame {frame.index}"
-    stages.voxels = frame_voxels(frame, grid, params, stages).require_nonempty(where)
-    if params.fit.method == "baseline":
+    baseline = params.fit.method == "baseline"
+    stages = skeleton_stages(frame, params, grid, with_graph=not baseline)
+    if baseline:
         from .baseline import fit_from_previous
 
         stages.pose = stages.timed("fit", fit_from_previous, stages.voxels, body, previous, params.fit, up=up)
     else:
-        stages.mesh = stages.timed("surface", surface.extract_surface, stages.voxels, params.surface)
-        stages.mu = stages.timed("mu", geodesic.integral_geodesic, stages.mesh, params.geodesic)
-        stages.graph = stages.timed("reeb", reeb.reeb_graph, stages.mesh, stages.mu, params.reeb)
         stages.pose = stages.timed("fit", fit.fit_pose, stages.graph, stages.voxels, body, params.fit, up=up)
     stages.timings["total"] = round((time.perf_counter() - t0) * 1000.0, 3)
     return stages
