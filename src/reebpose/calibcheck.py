@@ -46,8 +46,7 @@ def check_calibration(cameras: Cameras, frames: Sequence[Sequence[np.ndarray]], 
     ``grid`` is the capture volume; it is carved at ``params.voxel_size``.
     """
     frames = [check_silhouettes(cameras, masks) for masks in frames]
-    coarse = Grid.from_bounds(np.stack([grid.origin - grid.spacing / 2,
-                                        grid.origin + grid.spacing * (np.array(grid.shape) - 0.5)]), params.voxel_size)
+    coarse = coarse_grid(grid, params.voxel_size)
     n = len(cameras)
     explained = np.zeros((len(frames), n))
     without = np.zeros((len(frames), n))
@@ -61,12 +60,18 @@ def check_calibration(cameras: Cameras, frames: Sequence[Sequence[np.ndarray]], 
     return _verdict(tuple(cameras.names), explained.mean(axis=0), without.mean(axis=0), params)
 
 
-def explained_shares(voxels: Voxels, cameras: Cameras, masks: Sequence[np.ndarray]) -> np.ndarray:
+def coarse_grid(grid: Grid, voxel_size: float) -> Grid:
+    """The capture volume of ``grid`` on a grid of ``voxel_size`` metres."""
+    return Grid.from_bounds(np.stack([grid.origin - grid.spacing / 2,
+                                      grid.origin + grid.spacing * (np.array(grid.shape) - 0.5)]), voxel_size)
+
+
+def explained_shares(voxels: Voxels, cameras: Cameras, masks: Sequence[np.ndarray], max_samples: int = 5) -> np.ndarray:
     """(C,) share of each silhouette's pixels covered by the reprojection of ``voxels`` (1 for an empty mask)."""
     out = []
     for cam, mask in zip(cameras, masks):
         total = int(np.count_nonzero(mask))
-        out.append(1.0 if total == 0 else np.count_nonzero(reproject(voxels, cam) & mask) / total)
+        out.append(1.0 if total == 0 else np.count_nonzero(reproject(voxels, cam, max_samples) & mask) / total)
     return np.array(out)
 
 

@@ -38,6 +38,40 @@ class SilhouetteParams:
     fill_holes: bool = False  # False: gaps between arm and body are real holes of the silhouette
 
 
+
+# --- health check and person selection (before the fit) --------------------
+@dataclass(frozen=True)
+class HealthParams:
+    body_mass_index: float = 22.0  # kg/m^2: an average adult; expected volume = BMI x height^2 / density
+    body_density: float = 1010.0  # kg/m^3 (a body is about as dense as water)
+    min_volume: float = 0.015  # m^3: smaller parts are props or carving specks (a small adult's body is ~40 L)
+    max_volume: float = 0.4  # m^3: larger parts are not one person (4 cameras' fat hull of a tall adult measured < 0.2)
+    min_height: float = 0.6  # m: a crouching adult is about this tall; a 40 cm prop is not a person
+    max_height: float = 2.6  # m: taller is not a person (raised arms of a 2 m adult ~2.5 m)
+    min_part_share: float = 0.001  # parts below this share of all voxels are carving specks: counted, not listed
+    attach_distance: float = 0.1  # m: an implausible part this close to the chosen person's box is kept with it (a hand cut off by a hole)
+    volume_low: float = 0.7  # hull volume under this share of the expected body volume: warn (parts carved away)
+    volume_high: float = 2.0  # over this share: warn (few cameras' phantom volume, or something else in the person)
+    check_cameras: bool = True  # silhouette input: each camera's share of silhouette unexplained by the hull (1 coarse carve)
+    camera_samples: int = 3  # reprojection sub-samples per coarse voxel side: 3 explains >= 0.976 of a true rig's silhouettes at a third of 5's cost
+    suspect_above: float = 0.05  # some camera this much unexplained: run calibcheck's leave-one-out (C more carves) to name a suspect
+
+
+# --- degradations (reebpose degrade) ------------------------------------------
+@dataclass(frozen=True)
+class DegradeParams:
+    cameras: int = 0  # keep this many cameras spread round the ring (0 = all)
+    noise: float = 0.0  # share of each silhouette's area punched out as holes, and the same area added as background speckle
+    hole_radius: int = 2  # pixels: holes are discs this size (a 5 px hole is a cm-sized gap at 3 m)
+    perturb_deg: float = 0.0  # rotate one camera's calibration by this angle about a random axis
+    perturb_cm: float = 0.0  # and move its centre this far in a random direction
+    perturb_camera: int = 0  # index of the camera whose calibration is perturbed (-1 = every camera, each its own way)
+    clutter: bool = False  # add a 40 cm ball on the floor beside the person (a prop)
+    clutter_radius: float = 0.2  # m
+    second_person: bool = False  # add the same body, half a clip later, beside the person
+    seed: int = 0  # random generator seed: the same degradation every run
+
+
 # --- surface --------------------------------------------------------------
 @dataclass(frozen=True)
 class SurfaceParams:

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import fit, geodesic, hull, reeb, surface
+from . import fit, geodesic, health, hull, reeb, surface
 from .body import BodyModel
-from .config import FitParams, GeodesicParams, HullParams, ReebParams, SurfaceParams
+from .config import FitParams, GeodesicParams, HealthParams, HullParams, ReebParams, SurfaceParams
 from .core import FrameInput, FrameResult, Grid, Mesh, Pose, ReebGraph, Voxels
 from .errors import InputError, ReebposeError
 
@@ -28,6 +28,7 @@ class PipelineParams:
     geodesic: GeodesicParams = field(default_factory=GeodesicParams)
     reeb: ReebParams = field(default_factory=ReebParams)
     fit: FitParams = field(default_factory=FitParams)
+    health: HealthParams = field(default_factory=HealthParams)
 
 
 @dataclass
@@ -40,6 +41,7 @@ class Stages:
     graph: ReebGraph | None = None
     pose: Pose | None = None
     timings: dict = field(default_factory=dict)
+    health: dict = field(default_factory=dict)  # health.select_person's choice and the frame's health check
 
     def timed(self, name: str, fn: Callable, *args, **kwargs):
         t0 = time.perf_counter()
@@ -60,11 +62,14 @@ def frame_voxels(frame: FrameInput, grid: Grid | None, params: PipelineParams, s
 
 
 def skeleton_stages(frame: FrameInput, params: PipelineParams = PipelineParams(), grid: Grid | None = None,
-                    with_graph: bool = True) -> Stages:
-    """The steps before the fit: voxels, and (``with_graph``) surface, mu and the Reeb graph."""
+                    with_graph: bool = True, up: np.ndarray | None = None) -> Stages:
+    """The steps before the fit: voxels (the one person's), and (``with_graph``) surface, mu and the Reeb graph."""
     stages = Stages()
     where = frame.source or f"frame {frame.index}"
-    stages.voxels = frame_voxels(frame, grid, params, stages).require_nonempty(where)
+    voxels = frame_voxels(frame, grid, params, stages).require_nonempty(where)
+    centre = None if grid is None else grid.origin + grid.spacing * (np.array(grid.shape) - 1) / 2
+    stages.voxels, person = stages.timed("persons", health.select_person, voxels, params.health, centre, up)
+    stages.health["person"] = person
     if with_graph:
         stages.mesh = stages.timed("surface", surface.extract_surface, stages.voxels, params.surface)
         stages.mu = stages.timed("mu", geodesic.integral_geodesic, stages.mesh, params.geodesic)
@@ -80,7 +85,8 @@ def run_stages(frame: FrameInput, body: BodyModel, params: PipelineParams = Pipe
     """
     t0 = time.perf_counter()
     baseline = params.fit.method == "baseline"
-    stages = skeleton_stages(frame, params, grid, with_graph=not baseline)
+    stages = skeleton_stages(frame, params, grid, with_graph=not baseline, up=up)
+    stages.health.update(stages.timed("health", health.frame_health, stages.voxels, frame, grid, body.height, params.health))
     if baseline:
         from .baseline import fit_from_previous
 
@@ -94,6 +100,8 @@ def run_stages(frame: FrameInput, body: BodyModel, params: PipelineParams = Pipe
 def result_of(index: int, stages: Stages) -> FrameResult:
     """The frame's result with its timings and Reeb-graph statistics."""
     extras: dict = {"timings_ms": dict(stages.timings)}
+    if stages.health:
+        extras["health"] = stages.health
     if stages.graph is not None:
         g = stages.graph
         extras["reeb"] = {"nodes": g.n_nodes, "edges": int(len(g.edges)), "leaves": len(g.leaves), "loops": int(g.loops)}
