@@ -162,14 +162,12 @@ def body_from_dict(data: object, where: str = "body") -> BodyModel:
 
 def read_body(path: str | Path) -> BodyModel:
     """Read a body file (JSON, ``body_to_dict`` layout)."""
+    from .io.common import read_json
+
     p = Path(path)
-    try:
-        data = json.loads(p.read_text())
-    except FileNotFoundError as exc:
-        raise FormatError(f"{p}: body file not found") from exc
-    except (OSError, json.JSONDecodeError) as exc:
-        raise FormatError(f"{p}: not a readable JSON body file ({exc})") from exc
-    return body_from_dict(data, str(p))
+    if not p.exists():
+        raise FormatError(f"{p}: body file not found")
+    return body_from_dict(read_json(p, "JSON body file"), str(p))  # read_json: bad bytes and bad JSON name the file
 
 
 def write_body(body: BodyModel, path: str | Path) -> None:

@@ -1,0 +1,142 @@
+"""Hard frames: the fit's accuracy on degraded copies of a clean CMU sequence (issue 8).
+
+Each condition is a ``synth.degraded.degrade_sequence`` copy of the clean 8-camera sequence
+(``synth.cached_sequence``), estimated from its silhouettes (so the hull's parameters are in
+play) with ONE body for every condition, estimated on the clean sequence: the comparison then
+measures what the degradation does to the pose, not to the size estimate. MPJPE is against
+the first person's ground truth; the ratios are to the clean run's MPJPE.
+
+    python -m reebpose.bench_hard [--frames 10] [--clip cmu_05_06]
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from .config import DegradeParams, HullParams
+from .pipeline import PipelineParams
+
+#: condition -> (degradation, hull params used to carve it)
+CONDITIONS: dict[str, tuple[DegradeParams, HullParams]] = {
+    "clean": (DegradeParams(), HullParams()),
+    "4 cameras": (DegradeParams(cameras=4), HullParams()),
+    "noise 5%": (DegradeParams(noise=0.05), HullParams()),
+    "noise 5%, min_cameras=1": (DegradeParams(noise=0.05), HullParams(min_cameras=1)),
+    "calibration 1 deg / 1 cm": (DegradeParams(perturb_deg=1.0, perturb_cm=1.0, perturb_camera=2), HullParams()),
+    "clutter ball": (DegradeParams(clutter=True), HullParams()),
+    "second person": (DegradeParams(second_person=True), HullParams()),
+}
+
+#: targets of issue 8: condition -> highest MPJPE ratio to clean
+TARGETS = {"4 cameras": 1.5, "noise 5%": 1.2, "noise 5%, min_cameras=1": 1.2}
+
+
+def run(clip: str = "cmu_05_06", frames: int = 10, conditions: tuple[str, ...] | None = None,
+        method: str = "improved", log: Callable[[str], None] = print) -> dict:
+    """Measure every condition; returns ``{"clip", "frames", "body_height_m", "rows": [...]}``.
+
+    Each row: condition, mpjpe_mm, ratio (to clean), coverage (median E_f), failed frames,
+    seconds per frame, and a summary of the frames' health records.
+    """
+    from .jobs import sequence_body
+    from .synth.body import cache_dir
+    from .synth.degraded import degrade_sequence
+    from .synth.sequence import cached_sequence
+
+    clean = cached_sequence(clip, slice(0, frames))
+    params = PipelineParams()
+    params = replace(params, fit=replace(params.fit, method=method))
+    body = sequence_body(str(clean), None, params, "silhouettes")
+    rows, base = [], None
+    for name in conditions or tuple(CONDITIONS):
+        degradation, hull = CONDITIONS[name]
+        seq = clean
+        if degradation != DegradeParams():
+            seq = cache_dir() / "hard" / f"{clean.name}_{_slug(name)}"
+            if not (seq / "degrade.json").is_file():
+                degrade_sequence(clean, seq, degradation)
+        row = measure(seq, body, replace(params, hull=hull), name)
+        base = row["mpjpe_mm"] if name == "clean" else base
+        row["ratio"] = round(row["mpjpe_mm"] / base, 3) if base else float("nan")
+        row["target"] = TARGETS.get(name)
+        rows.append(row)
+        log(format_row(row))
+    return {"clip": clip, "frames": frames, "method": method, "body_height_m": round(body.height, 3), "rows": rows}
+
+
+def measure(seq_dir: Path, body, params: PipelineParams, name: str) -> dict:
+    """One condition: every frame from silhouettes, evaluated against the ground truth."""
+    from .io.sequence import SequenceDir
+    from .metrics import evaluate_results
+    from .pipeline import estimate_frame
+
+    seq = SequenceDir(seq_dir, source="silhouettes")
+    t0, results = time.perf_counter(), []
+    for i in range(len(seq)):
+        results.append(estimate_frame(seq.frame(i), body, params, seq.info.grid, seq.info.up_vector))
+    ev = evaluate_results(results, seq.ground_truth)
+    return {"condition": name, "sequence": str(seq_dir), "mpjpe_mm": round(ev.mpjpe_mm, 1),
+            "coverage": round(ev.coverage_median, 3), "failed": sum(not r.ok for r in results),
+            "seconds_per_frame": round((time.perf_counter() - t0) / len(seq), 2), "health": health_summary(results)}
+
+
+def health_summary(results) -> dict:
+    """Medians of the volume ratio and part counts, and the cameras named worst / suspect."""
+    recs = [r.extras.get("health", {}) for r in results]
+    ratios = [h["volume"]["volume_ratio"] for h in recs if "volume" in h]
+    plausible = [sum(p["plausible"] for p in h["person"]["measured"]) for h in recs if "person" in h]
+    cams = [h["cameras"] for h in recs if "cameras" in h]
+    out = {"volume_ratio": float(np.median(ratios)) if ratios else None,
+           "person_sized_parts": int(np.median(plausible)) if plausible else None,
+           "suspects": sorted({c["suspect"] for c in cams if c.get("suspect")}),
+           "worst_cameras": sorted({c["worst"] for c in cams})}
+    whys = {h["person"]["why"].split(":")[0] for h in recs if "person" in h}
+    out["choice"] = sorted(whys)
+    return out
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name).strip("_")
+
+
+def format_row(row: dict) -> str:
+    h = row["health"]
+    target = "" if row.get("target") is None else f" (target <= {row['target']})"
+    return (f"{row['condition']:<26} {row['mpjpe_mm']:7.1f} mm  x{row['ratio']:<6}{target:<16} E_f {row['coverage']:.3f}"
+            f"  failed {row['failed']}  vol x{h['volume_ratio']}  people {h['person_sized_parts']}"
+            f"  suspect {','.join(h['suspects']) or '-'}")
+
+
+def format_report(result: dict) -> str:
+    """The table of ``run``'s result, as text."""
+    head = (f"hard frames: {result['clip']}, {result['frames']} frames, method {result['method']}, "
+            f"one body ({result['body_height_m']} m) estimated on the clean sequence")
+    cols = f"{'condition':<26} {'MPJPE':>10}  ratio{'':<17} coverage, health"
+    return "\n".join([head, cols] + [format_row(r) for r in result["rows"]])
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(prog="python -m reebpose.bench_hard", description=__doc__.splitlines()[0])
+    parser.add_argument("--clip", default="cmu_05_06")
+    parser.add_argument("--frames", type=int, default=10)
+    parser.add_argument("--method", default="improved")
+    parser.add_argument("--condition", action="append", choices=list(CONDITIONS), help="only these (repeatable)")
+    parser.add_argument("--json", default=None, help="also write the result here")
+    args = parser.parse_args(argv)
+    result = run(args.clip, args.frames, tuple(args.condition) if args.condition else None, args.method)
+    print(format_report(result))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
