@@ -149,7 +149,9 @@ def _parse_joint(tokens: list[str], i: int, parent_name: str, where: str) -> tup
     i += 5
     chans: list[str] = []
     if not end and i < len(tokens) and tokens[i] == "CHANNELS":
-        n = int(tokens[i + 1])
+        n = int(tokens[i + 1]) if i + 1 < len(tokens) and tokens[i + 1].isdigit() else -1
+        if n < 0:
+            raise FormatError(f"{where}: joint {name!r}: CHANNELS must be followed by a count, got {tokens[i + 1:i + 2]}")
         chans = tokens[i + 2:i + 2 + n]
         bad = [c for c in chans if c not in _CHANNEL_NAMES]
         if bad or len(chans) != n:
@@ -166,7 +168,10 @@ def _parse_motion(text: str, n_channels: int, where: str) -> tuple[np.ndarray, f
     n_frames, frame_time = int(frames_m.group(1)), float(time_m.group(1))
     if not frame_time > 0:
         raise FormatError(f"{where}: 'Frame Time' must be positive, got {frame_time}")
-    values = np.array(text[time_m.end():].split(), dtype=float)
+    try:
+        values = np.array(text[time_m.end():].split(), dtype=float)
+    except ValueError as exc:
+        raise FormatError(f"{where}: the MOTION values must be numbers ({exc})") from exc
     if values.size != n_frames * n_channels:
         raise FormatError(
             f"{where}: expected {n_frames} frames x {n_channels} channels = {n_frames * n_channels} numbers, got {values.size}"

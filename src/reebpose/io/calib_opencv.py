@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import Camera, Cameras
-from ..errors import FormatError
+from ..errors import FormatError, ReebposeError
 from .atomic import atomic_write_text
 from .common import reading
 
@@ -65,7 +65,10 @@ def read_opencv(intri: str | os.PathLike, extri: str | os.PathLike, size: Size |
             t = _matrix(extri, ext, f"T_{name}", (3, 1)).ravel()
         if dist is not None and dist.size not in (4, 5):
             raise FormatError(f"{intri}: 'dist_{name}' must hold 4 or 5 numbers (k1 k2 p1 p2 [k3]), got {dist.size}")
-        cams.append(Camera(name, width, height, K, R, t, None if dist is None else dist.ravel()))
+        try:
+            cams.append(Camera(name, width, height, K, R, t, None if dist is None else dist.ravel()))
+        except ReebposeError as exc:  # K is in intri, R and t in extri: name both
+            raise FormatError(f"{intri} + {extri}: {exc}") from exc
     return Cameras(tuple(cams))
 
 

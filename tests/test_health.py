@@ -1,0 +1,117 @@
+"""Health check and person selection: known volumes, known parts, a known bad camera."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reebpose import studio
+from reebpose.config import HealthParams
+from reebpose.core import Camera, Cameras, FrameInput, Grid, Voxels
+from reebpose.health import camera_check, expected_volume, frame_health, measure_parts, select_person, volume_check
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def _scene(shape=(300, 120, 200), spacing=0.01) -> np.ndarray:
+    return np.zeros(shape, bool)
+
+
+def _box(occ, lo, hi):
+    occ[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]] = True
+
+
+def test_a_box_of_known_volume_and_height():
+    occ = _scene()
+    _box(occ, (10, 10, 0), (40, 30, 170))  # 30 x 20 x 170 cm = 102 L, voxel centres span 1.69 m
+    labels, parts, count = measure_parts(Voxels(occ, np.zeros(3), 0.01), up=UP)
+    assert count == 1 and parts[0].volume == pytest.approx(0.102)
+    assert parts[0].height == pytest.approx(1.69, abs=0.005) and parts[0].plausible
+
+
+def test_a_person_and_a_prop_give_two_parts_and_the_person_is_chosen():
+    occ = _scene()
+    _box(occ, (200, 40, 0), (240, 60, 40))  # a 40 cm crate (32 L): person-sized volume, not height
+    _box(occ, (10, 10, 0), (40, 30, 170))  # the person
+    occ[150, 100, 100] = True  # one speck: counted, not measured
+    vox = Voxels(occ, np.zeros(3), 0.01)
+    person, record = select_person(vox, centre=np.array([1.5, 0.6, 1.0]), up=UP)
+    assert record["parts"] == 3 and len(record["measured"]) == 2
+    assert [p["plausible"] for p in record["measured"]] == [True, False]
+    assert "shorter than a person" in record["measured"][1]["why"] and "only person-sized" in record["why"]
+    assert person.count == 30 * 20 * 170
+    assert np.allclose(person.points.min(axis=0), [0.10, 0.10, 0.0])  # still in world coordinates
+
+
+def test_of_two_people_the_one_nearest_the_volume_centre_is_chosen():
+    occ = _scene()
+    _box(occ, (10, 10, 0), (40, 30, 170))  # person A at x ~ 0.25 m
+    _box(occ, (200, 10, 0), (240, 40, 160))  # person B (larger) at x ~ 2.2 m
+    vox = Voxels(occ, np.zeros(3), 0.01)
+    person, record = select_person(vox, centre=np.array([0.5, 0.2, 1.0]), up=UP)
+    assert person.count == 30 * 20 * 170 and "nearest the capture volume's centre" in record["why"]
+    person, record = select_person(vox, centre=np.array([2.0, 0.2, 1.0]), up=UP)
+    assert person.count == 40 * 30 * 160 and "only one person is estimated" in record["why"]
+
+
+def test_a_hand_cut_off_by_a_hole_stays_with_its_person_but_a_far_prop_does_not():
+    occ = _scene()
+    _box(occ, (10, 10, 0), (40, 30, 170))
+    _box(occ, (45, 10, 100), (50, 15, 110))  # 5 cm from the body: a detached hand
+    _box(occ, (200, 40, 0), (240, 60, 40))  # a crate 1.6 m away
+    person, record = select_person(Voxels(occ, np.zeros(3), 0.01), up=UP,
+                                   params=HealthParams(min_part_share=0.0001))
+    assert record["kept_with_it"] == 1 and person.count == 30 * 20 * 170 + 5 * 5 * 10
+
+
+def test_no_plausible_part_keeps_the_largest_and_says_so():
+    occ = _scene()
+    _box(occ, (10, 10, 0), (20, 20, 10))
+    person, record = select_person(Voxels(occ, np.zeros(3), 0.01), up=UP)
+    assert person.count == 1000 and record["why"].startswith("no part looks like a person")
+
+
+def test_volume_check_against_the_expected_body():
+    assert expected_volume(1.7) == pytest.approx(22 * 1.7**2 / 1010)  # 62.9 L
+    occ = _scene()
+    _box(occ, (0, 0, 0), (30, 20, 105))  # 63 L
+    good = volume_check(Voxels(occ, np.zeros(3), 0.01), 1.7)
+    assert good["volume_ratio"] == pytest.approx(0.063 / expected_volume(1.7), abs=1e-3) and "warning" not in good
+    occ[:, :, :] = False
+    _box(occ, (0, 0, 0), (30, 20, 50))
+    thin = volume_check(Voxels(occ, np.zeros(3), 0.01), 1.7)
+    assert "carved away" in thin["warning"]
+
+
+@pytest.fixture(scope="module")
+def rig_and_masks():
+    rig = studio.ring_cameras(8, width=320, height=240, focal=280.0)
+    masks = [studio.render_capsules(c, studio.capsule_person(arm_raise=0.4, stride=0.15)) for c in rig]
+    return rig, masks, Grid.from_bounds(np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]]), 0.01)
+
+
+def test_a_true_rig_has_no_suspect(rig_and_masks):
+    rig, masks, grid = rig_and_masks
+    out = camera_check(rig, masks, grid)
+    assert out["suspect"] is None and max(out["unexplained"].values()) < 0.03
+
+
+def test_a_camera_turned_by_two_degrees_is_named(rig_and_masks):
+    from scipy.spatial.transform import Rotation
+
+    rig, masks, grid = rig_and_masks
+    c = rig[3]
+    dR = Rotation.from_rotvec(np.radians(2.0) * np.array([0.0, 1.0, 0.0])).as_matrix()
+    bad = Cameras(tuple(Camera(c.name, c.width, c.height, c.K, dR @ c.R, dR @ c.t) if i == 3 else cam
+                        for i, cam in enumerate(rig)))
+    out = camera_check(bad, masks, grid)
+    assert out["suspect"] == "cam3" and "miscalibrated" in out["message"]
+
+
+def test_frame_health_reports_cameras_only_for_silhouette_input(rig_and_masks):
+    rig, masks, grid = rig_and_masks
+    occ = _scene((40, 30, 170))
+    vox = Voxels(occ | True, np.zeros(3), 0.01)
+    assert set(frame_health(vox, FrameInput(0, voxels=vox), grid, 1.7)) == {"volume"}
+    both = frame_health(vox, FrameInput(0, silhouettes=tuple(masks), cameras=rig), grid, 1.7)
+    assert set(both) == {"volume", "cameras"} and set(both["cameras"]["unexplained"]) == set(rig.names)
