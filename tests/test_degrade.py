@@ -110,3 +110,35 @@ def test_the_degrade_command(tmp_path):
     assert cli.main(["degrade", str(clean), "-o", str(tmp_path / "p"), "--perturb-deg", "1", "--perturb-camera", "3"]) == 0
     a, b = SequenceDir(clean).cameras, SequenceDir(tmp_path / "p").cameras
     assert [np.allclose(x.R, y.R) for x, y in zip(a, b)] == [i != 3 for i in range(len(a))]
+
+
+def test_despeckle_undoes_small_holes_and_specks_exactly():
+    from reebpose.hull import despeckle
+
+    mask = np.zeros((60, 80), bool)
+    mask[10:50, 20:40] = True  # the body
+    mask[20:26, 45:50] = True  # a 30-pixel hand held apart: bigger than the limit, kept
+    noisy = mask.copy()
+    for r, c in ((15, 25), (30, 30), (44, 35)):
+        noisy[r : r + 3, c : c + 3] = False  # enclosed 9-pixel holes
+    for r, c in ((2, 2), (55, 70), (5, 60), (58, 10), (30, 75)):
+        noisy[r, c] = True  # single-pixel specks
+    assert np.array_equal(despeckle(noisy, 20), mask)
+    assert np.array_equal(despeckle(mask, 20), mask) and np.array_equal(despeckle(noisy, 0), noisy)
+
+
+def test_despeckled_carving_is_the_naive_hull_of_despeckled_masks(rig):
+    from reebpose.config import HullParams
+    from reebpose.core import Grid
+    from reebpose.hull import carve, carve_naive
+
+    person = studio.capsule_person()
+    clean = [studio.render_capsules(c, person) for c in rig]
+    masks = [degrade.noisy_mask(m, 0.03, np.random.default_rng(i), hole_radius=1) for i, m in enumerate(clean)]
+    grid = Grid.from_bounds(np.array([[-0.6, -0.6, 0.0], [0.6, 0.6, 1.9]]), 0.02)
+    fixed = HullParams(speck_area=20)
+    fast, slow = carve(rig, masks, grid, fixed), carve_naive(rig, masks, grid, fixed)
+    assert np.array_equal(fast.occupancy, slow.occupancy)
+    truth, noisy = carve(rig, clean, grid).count, carve(rig, masks, grid).count
+    # holes on an edge are notches, not enclosed: measured 0.62 of the lost volume still lost at 160x120
+    assert abs(fast.count - truth) < 0.7 * abs(noisy - truth), (truth, noisy, fast.count)

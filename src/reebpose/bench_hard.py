@@ -24,16 +24,17 @@ from .pipeline import PipelineParams
 #: condition -> (degradation, hull params used to carve it)
 CONDITIONS: dict[str, tuple[DegradeParams, HullParams]] = {
     "clean": (DegradeParams(), HullParams()),
+    "clean, despeckled": (DegradeParams(), HullParams(speck_area=20)),
     "4 cameras": (DegradeParams(cameras=4), HullParams()),
     "noise 5%": (DegradeParams(noise=0.05), HullParams()),
-    "noise 5%, min_cameras=1": (DegradeParams(noise=0.05), HullParams(min_cameras=1)),
+    "noise 5%, despeckled": (DegradeParams(noise=0.05), HullParams(speck_area=20)),
     "calibration 1 deg / 1 cm": (DegradeParams(perturb_deg=1.0, perturb_cm=1.0, perturb_camera=2), HullParams()),
     "clutter ball": (DegradeParams(clutter=True), HullParams()),
     "second person": (DegradeParams(second_person=True), HullParams()),
 }
 
 #: targets of issue 8: condition -> highest MPJPE ratio to clean
-TARGETS = {"4 cameras": 1.5, "noise 5%": 1.2, "noise 5%, min_cameras=1": 1.2}
+TARGETS = {"4 cameras": 1.5, "noise 5%": 1.2, "noise 5%, despeckled": 1.2}
 
 
 def run(clip: str = "cmu_05_06", frames: int = 10, conditions: tuple[str, ...] | None = None,
@@ -57,7 +58,7 @@ def run(clip: str = "cmu_05_06", frames: int = 10, conditions: tuple[str, ...] |
         degradation, hull = CONDITIONS[name]
         seq = clean
         if degradation != DegradeParams():
-            seq = cache_dir() / "hard" / f"{clean.name}_{_slug(name)}"
+            seq = cache_dir() / "hard" / f"{clean.name}_{_slug(name.split(',')[0])}"
             if not (seq / "degrade.json").is_file():
                 degrade_sequence(clean, seq, degradation)
         row = measure(seq, body, replace(params, hull=hull), name)
@@ -112,6 +113,15 @@ def format_row(row: dict) -> str:
             f"  suspect {','.join(h['suspects']) or '-'}")
 
 
+def combine(results: list[dict]) -> dict:
+    """One result from runs of the same clip over different conditions (ratios to the clean row)."""
+    out = dict(results[0], rows=[r for res in results for r in res["rows"]])
+    base = next((r["mpjpe_mm"] for r in out["rows"] if r["condition"] == "clean"), None)
+    for r in out["rows"]:
+        r["ratio"] = round(r["mpjpe_mm"] / base, 3) if base else float("nan")
+    return out
+
+
 def format_report(result: dict) -> str:
     """The table of ``run``'s result, as text."""
     head = (f"hard frames: {result['clip']}, {result['frames']} frames, method {result['method']}, "
@@ -130,7 +140,11 @@ def main(argv=None) -> int:
     parser.add_argument("--method", default="improved")
     parser.add_argument("--condition", action="append", choices=list(CONDITIONS), help="only these (repeatable)")
     parser.add_argument("--json", default=None, help="also write the result here")
+    parser.add_argument("--combine", nargs="+", default=None, metavar="JSON", help="only print the table of earlier --json runs")
     args = parser.parse_args(argv)
+    if args.combine:
+        print(format_report(combine([json.loads(Path(p).read_text()) for p in args.combine])))
+        return 0
     result = run(args.clip, args.frames, tuple(args.condition) if args.condition else None, args.method)
     print(format_report(result))
     if args.json:

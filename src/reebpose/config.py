@@ -14,6 +14,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class HullParams:
     min_cameras: int = 0  # a voxel is kept when seen inside by all cameras but this many (0 = strict visual hull)
+    speck_area: int = 0  # pixels: silhouette specks and enclosed holes this small are removed / filled before carving (0 = off; 20 covers 5 px holes)
     crop: bool = True  # return only the grid block around the hull (+1 empty voxel): same voxels, 20 MB less per 1 cm frame
 
 
@@ -115,6 +116,7 @@ class FitParams:
     candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
     min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
     facing: str = "limbs"  # improved: "limbs" (the turn from which shoulders and hips grow the best limbs) or "girdles"
+    chest_max_tilt_deg: float = 90.0  # improved, up known: chest candidates further than this from up are dropped (4 cameras: 417 -> 74 mm on 5 CMU frames, clean unchanged)
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
     root_search_down: float = 0.2  # m searched down the spine (measured root 8-21 cm above the hips on test figures)
     root_search_up: float = 0.08  # m searched up the spine

@@ -81,6 +81,8 @@ class Fitter:
     def torso(self, up: np.ndarray | None) -> None:
         root = self.wg.root
         chest = self.options(1, root, score=Score())
+        if up is not None:  # a "chest" pointing down from the waist is the legs (and the phantom between them)
+            chest = [o for o in chest if o[1] @ up > np.cos(np.radians(self.params.chest_max_tilt_deg))]
         self.accept(1, root, chest[0] if chest else None, up if up is not None else np.array([0, 0, 1.0]))
         c = self.state.dirs[1]
         pelvis = self.options(0, root, score=Score(), away_from=c, limit=(-c, np.radians(60)))

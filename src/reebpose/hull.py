@@ -55,7 +55,7 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
     -------
     Voxels on ``grid``'s lattice, the same voxels as ``carve_naive``.
     """
-    masks = check_silhouettes(cameras, silhouettes)
+    masks = [despeckle(m, params.speck_area) for m in check_silhouettes(cameras, silhouettes)]
     boxes, tables = zip(*(kernels.silhouette_table(mask) for mask in masks))
     crops = [mask[b[0] : b[1], b[2] : b[3]].ravel() for mask, b in zip(masks, boxes)]
     starts, crop_starts = (np.cumsum([0] + [a.size for a in arrays[:-1]]) for arrays in (tables, crops))
@@ -79,7 +79,7 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
 
 def carve_naive(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, params: HullParams = HullParams()) -> Voxels:
     """The reference hull: project every voxel centre into every camera (slow; for tests and small grids)."""
-    masks = check_silhouettes(cameras, silhouettes)
+    masks = [despeckle(m, params.speck_area) for m in check_silhouettes(cameras, silhouettes)]
     cells = np.indices(grid.shape).reshape(3, -1).T
     points = grid.origin + grid.spacing * cells
     outs = np.zeros(len(points), dtype=np.int64)
@@ -125,6 +125,26 @@ def check_silhouettes(cameras: Cameras, silhouettes: Sequence[np.ndarray]) -> li
                 f"a (H, W) = ({cam.height}, {cam.width}) mask is expected"
             )
         out.append(mask if mask.dtype == np.bool_ else mask != 0)
+    return out
+
+
+def despeckle(mask: np.ndarray, max_area: int) -> np.ndarray:
+    """``mask`` without foreground specks of at most ``max_area`` pixels (8-connected) and with
+    background holes of at most ``max_area`` pixels (4-connected) filled; unchanged when 0.
+
+    One camera's hole carves a tunnel through the whole hull, and a speck is harmless only
+    while no other camera has one on the same ray; neither is the size of a body part.
+    """
+    if max_area <= 0:
+        return mask
+    from scipy import ndimage
+
+    out = mask.copy()
+    for value, structure in ((True, np.ones((3, 3))), (False, None)):
+        labels, n = ndimage.label(out == value, structure=structure)
+        if n:
+            small = np.flatnonzero(np.bincount(labels.ravel())[1:] <= max_area) + 1
+            out[np.isin(labels, small)] = not value
     return out
 
 
