@@ -115,3 +115,20 @@ def test_frame_health_reports_cameras_only_for_silhouette_input(rig_and_masks):
     assert set(frame_health(vox, FrameInput(0, voxels=vox), grid, 1.7)) == {"volume"}
     both = frame_health(vox, FrameInput(0, silhouettes=tuple(masks), cameras=rig), grid, 1.7)
     assert set(both) == {"volume", "cameras"} and set(both["cameras"]["unexplained"]) == set(rig.names)
+
+
+def test_the_pipeline_fits_the_person_not_the_ball_and_records_the_health_check(rig_and_masks):
+    from reebpose import degrade
+    from reebpose.body import default_body
+    from reebpose.pipeline import estimate_frame
+
+    rig, masks, grid = rig_and_masks
+    with_ball = degrade.add_object(masks, rig, degrade.ball_mesh([0.7, 0.6, 0.2], 0.2))
+    result = estimate_frame(FrameInput(0, silhouettes=tuple(with_ball), cameras=rig), default_body(1.75), grid=grid, up=UP)
+    assert result.ok, result.error
+    health = result.extras["health"]
+    measured = health["person"]["measured"]
+    assert health["person"]["parts"] >= 2 and [p["plausible"] for p in measured[:2]] == [True, False]
+    assert abs(measured[1]["volume_l"] - 4 / 3 * np.pi * 0.2**3 * 1e3) < 8  # the ball's hull: a bit more than the ball
+    assert result.pose.joints[:, 0].max() < 0.5  # no joint went to the ball at x = 0.7
+    assert set(health["cameras"]["unexplained"]) == set(rig.names) and "volume_ratio" in health["volume"]
