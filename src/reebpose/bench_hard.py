@@ -12,6 +12,7 @@ the first person's ground truth; the ratios are to the clean run's MPJPE.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -95,7 +96,7 @@ def health_summary(results) -> dict:
     out = {"volume_ratio": float(np.median(ratios)) if ratios else None,
            "person_sized_parts": int(np.median(plausible)) if plausible else None,
            "suspects": sorted({c["suspect"] for c in cams if c.get("suspect")}),
-           "worst_cameras": sorted({c["worst"] for c in cams})}
+           "worst_cameras": dict(Counter(c["worst"] for c in cams).most_common())}
     whys = {h["person"]["why"].split(":")[0] for h in recs if "person" in h}
     out["choice"] = sorted(whys)
     return out
@@ -110,7 +111,14 @@ def format_row(row: dict) -> str:
     target = "" if row.get("target") is None else f" (target <= {row['target']})"
     return (f"{row['condition']:<26} {row['mpjpe_mm']:7.1f} mm  x{row['ratio']:<6}{target:<16} E_f {row['coverage']:.3f}"
             f"  failed {row['failed']}  vol x{h['volume_ratio']}  people {h['person_sized_parts']}"
-            f"  suspect {','.join(h['suspects']) or '-'}")
+            f"  worst camera {_top(h['worst_cameras'])}  suspect {','.join(h['suspects']) or '-'}")
+
+
+def _top(counts: dict) -> str:
+    if not counts or isinstance(counts, list):  # a list: a result written before the counts were kept
+        return ",".join(counts or ["-"])
+    name, n = next(iter(counts.items()))
+    return f"{name} ({n}/{sum(counts.values())} frames)"
 
 
 def combine(results: list[dict]) -> dict:
