@@ -82,7 +82,10 @@ def measure(seq_dir: Path, body, params: PipelineParams, name: str) -> dict:
     for i in range(len(seq)):
         results.append(estimate_frame(seq.frame(i), body, params, seq.info.grid, seq.info.up_vector))
     ev = evaluate_results(results, seq.ground_truth)
+    frame_mm = [e for e in ev.frame_error_mm if e is not None]
     return {"condition": name, "sequence": str(seq_dir), "mpjpe_mm": round(ev.mpjpe_mm, 1),
+            "median_frame_mm": round(float(np.median(frame_mm)), 1) if frame_mm else None,
+            "frame_error_mm": [None if e is None else round(e, 1) for e in ev.frame_error_mm], "swapped": ev.swapped,
             "coverage": round(ev.coverage_median, 3), "failed": sum(not r.ok for r in results),
             "seconds_per_frame": round((time.perf_counter() - t0) / len(seq), 2), "health": health_summary(results)}
 
