@@ -139,6 +139,7 @@ def test_despeckled_carving_is_the_naive_hull_of_despeckled_masks(rig):
     fixed = HullParams(speck_area=20)
     fast, slow = carve(rig, masks, grid, fixed), carve_naive(rig, masks, grid, fixed)
     assert np.array_equal(fast.occupancy, slow.occupancy)
-    truth, noisy = carve(rig, clean, grid).count, carve(rig, masks, grid).count
+    raw = HullParams(speck_area=0)
+    truth, noisy = carve(rig, clean, grid, raw).count, carve(rig, masks, grid, raw).count
     # holes on an edge are notches, not enclosed: measured 0.62 of the lost volume still lost at 160x120
     assert abs(fast.count - truth) < 0.7 * abs(noisy - truth), (truth, noisy, fast.count)
