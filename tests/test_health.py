@@ -122,9 +122,13 @@ def test_the_pipeline_fits_the_person_not_the_ball_and_records_the_health_check(
     from reebpose.body import default_body
     from reebpose.pipeline import estimate_frame
 
-    rig, masks, grid = rig_and_masks
+    from reebpose.pipeline import PipelineParams
+
+    rig, masks, _ = rig_and_masks
+    grid = Grid.from_bounds(np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]]), 0.02)  # 2 cm: the fit in a few seconds
     with_ball = degrade.add_object(masks, rig, degrade.ball_mesh([0.7, 0.6, 0.2], 0.2))
-    result = estimate_frame(FrameInput(0, silhouettes=tuple(with_ball), cameras=rig), default_body(1.75), grid=grid, up=UP)
+    params = PipelineParams(health=HealthParams(suspect_above=1.0))  # the leave-one-out has its own test
+    result = estimate_frame(FrameInput(0, silhouettes=tuple(with_ball), cameras=rig), default_body(1.75), params, grid, UP)
     assert result.ok, result.error
     health = result.extras["health"]
     measured = health["person"]["measured"]
