@@ -113,7 +113,7 @@ def lateral_from_limbs(cloud: VoxelCloud, state: PoseState, exclusive: bool = Tr
     b = state.body
     up = -state.dirs[0]
     u, w = _perp_basis(up)
-    dirs = np.vstack([ring_directions(up, a, 12)[1:] for a in np.radians([30, 60, 90, 120, 150])] + [up[None], -up[None]])
+    dirs = np.vstack([ring_directions(up, a, 8)[1:] for a in np.radians([35, 70, 110, 145])] + [up[None], -up[None]])
     phi = np.arange(steps) * np.pi / steps
     total = np.zeros(steps)
     for k, ang in enumerate(phi):

@@ -86,8 +86,11 @@ class Fitter:
         pelvis = self.options(0, root, score=Score(), away_from=c, limit=(-c, np.radians(60)))
         self.state.dirs[0] = pelvis[0][1] if pelvis else -c
         self.cloud.explain(self.state.start(0), self.state.end(0), self.body.radii[0])
-        if self.params.facing == "limbs":
-            lateral = lateral_from_limbs(self.cloud, self.state)
+        if self.params.facing == "limbs":  # on 2x coarser cells: 8x fewer to score, the turn is still found
+            coarse = VoxelCloud(self.cloud.voxels, 2 * self.cloud.cell)
+            for i in (0, 1):
+                coarse.explain(self.state.start(i), self.state.end(i), self.body.radii[i])
+            lateral = lateral_from_limbs(coarse, self.state)
         else:
             lateral = lateral_from_girdles(self.cloud, self.state)
         self.state.set_root_rotation(frame_from(-self.state.dirs[0], lateral))
