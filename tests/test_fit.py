@@ -135,3 +135,30 @@ def test_paper_fit_takes_the_wrong_arm_when_hands_touch_the_hips():
     errs = {m: np.linalg.norm(fit_pose(graph, vox, state.body, FitParams(method=m)).joints - state.joints(), axis=1)
             for m in ("paper", "improved")}
     assert errs["paper"].max() > 0.2 and errs["improved"].max() < 0.06
+
+
+def test_fig10_and_fig11_draw_the_frame_and_the_curves(tmp_path):
+    from PIL import Image
+
+    from reebpose.viz.fig10 import plot_fig10
+    from reebpose.viz.fig11 import plot_fig11
+
+    vox, graph, truth, body = make_figure("t_pose", spacing=0.03)
+    pose = fit_pose(graph, vox, body, FitParams(method="improved"))
+    png = plot_fig10(vox, graph, pose, tmp_path / "fig10.png", truth=truth)
+    img = np.asarray(Image.open(png).convert("L"))
+    assert img.shape[1] > 2 * img.shape[0] and img.std() > 10  # three panels, not blank
+    curves = plot_fig11({"improved": [0.85, 0.86], "baseline": [0.8, 0.6]}, tmp_path / "fig11.png",
+                        {"improved": [30.0, 35.0], "baseline": [40.0, 120.0]})
+    assert np.asarray(Image.open(curves).convert("L")).std() > 10
+
+
+def test_estimated_body_fits_the_figure_it_was_measured_on():
+    from reebpose.body import estimate_body
+
+    state = posed_state(default_body(1.75), "t_pose")
+    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(state)
+    body = estimate_body([vox], [graph], up=np.array([0, 0, 1.0]))
+    assert body.height == pytest.approx(1.75, rel=0.08)
+    # the figure's capsules are 5 % fatter than the model's cylinders: the measured radii say so
+    assert np.median(body.radii / state.body.radii) > 1.0
