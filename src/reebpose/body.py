@@ -194,6 +194,28 @@ def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:
     return float(np.percentile(t, 99.9) - np.percentile(t, 0.1))
 
 
+#: Median graph distance between two of the five leaves, over standing height: measured 1.10-1.17 on
+#: capsule figures and 1.22 on the anny body (cmu_05_06, 30 frames, any pose); the scale search absorbs the rest.
+GRAPH_HEIGHT_RATIO = 1.17
+
+
+def graph_height(graph) -> float:
+    """Standing height from a Reeb graph, whatever the pose (nan unless 4 to 6 leaves).
+
+    Of the ten leaf-to-leaf paths (head, 2 hands, 2 feet) along the graph, the median is
+    about one body height: foot-foot and head-hand are shorter, hand-foot longer.
+    """
+    from .subskeleton import WorkGraph
+
+    leaves = list(graph.leaves)
+    if not 4 <= len(leaves) <= 6:
+        return float("nan")
+    wg = WorkGraph(graph)
+    d = [wg.distances(a)[b] for i, a in enumerate(leaves) for b in leaves[i + 1:]]
+    d = [x for x in d if np.isfinite(x)]
+    return float(np.median(d) / GRAPH_HEIGHT_RATIO) if d else float("nan")
+
+
 def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
                   scales: Sequence[float] = (0.9, 0.95, 1.0, 1.05), max_frames: int = 6,
                   radius_quantile: float = 0.9) -> BodyModel:
@@ -215,9 +237,11 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     """
     if not len(voxels):
         raise InputError("estimate_body: no frames given")
-    # raised arms lengthen a frame, a crouch shortens it: a low quartile of the frames' extents
-    height = float(np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 25))
-    base = default_body(float(np.clip(height, 0.6, 2.5)))
+    heights = [graph_height(g) for g in graphs] if graphs is not None else []
+    heights = [h for h in heights if np.isfinite(h)]
+    if not heights:  # raised arms lengthen a frame, a crouch shortens it: a low quartile of the extents
+        heights = [np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 25)]
+    base = default_body(float(np.clip(np.median(heights), 0.6, 2.5)))
     if graphs is None:
         return base
     from .config import FitParams
