@@ -57,6 +57,8 @@ class Fitter:
         start, length, radius = self.state.start(i), self.body.lengths[i], self.body.radii[i]
         hits = candidates(self.wg, self.cloud, score or self.score, start, length, radius, away_from)
         out = []
+        if limit is not None:
+            hits = [h for h in hits if unit(h[1] - start) @ unit(limit[0]) >= np.cos(limit[1])]
         for hit in hits[: self.params.candidates]:
             d, s = self.search(i, hit[1] - start, score, limit)
             path = self.wg.shortest_path(start_node, hit[2])
@@ -68,7 +70,7 @@ class Fitter:
         """Set part ``i``'s axis, claim its sub-skeleton, mark its voxels explained."""
         if option is None:
             self.failed.append(self.body.names[i])
-            d, _ = self.search(i, fallback, first=45.0)
+            d, _ = self.search(i, fallback, first=45.0, limit=self.limit(i))
             self.state.dirs[i] = d
             self.ends[i] = self.wg.attach(self.state.end(i))
         else:
@@ -95,6 +97,12 @@ class Fitter:
             lateral = lateral_from_girdles(self.cloud, self.state)
         self.state.set_root_rotation(frame_from(-self.state.dirs[0], lateral))
 
+    def limit(self, i: int) -> tuple[np.ndarray, float] | None:
+        """The head stays within ``head_cone_deg`` of the chest's axis (a neck bends, it does not fold)."""
+        if i == 2:
+            return self.state.dirs[1], np.radians(self.params.head_cone_deg)
+        return None
+
     def start_node(self, i: int) -> int:
         parent = self.body.parents[i]
         if i in (2, 4, 6, 8, 10) and parent in self.ends:
@@ -106,7 +114,7 @@ class Fitter:
         upper = chain[0]
         fallback = self.state.dirs[self.body.parents[upper]]
         n_o = self.start_node(upper)
-        opts = self.options(upper, n_o)
+        opts = self.options(upper, n_o, limit=self.limit(upper))
         if len(chain) == 1 or not opts:
             self.accept(upper, n_o, opts[0] if opts else None, fallback)
             if len(chain) > 1:
@@ -163,7 +171,8 @@ def refine_root(f: Fitter) -> np.ndarray:
     offsets = S.reshape(-1, 1) * spine + A.reshape(-1, 1) * u + B.reshape(-1, 1) * w
     along = head_anchor(f, spine)
     if along is not None:  # the crown is the head branch's leaf: that fixes the height along the spine
-        offsets = offsets[np.isclose(S.ravel(), 0.0)] + along * spine
+        A2, B2 = np.meshgrid(a, a, indexing="ij")
+        offsets = along * spine + A2.reshape(-1, 1) * u + B2.reshape(-1, 1) * w
     scores = translation_scores(f.cloud, f.state, offsets)
     return offsets[int(np.argmax(scores))]
 
@@ -176,7 +185,7 @@ def head_anchor(f: Fitter, spine: np.ndarray) -> float | None:
         return None
     d = f.wg.positions()[leaves] - crown
     dist = np.linalg.norm(d, axis=1)
-    ok = (dist <= f.params.tip_match_distance * 1.5) & (np.abs(d @ axis) >= 0.5 * dist)
+    ok = (dist <= f.params.root_search_down + f.params.tip_match_distance) & (np.abs(d @ axis) >= 0.7 * dist)
     if not ok.any():
         return None
     k = int(np.argmin(np.where(ok, dist, np.inf)))
@@ -192,7 +201,7 @@ def refit_limbs(f: Fitter) -> None:
             d, _ = f.search(0, f.state.dirs[0], score=Score(), limit=(-c, np.radians(60)), first=10.0)
             f.state.set_root_rotation(frame_from(-d, f.state.R[:, 0]))
         else:
-            d, _ = f.search(i, f.state.dirs[i], score=Score() if i == 1 else None, first=10.0)
+            d, _ = f.search(i, f.state.dirs[i], score=Score() if i == 1 else None, first=10.0, limit=f.limit(i))
             f.state.dirs[i] = d
         f.cloud.explain(f.state.start(i), f.state.end(i), f.body.radii[i])
 
