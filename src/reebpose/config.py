@@ -86,6 +86,8 @@ class FitParams:
     root_search_down: float = 0.25  # m searched down the spine (measured: the root 8-21 cm above the hips on figures, 14 cm on CMU arms-up frames)
     root_search_up: float = 0.08  # m searched up the spine
     root_search_step: float = 0.02  # m: a 2 cm grid (the cells' size)
+    second_pass: bool = True  # improved: after a big root move, fit the limbs again from the graph (not only locally)
+    second_pass_move: float = 0.06  # m: a smaller move only needs the local refit
     baseline_half_angle_deg: float = 30.0  # baseline: each part searched within this cone of its previous direction
 
 

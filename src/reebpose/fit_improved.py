@@ -206,6 +206,21 @@ def refit_limbs(f: Fitter) -> None:
         f.cloud.explain(f.state.start(i), f.state.end(i), f.body.radii[i])
 
 
+def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray) -> Fitter:
+    """Fit the limbs again from scratch (graph candidates, backtracking) on the moved torso."""
+    g = Fitter(graph, f.cloud, f.body, f.params)
+    g.state = f.state.copy()
+    g.state.root = g.state.root + move
+    g.state.dirs[2:] = np.nan
+    f.cloud.reset()
+    for i in (1, 0):
+        f.cloud.explain(g.state.start(i), g.state.end(i), g.body.radii[i])
+    g.ends = {}
+    for chain in CHAINS:
+        g.limb(chain)
+    return g
+
+
 def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
                       up: np.ndarray | None = None) -> tuple[PoseState, dict]:
     """The improved whole fit; returns the state and what happened."""
@@ -217,8 +232,11 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     move = np.zeros(3)
     if params.refine_root:
         move = refine_root(f)
-        f.state.root = f.state.root + move
-        refit_limbs(f)
+        if params.second_pass and np.linalg.norm(move) > params.second_pass_move:
+            f = second_pass(f, graph, move)
+        else:
+            f.state.root = f.state.root + move
+            refit_limbs(f)
     if facing_is_swapped(cloud, f.state):
         f.state.swap_sides()
     return f.state, {"failed_parts": f.failed, "root_move": move.tolist()}
