@@ -194,9 +194,9 @@ def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:
     return float(np.percentile(t, 99.9) - np.percentile(t, 0.1))
 
 
-#: Median graph distance between two of the five leaves, over standing height: measured 1.10-1.17 on
-#: capsule figures and 1.22 on the anny body (cmu_05_06, 30 frames, any pose); the scale search absorbs the rest.
-GRAPH_HEIGHT_RATIO = 1.17
+#: Median graph distance between two of the five leaves, over standing height: measured 1.22 on the
+#: anny body (cmu_05_06, 30 frames, any pose; hands and feet as a person's) and 1.10-1.17 on capsule figures.
+GRAPH_HEIGHT_RATIO = 1.21
 
 
 def graph_height(graph) -> float:
@@ -217,7 +217,7 @@ def graph_height(graph) -> float:
 
 
 def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
-                  scales: Sequence[float] = (0.9, 0.95, 1.0, 1.05), max_frames: int = 6,
+                  scales: Sequence[float] = (1.0,), max_frames: int = 6,
                   radius_quantile: float = 0.9) -> BodyModel:
     """One person's sizes from a sequence: height from the voxels, then a scale the fit prefers.
 
