@@ -11,7 +11,7 @@ degrees of freedom (no twist). The root (waist joint, the ``pelvis`` joint)
 carries a position and a rotation (facing about the spine + tilt): its local
 frame has x = the person's right, y = forward, z = up along the spine. The
 pelvis cylinder points along -z from the root and carries the two hips at
-``root + R (+-hip_offset)``; the chest cylinder runs from the root to the
+``root + R (+-hip_offset)`` (x mirrored; the pelvis joint is their midpoint, a little behind the root); the chest cylinder runs from the root to the
 neck and carries the two shoulders at ``neck + R_chest (+-shoulder_offset)``
 (``R_chest`` = the root frame turned, without twist, onto the chest axis).
 The offsets are given for the person's RIGHT side; the left mirrors x.
@@ -53,7 +53,9 @@ MIRROR: tuple[int, ...] = (0, 1, 2, 5, 6, 3, 4, 9, 10, 7, 8)
 _LENGTH_SHARE = (0.05, 0.34, 0.14, 0.17, 0.145, 0.17, 0.145, 0.24, 0.235, 0.24, 0.235)
 _RADIUS_SHARE = (0.085, 0.075, 0.05, 0.027, 0.022, 0.027, 0.022, 0.045, 0.032, 0.045, 0.032)
 _SHOULDER_SHARE = (0.10, 0.0, -0.03)  # right shoulder from the neck, chest frame
-_HIP_SHARE = (0.05, 0.0, 0.0)  # right hip from the waist joint (the hips' midpoint), root frame
+# right hip from the waist joint, root frame. (The anny body's true hips sit 7-9 cm behind our fitted
+# root on cmu_05_06; moving the model's hips back by that made the legs' fit worse: 74 -> 121 mm.)
+_HIP_SHARE = (0.05, 0.0, 0.0)
 
 FORMAT = "reebpose-body"
 
@@ -126,7 +128,7 @@ def body_from_joints(joints: np.ndarray, radii: np.ndarray | None = None) -> Bod
     drop = np.nanmedian(np.linalg.norm(mid - J[:, JOINT_INDEX["neck"]], axis=1))
     base = default_body(float(np.clip(lengths[1] / _LENGTH_SHARE[1], 0.6, 2.5)))
     lengths[0] = base.lengths[0]
-    return BodyModel(lengths, base.radii if radii is None else radii, (shoulders, 0.0, -drop), (hips, 0.0, 0.0))
+    return BodyModel(lengths, base.radii if radii is None else radii, (shoulders, 0.0, -drop), (hips, base.hip_offset[1], 0.0))
 
 
 def body_to_dict(body: BodyModel) -> dict:

@@ -115,7 +115,8 @@ class PoseState:
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order."""
         s, e = self.start, self.end
-        return np.array([self.root, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), s(7), e(7), e(8), s(9), e(9), e(10)])
+        pelvis = (s(7) + s(9)) / 2  # formats.md: the midpoint of the hips
+        return np.array([pelvis, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), s(7), e(7), e(8), s(9), e(9), e(10)])
 
     def cylinder(self, i: int) -> Cylinder:
         return Cylinder(PART_NAMES[i], self.start(i), self.end(i), float(self.body.radii[i]))
@@ -135,8 +136,8 @@ class PoseState:
 def state_from_pose(body: BodyModel, pose: Pose) -> PoseState:
     """Recover root, root rotation and part axes from a pose made by ``PoseState.to_pose``."""
     j = pose.joints
-    state = PoseState(body, j[0])
     pel = [c for c in pose.cylinders if c.name == "pelvis"]
+    state = PoseState(body, np.asarray(pel[0].start) if pel else j[0])
     up = -unit(np.asarray(pel[0].end) - pel[0].start) if pel else unit(j[1] - j[0])
     state.set_root_rotation(frame_from(up, j[12] - j[9]))
     ends = {1: (0, 1), 2: (1, 2), 3: (3, 4), 4: (4, 5), 5: (6, 7), 6: (7, 8), 7: (9, 10), 8: (10, 11), 9: (12, 13), 10: (13, 14)}
