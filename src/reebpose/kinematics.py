@@ -58,13 +58,29 @@ def cone_directions(centre: np.ndarray, half_angle: float, step: float) -> np.nd
     return local @ np.stack([c, u, w])
 
 
+_CIRCLES: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _perp(c: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to unit ``c`` (cross product written out: this runs thousands of times)."""
+    if abs(c[2]) < 0.9:
+        u = np.array([c[1], -c[0], 0.0])
+    else:
+        u = np.array([0.0, c[2], -c[1]])
+    return u / np.sqrt(u @ u)
+
+
 def ring_directions(centre: np.ndarray, angle: float, count: int) -> np.ndarray:
     """``count`` directions at ``angle`` radians around ``centre``, plus the centre itself first."""
-    c = unit(centre)
-    u = unit(np.cross(c, [0, 0, 1.0]) if abs(c[2]) < 0.9 else np.cross(c, [1.0, 0, 0]))
-    w = np.cross(c, u)
-    phi = np.arange(count) * 2 * np.pi / count
-    ring = np.cos(angle) * c + np.sin(angle) * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w)
+    c = np.asarray(centre, dtype=float)
+    c = c / np.sqrt(c @ c)
+    u = _perp(c)
+    w = np.array([c[1] * u[2] - c[2] * u[1], c[2] * u[0] - c[0] * u[2], c[0] * u[1] - c[1] * u[0]])
+    if count not in _CIRCLES:
+        phi = np.arange(count) * 2 * np.pi / count
+        _CIRCLES[count] = (np.cos(phi)[:, None], np.sin(phi)[:, None])
+    cos, sin = _CIRCLES[count]
+    ring = np.cos(angle) * c + np.sin(angle) * (cos * u + sin * w)
     return np.vstack([c, ring])
 
 
