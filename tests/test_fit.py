@@ -162,3 +162,15 @@ def test_estimated_body_fits_the_figure_it_was_measured_on():
     assert body.height == pytest.approx(1.75, rel=0.1)  # capsule figures: leaf paths 1.10-1.17 heights, not 1.21
     # capsules 5 % fatter than the model's cylinders; the radius holding 90 % of a full disc is sqrt(0.9) of it
     assert np.median(body.radii / state.body.radii) == pytest.approx(1.05 * np.sqrt(0.9), rel=0.08)
+
+
+def test_hard_frames_are_told_from_the_true_joints():
+    from reebpose.bench_fit import hard_frames
+
+    body = default_body(1.75)
+    names = ["standing", "hands_on_hips", "arms_crossed", "feet_together", "crouch"]
+    truth = np.stack([posed_state(body, n).joints() for n in names])
+    tags = hard_frames(truth, np.array([0, 0, 1.0]))
+    for k, name in enumerate(names):
+        expected = {t for t in tags if t == name}
+        assert {t for t, m in tags.items() if m[k]} == expected, (name, {t: m[k] for t, m in tags.items()})

@@ -70,7 +70,31 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
     return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status}
 
 
-def score(result: dict, truth: np.ndarray | None) -> dict:
+HARD: tuple[str, ...] = ("hands_on_hips", "arms_crossed", "feet_together", "crouch", "upside_down")
+
+
+def hard_frames(truth: np.ndarray, up: np.ndarray | None) -> dict[str, np.ndarray]:
+    """(F,) bool per kind of hard frame, told from the true joints (``HARD`` names)."""
+    J = np.asarray(truth, float)
+    up = np.array([0, 0, 1.0]) if up is None else np.asarray(up, float) / np.linalg.norm(up)
+    d = lambda a, b: np.linalg.norm(J[:, a] - J[:, b], axis=1)  # noqa: E731
+    right = J[:, 12] - J[:, 9]
+    side = lambda k: np.einsum("fk,fk->f", J[:, k] - J[:, 0], right)  # noqa: E731  > 0: on the right
+    spine = J[:, 1] - J[:, 0]
+    legs = d(9, 10) + d(10, 11)
+    def bent(s: int, e: int, w: int) -> np.ndarray:  # elbow bent by more than 45 degrees
+        a, b = J[:, e] - J[:, s], J[:, w] - J[:, e]
+        cos = np.einsum("fk,fk->f", a, b) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-9)
+        return cos < np.cos(np.radians(45))
+
+    return {"hands_on_hips": ((d(5, 9) < 0.22) & bent(3, 4, 5)) | ((d(8, 12) < 0.22) & bent(6, 7, 8)),
+            "arms_crossed": (side(5) > 0) & (side(8) < 0),
+            "feet_together": d(11, 14) < 0.15,
+            "crouch": ((J[:, 0] - np.minimum(J[:, 11], J[:, 14])) @ up) < 0.7 * legs,
+            "upside_down": spine @ up < 0.5 * np.linalg.norm(spine, axis=1)}
+
+
+def score(result: dict, truth: np.ndarray | None, up: np.ndarray | None = None) -> dict:
     """Summary numbers of one method on one sequence (millimetres, shares)."""
     from .metrics import detect_swaps, frame_errors, joint_errors, mpjpe, pck
 
@@ -85,6 +109,9 @@ def score(result: dict, truth: np.ndarray | None) -> dict:
                     "swapped_frames": int(swaps.any(axis=1).sum()),
                     "error_per_frame_mm": (frame_errors(err) * 1000).tolist(),
                     "per_joint_mm": dict(zip(JOINT_NAMES, (np.nanmean(err, axis=0) * 1000).round(1).tolist()))})
+        fe = frame_errors(err) * 1000
+        out["hard_frames"] = {k: {"frames": int(m.sum()), "mpjpe_mm": float(np.nanmean(fe[m])) if m.any() else None}
+                              for k, m in hard_frames(truth[: len(cov)], up).items()}
     return out
 
 
@@ -105,7 +132,7 @@ def run(sequence_dirs: Sequence[str | Path], methods: Sequence[str] = ("paper", 
         truth = None if gt is None else gt.joints
         entry = {"graph_ms_median": float(np.median(graph_s) * 1000), "body_height": b.height}
         for m in methods:
-            entry[m] = score(fit_sequence(voxels, graphs, b, m, up, params), truth)
+            entry[m] = score(fit_sequence(voxels, graphs, b, m, up, params), truth, up)
         report["sequences"][str(path)] = entry
     return report
 
