@@ -202,7 +202,7 @@ GRAPH_HEIGHT_RATIO = 1.21
 
 
 def graph_height(graph) -> float:
-    """Standing height from a Reeb graph, whatever the pose (nan unless 4 to 6 leaves).
+    """Standing height from a Reeb graph, whatever the pose (nan unless it has exactly 5 leaves).
 
     Of the ten leaf-to-leaf paths (head, 2 hands, 2 feet) along the graph, the median is
     about one body height: foot-foot and head-hand are shorter, hand-foot longer.
@@ -210,7 +210,7 @@ def graph_height(graph) -> float:
     from .subskeleton import WorkGraph
 
     leaves = list(graph.leaves)
-    if not 4 <= len(leaves) <= 6:
+    if len(leaves) != 5:  # a hand on the body hides its leaf and the median shifts (cmu_131_03: 1.24 m)
         return float("nan")
     wg = WorkGraph(graph)
     d = [wg.distances(a)[b] for i, a in enumerate(leaves) for b in leaves[i + 1:]]
@@ -241,8 +241,8 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
         raise InputError("estimate_body: no frames given")
     heights = [graph_height(g) for g in graphs] if graphs is not None else []
     heights = [h for h in heights if np.isfinite(h)]
-    if not heights:  # raised arms lengthen a frame, a crouch shortens it: a low quartile of the extents
-        heights = [np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 25)]
+    if len(heights) < max(1, 0.2 * len(voxels)):  # too few 5-leaf graphs: the voxels' median extent
+        heights = [np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 50)]
     base = default_body(float(np.clip(np.median(heights), 0.6, 2.5)))
     if graphs is None:
         return base
