@@ -9,6 +9,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from .body import BodyModel  # noqa: E402
 from .core import (  # noqa: E402
     JOINT_NAMES,
     TIP_NAMES,
@@ -29,5 +30,5 @@ from .io import load, save  # noqa: E402
 __all__ = [
     "JOINT_NAMES", "TIP_NAMES", "Camera", "Cameras", "Cylinder", "FrameResult", "Grid", "Mesh", "Pose",
     "ReebGraph", "SequenceInfo", "Voxels", "EstimationError", "FormatError", "InputError", "ReebposeError",
-    "load", "save",
+    "load", "save", "BodyModel",
 ]
