@@ -81,6 +81,13 @@ def plot_fig10(voxels: Voxels, graph: ReebGraph | None, pose: Pose, path: str | 
         ax.view_init(elev=12, azim=azimuth)
         ax.set_title(titles[k], fontsize=10)
         ax.set_xticklabels([]), ax.set_yticklabels([]), ax.set_zticklabels([])
+    return save_figure(fig, path, title)
+
+
+def save_figure(fig, path: str | Path, title: str = "") -> Path:
+    """Title, tighten, write the PNG, free the figure."""
+    import matplotlib.pyplot as plt
+
     if title:
         fig.suptitle(title)
     fig.tight_layout()

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import require
+from .fig10 import save_figure
 
 MARKERS = {"improved": ("+", "#1f77b4"), "paper": ("o", "#2ca02c"), "baseline": ("x", "#d62728")}
 
@@ -43,10 +44,4 @@ def plot_fig11(coverage: Mapping[str, Sequence[float]], path: str | Path,
         axes[1, 0].set_ylabel("mean joint error (mm)")
         axes[1, 0].legend(loc="upper left", fontsize=8)
     axes[-1, 0].set_xlabel("frame")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, title)
