@@ -5,16 +5,16 @@ import pytest
 from scipy.spatial import cKDTree
 
 from reebpose import shapes
-from reebpose.config import ReebParams
+from reebpose.config import GeodesicParams, ReebParams
 from reebpose.errors import InputError
 from reebpose.geodesic import integral_geodesic
 from reebpose.reeb import reeb_graph
 from reebpose.surface import extract_surface
 
 
-def skeleton(voxels, params=ReebParams()):
+def skeleton(voxels, params=ReebParams(), geodesic=GeodesicParams()):
     mesh = extract_surface(voxels)
-    mu = integral_geodesic(mesh)
+    mu = integral_geodesic(mesh, geodesic)
     return mesh, mu, reeb_graph(mesh, mu, params)
 
 
@@ -94,13 +94,13 @@ def test_hands_on_hips_close_two_loops(spacing):
 
 
 def test_a_small_bump_is_pruned_and_kept_without_pruning():
-    bumpy = shapes.capsules([((-0.5, 0, 0), (0.5, 0, 0)), ((0.2, 0, 0.1), (0.2, 0, 0.14))], [0.1, 0.05], 0.02)
+    bumpy = shapes.capsules([((-0.5, 0, 0), (0.5, 0, 0)), ((0.2, 0, 0.1), (0.2, 0, 0.12))], [0.1, 0.05], 0.02)
     _, _, pruned = skeleton(bumpy)
     _, _, kept = skeleton(bumpy, ReebParams(prune_mu=0.0))
     assert len(pruned.leaves) == 2 and pruned.stats["pruned_branches"] >= 1
     assert len(kept.leaves) == 3
     bump = kept.positions[[i for i in kept.leaves if abs(kept.positions[i, 0]) < 0.4]]
-    assert np.linalg.norm(bump - [0.2, 0, 0.18], axis=1).min() < 0.04  # the bump's cap, 9 cm proud
+    assert np.linalg.norm(bump - [0.2, 0, 0.16], axis=1).min() < 0.04  # the bump's cap, 7 cm proud
 
 
 def test_coarser_resolution_has_fewer_nodes_and_the_same_topology(capsule):

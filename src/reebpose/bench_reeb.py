@@ -205,6 +205,15 @@ def sequence_volumes(clip: str, frames: slice, spacing: float) -> list[Voxels]:
     return [seq.frame(i).voxels for i in range(len(seq))]
 
 
+def figure(voxels: Voxels, path: str) -> None:
+    """The paper's Fig. 2 / Fig. 10 (middle) for one volume: the surface coloured by mu, the graph over it."""
+    from .viz.reeb_plot import plot_reeb
+
+    mesh = extract_surface(voxels)
+    mu = integral_geodesic(mesh)
+    plot_reeb(mesh, mu, reeb_graph(mesh, mu), path, up=int(np.argmax(np.ptp(mesh.vertices, axis=0))), views=(-90.0, 0.0))
+
+
 def print_accuracy() -> None:
     """mu vs exact on the stick figure: all-pairs at 4 cm, and at 600 sampled vertices of the 2 cm mesh."""
     from . import shapes
@@ -224,13 +233,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--spacings", type=float, nargs="+", default=[0.02, 0.01])
     parser.add_argument("--peers", nargs="*", default=["kimimaro"], choices=PEERS)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--voxels", nargs="+", help="voxel files (.npz) to time instead, at their own voxel size")
     parser.add_argument("--accuracy", action="store_true", help="also measure mu against exact geodesics (slow: O(V^2))")
+    parser.add_argument("--figure", help="write the mu + Reeb graph picture of the first volume to this PNG")
     args = parser.parse_args(argv)
-    if args.clip:
+    if args.voxels:
+        from .io.voxels import read_npz
+
+        volumes: dict[float, list[Voxels]] = {}
+        for path in args.voxels:
+            vox = read_npz(path)
+            volumes.setdefault(vox.spacing, []).append(vox)
+    elif args.clip:
         volumes = {s: sequence_volumes(args.clip, slice(0, args.frames), s) for s in args.spacings}
     else:
         volumes = {s: stick_volumes(s) for s in args.spacings}
     print(json.dumps(run(volumes, args.peers, args.repeats), indent=1))
+    if args.figure:
+        figure(next(iter(volumes.values()))[0], args.figure)
     if args.accuracy:
         print_accuracy()
     return 0

@@ -29,8 +29,8 @@ class SurfaceParams:
 # --- geodesic -------------------------------------------------------------
 @dataclass(frozen=True)
 class GeodesicParams:
-    base_points: int = 24  # measured (README): mu's error vs exact stops falling past ~24 (Hilaga et al. used 150); 0 = every vertex
-    cluster_size: float = 0.03  # metres; Dijkstra runs on 3 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.04 instead of 0.022 (0 = on the mesh)
+    base_points: int = 16  # measured (README): with clusters, mu's error vs exact is flat from 16 up (Hilaga et al. used 150); 0 = every vertex
+    cluster_size: float = 0.035  # metres; Dijkstra on 3.5 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.039 instead of 0.022 (0 = on the mesh)
     graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured to cut the graph's metric error by 3x for 2x the cost
 
 

@@ -92,11 +92,12 @@ def cluster_graph(mesh: Mesh, size: float, kind: str = "diagonals") -> tuple[np.
 
 
 def _interpolate(mesh: Mesh, label: np.ndarray, points: np.ndarray, values: np.ndarray, size: float) -> np.ndarray:
-    """(V,) cluster values spread back to the vertices: inverse-distance mean over the clusters of each 1-ring."""
+    """(V,) cluster values spread back to the vertices: inverse-square-distance mean over the clusters of each 1-ring."""
     src, dst, _ = half_edges(mesh.faces)
     vertex = np.concatenate([np.arange(len(label)), src])
     cluster = np.concatenate([label, label[dst]])
-    w = 1.0 / (np.linalg.norm(mesh.vertices[vertex] - points[cluster], axis=1) + 0.25 * size)
+    gap = mesh.vertices[vertex] - points[cluster]
+    w = 1.0 / (np.einsum("ij,ij->i", gap, gap) + (0.25 * size) ** 2)  # inverse squared distance, softened
     n = len(label)
     return np.bincount(vertex, w * values[cluster], n) / np.bincount(vertex, w, n)
 
