@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .core import Mesh
-from .halfedges import half_edges, mesh_twins
+from .halfedges import interior_edges, vertex_faces
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,9 +49,11 @@ def cut_bands(mesh: Mesh, mu: np.ndarray, bounds: np.ndarray) -> Bands:
     """Cut ``mesh`` into pieces by the ranges [bounds[l], bounds[l + 1]) of ``mu`` (V,) in [0, 1]."""
     levels = len(bounds) - 1
     vlevel = np.clip(np.searchsorted(bounds, mu, side="right") - 1, 0, levels - 1)
-    fmu = mu[mesh.faces]
-    fmin, fmax = fmu.min(axis=1), fmu.max(axis=1)
-    flo, fhi = vlevel[mesh.faces].min(axis=1), vlevel[mesh.faces].max(axis=1)
+    f0, f1, f2 = mesh.faces.T
+    fmin = np.minimum(np.minimum(mu[f0], mu[f1]), mu[f2])  # columns, not .min(axis=1): 3x faster on (F, 3)
+    fmax = np.maximum(np.maximum(mu[f0], mu[f1]), mu[f2])
+    flo = np.minimum(np.minimum(vlevel[f0], vlevel[f1]), vlevel[f2])
+    fhi = np.maximum(np.maximum(vlevel[f0], vlevel[f1]), vlevel[f2])
     counts = fhi - flo + 1
     start = np.r_[0, np.cumsum(counts)[:-1]]
     face = np.repeat(np.arange(len(mesh.faces)), counts)
@@ -64,9 +66,10 @@ def cut_bands(mesh: Mesh, mu: np.ndarray, bounds: np.ndarray) -> Bands:
         span = np.maximum(fmax - fmin, 1e-12)[face]
         share = np.where(counts[face] == 1, 1.0, np.clip(hi_mu - lo_mu, 0.0, None) / span)
     centroid = face_centroids(mesh)[face]
-    step = np.stack([np.arange(len(face) - 1), np.arange(1, len(face))], axis=1)
-    step = step[face[step[:, 0]] == face[step[:, 1]]]
-    vertex_piece = _vertex_pieces(mesh, vlevel, start, flo)
+    first = np.flatnonzero(face[1:] == face[:-1])
+    step = np.stack([first, first + 1], axis=1)
+    vertex_face = vertex_faces(mesh)
+    vertex_piece = start[vertex_face] + vlevel - flo[vertex_face]
     return Bands(level=level, face=face, area=mesh.face_areas[face] * share, centroid=centroid,
                  mu=(lo_mu + hi_mu) / 2, top=hi_mu, same=_same_range_pairs(mesh, vlevel, start, flo),
                  step=step, vertex_piece=vertex_piece)
@@ -85,21 +88,14 @@ def face_centroids(mesh: Mesh) -> np.ndarray:
 
 def _same_range_pairs(mesh: Mesh, vlevel: np.ndarray, start: np.ndarray, flo: np.ndarray) -> np.ndarray:
     """(S, 2) pieces (f, l) and (g, l) for every edge shared by faces f, g and every range l the edge passes."""
-    src, dst, _ = half_edges(mesh.faces)
-    twin = mesh_twins(mesh)
-    h = np.flatnonzero(twin > np.arange(len(twin)))  # each interior edge once
-    f, g = h // 3, twin[h] // 3
-    elo = np.minimum(vlevel[src[h]], vlevel[dst[h]])
-    ecount = np.abs(vlevel[src[h]] - vlevel[dst[h]]) + 1
-    edge = np.repeat(np.arange(len(h)), ecount)
-    lvl = elo[edge] + np.arange(len(edge)) - np.r_[0, np.cumsum(ecount)[:-1]][edge]
-    ef, eg = f[edge], g[edge]
+    a, b, f, g = interior_edges(mesh)
+    la, lb = vlevel[a], vlevel[b]
+    elo = np.minimum(la, lb)
+    ecount = np.abs(la - lb) + 1
+    if len(ecount) and ecount.max() == 1:
+        lvl, ef, eg = elo, f, g
+    else:
+        edge = np.repeat(np.arange(len(a)), ecount)
+        lvl = elo[edge] + np.arange(len(edge)) - np.r_[0, np.cumsum(ecount)[:-1]][edge]
+        ef, eg = f[edge], g[edge]
     return np.stack([start[ef] + lvl - flo[ef], start[eg] + lvl - flo[eg]], axis=1)
-
-
-def _vertex_pieces(mesh: Mesh, vlevel: np.ndarray, start: np.ndarray, flo: np.ndarray) -> np.ndarray:
-    """(V,) the piece of one face around each vertex, in the vertex's own range."""
-    corner_face = np.repeat(np.arange(len(mesh.faces)), 3)
-    vertex_face = np.zeros(len(mesh.vertices), dtype=np.int64)
-    vertex_face[mesh.faces.ravel()] = corner_face
-    return start[vertex_face] + vlevel - flo[vertex_face]

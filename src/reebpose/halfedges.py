@@ -26,6 +26,28 @@ def mesh_twins(mesh: Mesh) -> np.ndarray:
     return cached
 
 
+def interior_edges(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each interior edge once: its two end vertices and its two faces ((E,) each), computed once per mesh."""
+    cached = mesh.__dict__.get("_interior_edges")
+    if cached is None:
+        src, dst, _ = half_edges(mesh.faces)
+        twin = mesh_twins(mesh)
+        h = np.flatnonzero(twin > np.arange(len(twin)))
+        cached = (src[h], dst[h], h // 3, twin[h] // 3)
+        mesh.__dict__["_interior_edges"] = cached
+    return cached
+
+
+def vertex_faces(mesh: Mesh) -> np.ndarray:
+    """(V,) one face around each vertex, computed once per mesh."""
+    cached = mesh.__dict__.get("_vertex_face")
+    if cached is None:
+        cached = np.zeros(len(mesh.vertices), dtype=np.int64)
+        cached[mesh.faces.ravel()] = np.repeat(np.arange(len(mesh.faces)), 3)
+        mesh.__dict__["_vertex_face"] = cached
+    return cached
+
+
 def twins(src: np.ndarray, dst: np.ndarray, n: int) -> np.ndarray:
     """(3F,) for each half-edge src->dst, the index of a half-edge dst->src (-1 on a border)."""
     undirected = np.minimum(src, dst) * n + np.maximum(src, dst)
