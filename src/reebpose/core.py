@@ -273,9 +273,8 @@ class Mesh:
     @cached_property
     def vertex_areas(self) -> np.ndarray:
         """(V,) one third of the area of the faces around each vertex (sums to the total area)."""
-        areas = np.zeros(len(self.vertices))
-        np.add.at(areas, self.faces.ravel(), np.repeat(self.face_areas / 3.0, 3))
-        return areas
+        # bincount, not np.add.at: ~10x faster, and the mesh steps have a per-frame time budget
+        return np.bincount(self.faces.ravel(), weights=np.repeat(self.face_areas / 3.0, 3), minlength=len(self.vertices))
 
     @cached_property
     def edges(self) -> np.ndarray:
