@@ -146,7 +146,7 @@ def accuracy_sample(mesh: Mesh, count: int = 600, seed: int = 0) -> np.ndarray:
 
 
 def mu_accuracy(mesh: Mesh, sample: np.ndarray | None = None, base_points: Sequence[int] = (8, 16, 24, 32, 64, 0),
-                graphs: Sequence[str] = ("edges", "diagonals"), cluster_sizes: Sequence[float] = (0.03, 0.04),
+                graphs: Sequence[str] = ("edges", "diagonals"), cluster_sizes: Sequence[float] = (0.03, 0.035, 0.04),
                 heat: bool = True) -> list[dict]:
     """How close each method's mu is to the exact value of eq. 1 (integral over every vertex), and its CPU cost.
 
