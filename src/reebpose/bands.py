@@ -29,6 +29,7 @@ class Bands:
     centroid: np.ndarray  # (P, 3) metres, the face's centroid
     mu: np.ndarray  # (P,) the middle of the face's mu interval inside the range
     top: np.ndarray  # (P,) the largest mu inside the piece
+    bottom: np.ndarray  # (P,) the smallest mu inside the piece
     same: np.ndarray  # (S, 2) pieces of one range that touch across a mesh edge
     step: np.ndarray  # (T, 2) pieces of one face in consecutive ranges (they touch along a level line)
     vertex_piece: np.ndarray  # (V,) a piece holding each vertex (all of a vertex's pieces join one region)
@@ -71,7 +72,7 @@ def cut_bands(mesh: Mesh, mu: np.ndarray, bounds: np.ndarray) -> Bands:
     vertex_face = vertex_faces(mesh)
     vertex_piece = start[vertex_face] + vlevel - flo[vertex_face]
     return Bands(level=level, face=face, area=mesh.face_areas[face] * share, centroid=centroid,
-                 mu=(lo_mu + hi_mu) / 2, top=hi_mu, same=_same_range_pairs(mesh, vlevel, start, flo),
+                 mu=(lo_mu + hi_mu) / 2, top=hi_mu, bottom=lo_mu, same=_same_range_pairs(mesh, vlevel, start, flo),
                  step=step, vertex_piece=vertex_piece)
 
 

@@ -35,7 +35,9 @@ Root, leaves, loops
     number E - N + C; touching limbs (a hand on a hip) make real loops and
     they are kept; ``stats["cycles"]`` lists one node cycle per loop.
     A tip branch whose mu rises less than ``ReebParams.prune_mu`` above its
-    junction is noise: its regions are merged into the junction node.
+    junction is noise: its regions are merged into the junction node. So is
+    a loop whose nodes span less than ``prune_mu`` in mu (a cutting artefact
+    at a saddle): its nodes become one. ``stats`` counts both.
 """
 
 from __future__ import annotations
@@ -73,8 +75,8 @@ def reeb_graph(mesh: Mesh, mu: np.ndarray, params: ReebParams = ReebParams()) ->
     same = coo_matrix((np.ones(len(bands.same), dtype=np.int8), tuple(bands.same.T)), shape=(len(area),) * 2)
     region = connected_components(same, directed=False)[1]
     region = _absorb_specks(region, a, b, area, params.min_region_area)
-    node, merges = _prune(region, bands.mu, bands.top, a, b, area, params.prune_mu)
-    return _assemble(bands, bounds, area, node, a, b, params, merges)
+    node, merged = _prune(region, bands, a, b, area, params.prune_mu)
+    return _assemble(bands, bounds, area, node, a, b, params, merged)
 
 
 def _check_mu(mesh: Mesh, mu: np.ndarray) -> np.ndarray:
@@ -147,34 +149,61 @@ def _region_means(label: np.ndarray, values: np.ndarray, weights: np.ndarray, co
     return np.bincount(label, weights=weights * values, minlength=count) / np.maximum(total, 1e-300)
 
 
-def _prune(region, mu, piece_top, a, b, areas, prune_mu: float) -> tuple[np.ndarray, int]:
-    """Merge noise tip branches into their junctions; returns the (P,) node label and the merge count."""
+def _prune(region, bands: Bands, a, b, areas, prune_mu: float) -> tuple[np.ndarray, dict]:
+    """Merge noise loops and noise tip branches; returns the (P,) node label and what was merged.
+
+    A loop whose nodes' mu spans less than ``prune_mu`` is a cutting artefact at a saddle
+    (two pieces of one range meeting two of the next): its nodes become one. A real loop
+    (a hand on the hip) spans far more, from the trunk up the arm.
+    """
     count = int(region.max()) + 1
-    node_mu = _region_means(region, mu, areas, count)
+    node_mu = _region_means(region, bands.mu, areas, count)
     top = np.full(count, -np.inf)
-    np.maximum.at(top, region, piece_top)
+    np.maximum.at(top, region, bands.top)
+    bottom = np.full(count, np.inf)
+    np.minimum.at(bottom, region, bands.bottom)
     adj = [set() for _ in range(count)]
     for p, q in _node_graph(region, a, b):
         adj[p].add(int(q))
         adj[q].add(int(p))
     parent = np.arange(count)
-    merges = 0
-    while (branch := _weakest_branch(adj, node_mu, top, prune_mu)) is not None:
-        nodes, junction = branch
-        for n in nodes:
-            parent[n] = junction
-            for m in adj[n] - nodes - {junction}:
-                adj[m].discard(n)
-                adj[m].add(junction)
-                adj[junction].add(m)
-            adj[n] = set()
-        adj[junction] -= nodes
-        top[junction] = max(top[junction], max(top[n] for n in nodes))
-        merges += 1
+    merged = {"pruned_branches": 0, "pruned_loops": 0}
+    while (loop := _smallest_loop(adj, node_mu, prune_mu)) is not None:
+        keep = min(loop, key=lambda n: node_mu[n])
+        _merge(adj, parent, (top, bottom), set(loop) - {keep}, keep)
+        merged["pruned_loops"] += 1
+    while (branch := _weakest_branch(adj, node_mu, top, bottom, prune_mu)) is not None:
+        _merge(adj, parent, (top, bottom), *branch)
+        merged["pruned_branches"] += 1
     alive = np.flatnonzero(parent == np.arange(count))
     new_id = np.full(count, -1)
     new_id[alive] = np.arange(len(alive))
-    return new_id[_find_roots(parent)][region], merges
+    return new_id[_find_roots(parent)][region], merged
+
+
+def _merge(adj: list[set], parent: np.ndarray, extent: tuple[np.ndarray, np.ndarray], nodes: set, into: int) -> None:
+    """Fold ``nodes`` into node ``into``: its neighbours become ``into``'s; ``extent`` = (top, bottom) mu widen."""
+    for n in nodes:
+        parent[n] = into
+        for m in adj[n] - nodes - {into}:
+            adj[m].discard(n)
+            adj[m].add(into)
+            adj[into].add(m)
+        adj[n] = set()
+    adj[into] -= nodes
+    top, bottom = extent
+    top[into] = max(top[into], max(top[n] for n in nodes))
+    bottom[into] = min(bottom[into], min(bottom[n] for n in nodes))
+
+
+def _smallest_loop(adj: list[set], node_mu: np.ndarray, prune_mu: float) -> list[int] | None:
+    """The basis cycle of least mu span, if that span is below ``prune_mu``."""
+    edges = np.array([(p, q) for p in range(len(adj)) for q in adj[p] if p < q], dtype=np.int64).reshape(-1, 2)
+    if len(edges) < len(adj):  # a tree (or a forest) has no loop
+        return None
+    spans = [(float(np.ptp(node_mu[c])), c) for c in cycle_basis([sorted(n) for n in adj], edges)]
+    small = [sc for sc in spans if sc[0] < prune_mu]
+    return min(small, key=lambda sc: sc[0])[1] if small else None
 
 
 def _find_roots(parent: np.ndarray) -> np.ndarray:
@@ -186,30 +215,41 @@ def _find_roots(parent: np.ndarray) -> np.ndarray:
         root = nxt
 
 
-def _weakest_branch(adj, node_mu, top, prune_mu: float):
+def _weakest_branch(adj, node_mu, top, bottom, prune_mu: float):
     """The tip branch of least persistence below ``prune_mu``: (its nodes, its junction), or None.
 
     A tip branch runs from a leaf of degree 1 through nodes of degree 2 to a
-    junction (degree >= 3); its persistence is how far mu rises above the junction.
+    junction (degree >= 3); a leaf touching several lower nodes (a cap over two
+    bands) is a branch of its own, merged into its highest neighbour. The
+    persistence is how far mu rises along the branch, from the lowest mu of its
+    nodes to its tip (not from the junction's mean: the root's range is wide).
     """
     best = None
     for leaf in range(len(adj)):
-        if len(adj[leaf]) != 1 or node_mu[next(iter(adj[leaf]))] > node_mu[leaf]:
+        if not adj[leaf] or any(node_mu[m] > node_mu[leaf] for m in adj[leaf]):
             continue
-        chain, prev, cur = [leaf], leaf, next(iter(adj[leaf]))
-        while len(adj[cur]) == 2:
-            chain.append(cur)
-            prev, cur = cur, next(m for m in adj[cur] if m != prev)
-        if len(adj[cur]) < 3:
+        chain, junction = _branch(adj, leaf, node_mu)
+        if junction is None:
             continue  # the whole graph is one chain (a capsule): no junction to merge into
-        persistence = top[leaf] - node_mu[cur]
+        persistence = top[leaf] - min(bottom[n] for n in chain)
         if persistence < prune_mu and (best is None or persistence < best[0]):
-            best = (persistence, set(chain), cur)
+            best = (persistence, set(chain), junction)
     return None if best is None else best[1:]
 
 
+def _branch(adj, leaf: int, node_mu) -> tuple[list[int], int | None]:
+    """The nodes from ``leaf`` down to its junction, and the junction (None when there is none)."""
+    if len(adj[leaf]) > 1:
+        return [leaf], max(adj[leaf], key=lambda m: node_mu[m])
+    chain, prev, cur = [leaf], leaf, next(iter(adj[leaf]))
+    while len(adj[cur]) == 2:
+        chain.append(cur)
+        prev, cur = cur, next(m for m in adj[cur] if m != prev)
+    return chain, (cur if len(adj[cur]) >= 3 else None)
+
+
 def _assemble(bands: Bands, bounds: np.ndarray, area: np.ndarray, node, a, b, params: ReebParams,
-              merges: int) -> ReebGraph:
+              merged: dict) -> ReebGraph:
     """The ReebGraph of the final (P,) node label of each piece."""
     count = int(node.max()) + 1
     node_area = np.bincount(node, weights=area, minlength=count)
@@ -228,7 +268,7 @@ def _assemble(bands: Bands, bounds: np.ndarray, area: np.ndarray, node, a, b, pa
     positions[list(leaves)] = _tops(bands, area, node, hi, leaves)
     components = connected_components(
         coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(count, count)), directed=False)[0]
-    stats = {"levels": params.levels, "nodes": count, "edges": int(len(edges)), "pruned_branches": merges,
+    stats = {"levels": params.levels, "nodes": count, "edges": int(len(edges)), **merged,
              "cycles": cycle_basis(adj, edges)}
     return ReebGraph(positions=positions, mu=node_mu, mu_range=np.stack([bounds[lo], bounds[hi + 1]], axis=1),
                      area=node_area, edges=edges, root=int(np.argmin(node_mu)), leaves=leaves,
