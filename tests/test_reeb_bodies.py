@@ -1,8 +1,10 @@
-"""The skeleton graph on realistic bodies: rendered CMU frames (``reebpose.synth``, needs anny).
+"""The skeleton graph on realistic bodies: the anny body carved from 8 cameras.
 
-Each frame's ground truth records the 15 joints and the five body tips
-(crown, ends of the hands, ends of the feet); the Reeb graph's leaves must
-find the tips and its root the waist.
+The bundled sample (``reebpose.synth.sequence.sample_dir``: the project's keyframed
+routine, 121 frames at 30 fps, 1 cm voxels) runs everywhere; the rendered CMU clip
+(``cmu_sequence`` fixture) needs anny and is marked slow. Each frame's ground truth
+records the 15 joints and the five body tips (crown, ends of the hands, ends of the
+feet): the leaves must find the tips, the root the waist.
 """
 
 import numpy as np
@@ -11,45 +13,69 @@ from scipy.optimize import linear_sum_assignment
 
 from reebpose.core import JOINT_INDEX
 from reebpose.geodesic import integral_geodesic
+from reebpose.io.sequence import SequenceDir
 from reebpose.reeb import reeb_graph
 from reebpose.surface import extract_surface
+from reebpose.synth.sequence import sample_dir
 
-synth = pytest.importorskip("reebpose.synth", reason="needs the synthetic-data module (synth branch)")
-pytestmark = pytest.mark.slow
+#: Frames of the routine: standing, arms raised, the turn (arms out), and a kick: every limb free.
+FREE = (3, 15, 45, 66, 81)
+HANDS_ON_HIPS = 30
 
-#: cmu_55_01 starts in a T-pose: every limb free.
-CLIP, FRAMES = "cmu_55_01", slice(0, 3)
+
+def graph_of(seq: SequenceDir, i: int):
+    mesh = extract_surface(seq.frame(i).voxels)
+    return reeb_graph(mesh, integral_geodesic(mesh))
+
+
+def tip_distances(graph, tips: np.ndarray) -> np.ndarray:
+    """(matched tips,) distance from each tip to its own leaf (one leaf per tip, least total distance)."""
+    leaves = graph.positions[list(graph.leaves)]
+    dist = np.linalg.norm(tips[:, None] - leaves[None], axis=2)
+    rows, cols = linear_sum_assignment(dist)
+    return dist[rows, cols]
 
 
 @pytest.fixture(scope="module")
-def frames():
-    from reebpose.io.sequence import SequenceDir
+def sample():
+    seq = SequenceDir(sample_dir())
+    return seq, seq.ground_truth
 
-    seq = SequenceDir(synth.cached_sequence(CLIP, FRAMES, voxel_size=0.01))
+
+@pytest.mark.parametrize("frame", FREE)
+def test_free_limbs_give_five_leaves_at_the_five_tips(sample, frame):
+    seq, gt = sample
+    graph = graph_of(seq, frame)
+    near = tip_distances(graph, gt.tips[frame])
+    assert len(near) == 5 and near.max() < 0.08  # measured 0.2-3.4 cm over the routine's free frames
+    assert graph.loops == 0
+
+
+@pytest.mark.parametrize("frame", FREE)
+def test_root_is_the_waist_band_within_15_cm_of_the_pelvis(sample, frame):
+    seq, gt = sample
+    graph = graph_of(seq, frame)
+    joints = gt.joints[frame]
+    pelvis, neck = joints[JOINT_INDEX["pelvis"]], joints[JOINT_INDEX["neck"]]
+    offset = graph.positions[graph.root] - pelvis
+    assert np.linalg.norm(offset) < 0.15  # measured 9-12 cm on these frames
+    axis = (neck - pelvis) / np.linalg.norm(neck - pelvis)
+    assert offset @ axis > 0  # above the hip joints, up the trunk (near the navel)
+    assert np.linalg.norm(offset - (offset @ axis) * axis) < 0.06  # on the trunk's axis, inside the body
+
+
+def test_hands_on_hips_close_two_loops_and_keep_the_other_tips(sample):
+    seq, gt = sample
+    graph = graph_of(seq, HANDS_ON_HIPS)
+    assert graph.loops == 2 and len(graph.stats["cycles"]) == 2
+    tips = gt.tips[HANDS_ON_HIPS][[0, 3, 4]]  # crown and feet; the hands are on the hips
+    assert tip_distances(graph, tips).max() < 0.08
+
+
+@pytest.mark.slow
+def test_cmu_dance_leaves_find_the_tips_in_every_frame(cmu_sequence):
+    seq = SequenceDir(cmu_sequence)
     gt = seq.ground_truth
-    if gt is None or gt.tips is None:
-        pytest.skip("the rendered sequence records no tips")
-    out = []
-    for i in range(len(seq)):
-        mesh = extract_surface(seq.frame(i).voxels)
-        out.append((reeb_graph(mesh, integral_geodesic(mesh)), gt.joints[i], gt.tips[i]))
-    return out
-
-
-def test_five_leaves_lie_within_8_cm_of_the_five_tips(frames):
-    for graph, _, tips in frames:
-        leaves = graph.positions[list(graph.leaves)]
-        dist = np.linalg.norm(tips[:, None] - leaves[None], axis=2)  # (5 tips, leaves)
-        rows, cols = linear_sum_assignment(dist)  # one leaf per tip
-        assert len(rows) == 5, f"only {len(graph.leaves)} leaves"
-        assert dist[rows, cols].max() < 0.08, f"tip-to-leaf distances {np.round(dist[rows, cols], 3)}"
-
-
-def test_root_lies_within_15_cm_of_the_pelvis(frames):
-    for graph, joints, _ in frames:
-        offset = graph.positions[graph.root] - joints[JOINT_INDEX["pelvis"]]
-        assert np.linalg.norm(offset) < 0.15, f"root - pelvis = {np.round(offset, 3)} m"
-
-
-def test_free_limbs_make_no_loops(frames):
-    assert all(graph.loops == 0 for graph, _, _ in frames)
+    for i in range(0, len(seq), 3):
+        near = tip_distances(graph_of(seq, i), gt.tips[i])
+        assert len(near) == 5 and near.max() < 0.08, f"frame {i}: {np.round(near, 3)}"  # measured <= 4.0 cm
