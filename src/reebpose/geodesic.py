@@ -9,10 +9,12 @@ the next base point and gives one row of distances; nothing is computed twice.
 
 Geodesic distances are shortest paths on the mesh's edge graph augmented
 with the diagonal of every pair of adjacent triangles ("quad diagonals"):
-the measurement in ``reebpose.bench_reeb.mu_accuracy`` shows it halves the
-graph's overestimate of geodesic distance at about twice the cost of the
-plain edge graph, and costs far less than the heat method for the same
-accuracy of mu.
+against exact geodesics the plain edge graph runs 9 % long on average, the
+augmented one 1.3 %; mu's error against the exact all-pairs mu drops from
+0.065 to 0.022 (max) for twice the cost, as good as the heat method at a
+tenth of its cost (``reebpose.bench_reeb.mu_accuracy``, README). By default
+the graph is built on 3.5 cm vertex clusters (``GeodesicParams.cluster_size``)
+and mu is spread back to the vertices: 3x faster, max error 0.04.
 """
 
 from __future__ import annotations
