@@ -13,9 +13,10 @@ smaller than ``min_region_area`` are merged into a neighbour: both only
 against the jaggedness of graph distances.
 
 What a node is
-    One region: a connected set of mesh vertices (``vertex_node`` maps every
-    vertex to its node) whose mu lies in one range (``mu_range``; a pruned
-    branch widens its junction's range). ``positions`` is the area-weighted
+    One region: a connected piece of the surface whose mu lies in one range
+    (``mu_range``; a pruned branch widens its junction's range);
+    ``vertex_node`` maps every mesh vertex to the node holding it. ``mu`` and
+    ``mu_range`` are in the lightly smoothed mu the surface was cut by. ``positions`` is the area-weighted
     centroid of the region's surface: for a band around a limb or the trunk it
     lies on the part's axis, inside the body. A leaf is placed at the centroid
     of its highest mu range only: its tip's cap, a few cm under the tip (a
@@ -24,12 +25,15 @@ What a node is
     mu, ``area`` its surface area (m^2).
 
 What an edge is
-    Two regions that touch: some mesh edge joins a vertex of one to a vertex
-    of the other. Along a limb the graph is a chain of nodes of rising mu.
+    Two regions that touch: across a triangle edge, or along a range boundary
+    inside a triangle. Along a limb the graph is a chain of nodes of rising mu,
+    2-4 cm apart at 32 ranges.
 
 Root, leaves, loops
     ``root`` is the node of lowest mean mu: a band around the trunk near the
-    navel (mu is flat around the pelvis, so no single vertex would do).
+    navel (mu is flat around the pelvis, so no single vertex would do), on
+    the trunk's axis 6-11 cm above the hip joints with the arms down, 15-19 cm
+    with the arms raised (README).
     ``leaves`` are the nodes none of whose neighbours has a higher mean mu
     (the tips: crown, hands, feet). ``loops`` is the graph's first Betti
     number E - N + C; touching limbs (a hand on a hip) make real loops and
