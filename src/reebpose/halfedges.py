@@ -49,18 +49,19 @@ def vertex_faces(mesh: Mesh) -> np.ndarray:
 
 
 def twins(src: np.ndarray, dst: np.ndarray, n: int) -> np.ndarray:
-    """(3F,) for each half-edge src->dst, the index of a half-edge dst->src (-1 on a border)."""
+    """(3F,) for each half-edge src->dst, the half-edge dst->src of the face across (-1 if none).
+
+    An edge shared by more than two faces (marching cubes pinches two parts that
+    touch along one voxel edge) gets no twin: the surface is not joined across it.
+    """
     undirected = np.minimum(src, dst) * n + np.maximum(src, dst)
-    order = np.argsort(undirected, kind="stable")
-    first, second = order[0::2], order[1::2]
-    if len(order) % 2 == 0 and np.array_equal(undirected[first], undirected[second]) \
-            and np.all(src[first] == dst[second]):
-        out = np.empty(len(src), dtype=np.int64)  # closed manifold: every edge has exactly two half-edges
-        out[first], out[second] = second, first
-        return out
-    key = src * n + dst
-    order = np.argsort(key)
-    sorted_key = key[order]
-    want = dst * n + src
-    pos = np.clip(np.searchsorted(sorted_key, want), 0, len(key) - 1)
-    return np.where(sorted_key[pos] == want, order[pos], -1)
+    order = np.argsort(undirected)
+    keys = undirected[order]
+    starts = np.r_[True, keys[1:] != keys[:-1]]
+    sizes = np.diff(np.r_[np.flatnonzero(starts), len(keys)])
+    first = np.flatnonzero(starts)[sizes == 2]
+    a, b = order[first], order[first + 1]
+    opposite = src[a] == dst[b]
+    out = np.full(len(src), -1, dtype=np.int64)
+    out[a[opposite]], out[b[opposite]] = b[opposite], a[opposite]
+    return out
