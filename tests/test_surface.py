@@ -83,3 +83,12 @@ def test_min_component_share_keeps_a_second_body():
 def test_empty_grid_is_an_input_error():
     with pytest.raises(InputError, match="no person found"):
         extract_surface(Voxels(np.zeros((4, 4, 4), bool), np.zeros(3), 0.02))
+
+
+def test_cells_coarser_than_the_voxels_by_a_fraction_are_interpolated():
+    vox = shapes.capsule(1.0, 0.1, 0.02)
+    fine = extract_surface(vox, SurfaceParams(mesh_spacing=0.0))
+    coarse = extract_surface(vox, SurfaceParams(mesh_spacing=0.025, coarse_level=0.5))
+    assert 0.5 < len(coarse.vertices) / len(fine.vertices) < 0.75  # (2 / 2.5)^2 = 0.64
+    assert signed_volume(coarse) == pytest.approx(signed_volume(fine), rel=0.05)
+    assert np.allclose(coarse.vertices.mean(axis=0), fine.vertices.mean(axis=0), atol=0.005)

@@ -32,7 +32,8 @@ def extract_surface(voxels: Voxels, params: SurfaceParams = SurfaceParams()) -> 
     Returns
     -------
     Mesh in world coordinates (metres), faces counter-clockwise seen from outside,
-    one connected piece. Vertices lie on the 0.5 level of the (block-averaged) occupancy.
+    one connected piece. Vertices lie on the 0.5 level of the occupancy, or on the
+    ``coarse_level`` of its resampling to ``mesh_spacing`` cells when the voxels are finer.
 
     Raises
     ------
@@ -43,15 +44,21 @@ def extract_surface(voxels: Voxels, params: SurfaceParams = SurfaceParams()) -> 
     field, before = _block_mean(occ, factor)
     # a block's centre sits (factor - 1) / 2 fine voxels past its first voxel's centre
     origin = voxels.origin + voxels.spacing * (offset - before + (factor - 1) / 2.0)
-    mesh = marching_cubes(field, origin, voxels.spacing * factor, params.coarse_level if factor > 1 else 0.5)
-    return largest_component(mesh, params.min_component_share)
+    spacing = np.full(3, voxels.spacing * factor)
+    rest = params.mesh_spacing / (voxels.spacing * factor)
+    if rest > 1.01:  # the rest of the way by linear interpolation; zoom keeps the corner samples in place
+        zoomed = ndimage.zoom(field, 1.0 / rest, order=1, grid_mode=False)
+        spacing *= (np.array(field.shape) - 1) / np.maximum(np.array(zoomed.shape) - 1, 1)
+        field = zoomed
+    level = params.coarse_level if factor > 1 or rest > 1.01 else 0.5
+    return largest_component(marching_cubes(field, origin, spacing, level), params.min_component_share)
 
 
 def coarsening_factor(voxel_spacing: float, mesh_spacing: float) -> int:
-    """How many voxels per side go into one marching-cubes cell (1 = no coarsening)."""
+    """How many voxels per side are block-averaged into one cell (1 = none): the whole part of the ratio."""
     if mesh_spacing <= 0:
         return 1
-    return max(1, int(round(mesh_spacing / voxel_spacing)))
+    return max(1, int(np.floor(mesh_spacing / voxel_spacing + 1e-6)))
 
 
 def person_occupancy(occupancy: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray, np.ndarray]:
@@ -64,7 +71,7 @@ def person_occupancy(occupancy: np.ndarray, params: SurfaceParams) -> tuple[np.n
     """
     labels, n = ndimage.label(occupancy)
     sizes = np.bincount(labels.ravel())[1:]
-    keep = sizes >= max(1, params.min_component_share * sizes.max())
+    keep = sizes >= params.min_component_share * sizes.max() if params.min_component_share > 0 else sizes < 0
     keep[np.argmax(sizes)] = True
     box = ndimage.find_objects(labels)
     lo = np.min([[s.start for s in box[i]] for i in np.flatnonzero(keep)], axis=0)
@@ -91,16 +98,16 @@ def _block_mean(occ: np.ndarray, factor: int) -> tuple[np.ndarray, int]:
     return blocks.mean(axis=(1, 3, 5)), factor
 
 
-def marching_cubes(field: np.ndarray, origin: np.ndarray, spacing: float, level: float = 0.5) -> Mesh:
-    """The ``level`` iso-surface of a 3-D field whose [0, 0, 0] sample is at ``origin`` (metres)."""
+def marching_cubes(field: np.ndarray, origin: np.ndarray, spacing, level: float = 0.5) -> Mesh:
+    """The ``level`` iso-surface of a 3-D field whose [0, 0, 0] sample is at ``origin``; ``spacing``: (3,) or one, metres."""
     from skimage import measure
 
     data = np.ascontiguousarray(field, dtype=np.float32)
     if data.max() < level:
-        raise InputError(f"extract_surface: no surface at level {level}: the shape is thinner than one cell of {spacing} m")
+        raise InputError(f"extract_surface: no surface at level {level}: the shape is thinner than one cell of {np.max(spacing):.3g} m")
     verts, faces, _, _ = measure.marching_cubes(data, level, allow_degenerate=False)
     # skimage orders faces clockwise seen from outside for a field that is high inside: flip to CCW
-    world = np.asarray(origin, dtype=float) + spacing * verts.astype(float)
+    world = np.asarray(origin, dtype=float) + np.broadcast_to(np.asarray(spacing, dtype=float), (3,)) * verts.astype(float)
     return Mesh(world, faces[:, ::-1].astype(np.int64))
 
 
