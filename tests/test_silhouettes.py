@@ -108,9 +108,21 @@ def test_cli_writes_the_silhouettes_of_a_sequence(tmp_path):
         Image.fromarray(plate).save(plates / f"{name}.png")
         for i in range(3):
             Image.fromarray(frame).save(raw / name / f"img_{i:03d}.png")
-    assert cli.main(["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(plates)]) == 0
+    args = ["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(plates)]
+    assert cli.main(args) == 1  # no sequence.json yet and no --bounds
+    assert cli.main(args + ["--bounds=-1,-1,0,1,1,2"]) == 0
     frames = SequenceDir(seq)
     assert len(frames) == 3 and frames.source == "silhouettes"
     for name, mask in zip(cams.names, frames.frame(2).silhouettes):
         assert _iou(mask, truths[name]) >= 0.97
     assert cli.main(["silhouettes", str(seq), "--images", str(raw), "--backgrounds", str(tmp_path)]) == 1
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # imageio tries its legacy plugins on the way
+def test_a_video_without_a_decoder_says_how_to_get_one(tmp_path):
+    from reebpose.errors import MissingDependencyError
+
+    video = tmp_path / "cam0.mp4"
+    video.write_bytes(b"not really a video")
+    with pytest.raises((MissingDependencyError, FormatError), match="reebpose\\[video\\]|cannot decode"):
+        list(read_frames(frame_source(video)))

@@ -17,7 +17,13 @@ table of the silhouette counts the silhouette pixels in that box, so a cell is
 decided for one camera when the box holds no silhouette pixel (all out) or only
 silhouette pixels (all in). Only cells still undecided are split, and each child
 re-tests only the cameras its parent left undecided; single voxels take the exact
-per-centre test.
+per-centre test. The loops are compiled with numba (``hull_kernels``): the first call
+in a fresh install compiles them (seconds) and caches the result in ``__pycache__``.
+
+Measured (``python -m reebpose.bench_hull``: 8 cameras 640x480, a 300x300x220 grid of
+1 cm, a capsule person, one core of a shared, loaded machine): 6.9 ms CPU per frame
+(median), wall median 12.3 ms / p90 16.6 ms / min 6.1 ms. The best pure-numpy version
+of the same scheme took 34 ms CPU.
 """
 
 from __future__ import annotations
@@ -51,9 +57,10 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
     """
     masks = check_silhouettes(cameras, silhouettes)
     boxes, tables = zip(*(kernels.silhouette_table(mask) for mask in masks))
-    starts = np.cumsum([0] + [t.size for t in tables[:-1]])
-    cams, ints = kernels.camera_tables(list(cameras), boxes, starts)
-    flat = np.concatenate([t.ravel() for t in tables])
+    crops = [mask[b[0] : b[1], b[2] : b[3]].ravel() for mask, b in zip(masks, boxes)]
+    starts, crop_starts = (np.cumsum([0] + [a.size for a in arrays[:-1]]) for arrays in (tables, crops))
+    cams, ints = kernels.camera_tables(list(cameras), boxes, starts, crop_starts)
+    flat, crops = np.concatenate([t.ravel() for t in tables]), np.concatenate(crops).view(np.uint8)
     shape = np.array(grid.shape, dtype=np.int64)
     top = max(0, int(np.ceil(np.log2(max(grid.shape) / _TOP_CELLS))))
     cells = np.indices(-(-shape // (1 << top))).reshape(3, -1).T.astype(np.int64)
@@ -63,7 +70,8 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
     for level in range(top, -1, -1):
         size = 1 << level
         centres = grid.origin + grid.spacing * (cells * size + (size - 1) / 2.0)
-        kernels.carve_level(centres, grid.spacing * (size - 1) / 2.0, undecided, outs, params.min_cameras, cams, ints, flat)
+        half = grid.spacing * (size - 1) / 2.0
+        kernels.carve_level(centres, half, undecided, outs, params.min_cameras, cams, ints, flat, crops)
         full, cells, undecided, outs = kernels.next_level(cells, undecided, outs, params.min_cameras, shape, size)
         kept.append((full, size))
     return assemble(kept, grid, params.crop)
