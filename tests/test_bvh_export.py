@@ -12,6 +12,7 @@ from reebpose.config import BvhParams
 from reebpose.core import JOINT_INDEX, FrameResult, Pose
 from reebpose.errors import EstimationError, FormatError
 from reebpose.io import bvh_export as bx
+from reebpose.io.bvh import read_bvh
 
 
 def results_of(joints, failed=()):
@@ -22,7 +23,7 @@ def results_of(joints, failed=()):
 def test_the_rotations_reproduce_a_moving_person_exactly():
     joints = moving_poses(12)
     text, fk_error, lengths = bx.bvh_text(joints, fps=30.0)
-    assert fk_error < 1e-9
+    assert fk_error < 1e-5  # read back from the text: 6 decimals of metres, 5 of degrees
     named = dict(zip(bx.BVH_NAMES, lengths))
     assert named["LeftArm"] == pytest.approx(0.30) and named["RightLeg"] == pytest.approx(0.45)
     assert named["Spine"] == pytest.approx(0.5) and named["LeftHipJoint"] == pytest.approx(0.1)
@@ -46,7 +47,7 @@ def test_the_rest_pose_stands_upright_in_the_file_frame():
 def test_up_axis_and_units_options():
     joints = moving_poses(4)
     text, fk_error, _ = bx.bvh_text(joints, fps=30.0, up="z", units="cm")
-    assert fk_error < 1e-9
+    assert fk_error < 1e-5
     assert "JOINT Head\n    {\n      OFFSET 0.000000 0.000000 50.000000" in text
     first = np.array(text.rstrip().split("\n")[-4].split(), dtype=float)
     assert np.allclose(first[:3], [0.0, 0.0, 100.0])  # pelvis 1 m up, in centimetres
@@ -60,7 +61,7 @@ def test_failed_frames_copy_the_nearest_good_frame(tmp_path):
     joints = moving_poses(6)
     export = bx.write_poses_bvh(results_of(joints, failed={1, 2, 5}), tmp_path / "poses.bvh", fps=30.0)
     assert export.filled == {1: 0, 2: 3, 5: 4}
-    assert export.frames == 6 and export.max_fk_error < 1e-9
+    assert export.frames == 6 and export.max_fk_error < 1e-5
     motion = (tmp_path / "poses.bvh").read_text().rstrip().split("\n")[-6:]
     assert motion[1] == motion[0] and motion[2] == motion[3] and motion[5] == motion[4]
     from reebpose.io.poses import read_poses_json, write_poses_json
@@ -73,31 +74,24 @@ def test_failed_frames_copy_the_nearest_good_frame(tmp_path):
         bx.write_poses_bvh(results_of(joints[:2], failed={0, 1}), tmp_path / "x.bvh", fps=30.0)
 
 
-def _read_back(path, world_up: str, params: BvhParams) -> np.ndarray:
-    """(F, 15, 3) world joints of a poses.bvh, read by our BVH reader and its forward kinematics."""
-    bvh = pytest.importorskip("reebpose.io.bvh", reason="needs the BVH reader reebpose.io.bvh (synth branch)")
-    motion = bvh.read_bvh(path)
-    pos, _ = bvh.forward_kinematics(motion)
-    out = np.zeros((motion.frames, 15, 3))
-    for name, _parent, at, aim, _ in bx.SKELETON:
-        out[:, JOINT_INDEX[at]] = pos[:, motion.index(name)]
-        if aim is not None and f"{name}_end_site" in motion.names:
-            out[:, JOINT_INDEX[aim]] = pos[:, motion.index(f"{name}_end_site")]
-    return (out / bx.UNITS[params.units]) @ bx.world_to_bvh(world_up, params.up)  # file -> world
-
-
 @pytest.mark.parametrize("params", [BvhParams(), BvhParams(up="z", units="cm"), BvhParams(units="in")],
                          ids=["y-m", "z-cm", "y-in"])
 def test_round_trip_through_our_bvh_reader_within_1_mm(tmp_path, params):
     joints = moving_poses(10)
     bx.write_poses_bvh(results_of(joints), tmp_path / "poses.bvh", fps=30.0, params=params)
-    back = _read_back(tmp_path / "poses.bvh", "z", params)
+    back = bx.joints_from_motion(read_bvh(tmp_path / "poses.bvh"), "z", params)
     assert np.abs(back - joints).max() < 0.001
 
 
-def test_swing_handles_opposite_directions():
-    R = bx._swing(np.array([0.0, 1, 0]), np.array([0.0, -2, 0]))
-    assert np.allclose(R @ [0, 1, 0], [0, -1, 0]) and np.isclose(np.linalg.det(R), 1.0)
+def test_a_bone_opposite_its_rest_direction_and_a_bone_of_no_length_stay_exact():
+    folded = TRUTH.copy()
+    folded[JOINT_INDEX["left_ankle"]] = folded[JOINT_INDEX["left_knee"]] + [0, 0, 0.45]  # shank straight up
+    _, fk_error, _ = bx.bvh_text(np.stack([TRUTH, folded]), fps=30.0)
+    assert fk_error < 1e-5
+    flat = TRUTH.copy()
+    flat[JOINT_INDEX["head"]] = flat[JOINT_INDEX["neck"]]  # no head at all
+    text, fk_error, _ = bx.bvh_text(flat[None], fps=30.0)
+    assert fk_error < 1e-5 and "nan" not in text
 
 
 def _blender_joints(bone_ends: dict) -> np.ndarray:

@@ -56,7 +56,7 @@ def test_a_swapped_arm_pair_only_flags_the_arms():
 
 def test_a_failed_frame_counts_as_wrong_but_not_in_mpjpe():
     pred = frames(TRUTH + [0, 0, 0.01], np.full_like(TRUTH, np.nan), TRUTH)
-    ev = metrics.evaluate(pred, frames(TRUTH, TRUTH, TRUTH), coverage=[0.8, np.nan, 0.9], indices=[10, 11, 12])
+    ev = metrics.evaluate(pred, frames(TRUTH, TRUTH, TRUTH), frame_coverage=[0.8, np.nan, 0.9], indices=[10, 11, 12])
     assert ev.failed == 1
     assert ev.mpjpe_mm == pytest.approx(10.0 / 2)  # frames 10 (10 mm) and 12 (0 mm)
     assert ev.pck["50mm"] == pytest.approx(2 / 3)
@@ -97,3 +97,12 @@ def test_evaluate_results_matches_frames_by_index():
     assert ev.frames == 2 and ev.failed == 1 and ev.mpjpe_mm == pytest.approx(20.0)
     with pytest.raises(FormatError, match=r"frames \[3\] that the ground truth \(frames 0..2\) lacks"):
         metrics.evaluate_results([FrameResult(3, "ok", Pose(TRUTH))], truth)
+
+
+def test_coverage_is_the_share_of_voxels_inside_the_cylinders():
+    from reebpose.core import Cylinder, Voxels
+
+    voxels = Voxels(np.ones((10, 10, 20), bool), origin=(0.0, 0.0, 0.0), spacing=0.01)  # z centres 0 .. 0.19
+    lower = Cylinder("lower", np.array([0.045, 0.045, -0.005]), np.array([0.045, 0.045, 0.0945]), radius=1.0)
+    assert metrics.coverage(voxels, [lower]) == pytest.approx(0.5)  # layers z = 0 .. 0.09 of 20
+    assert metrics.coverage(voxels, []) == 0.0

@@ -19,6 +19,7 @@ import time
 import tracemalloc
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -192,7 +193,9 @@ def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str
     """Time and score every frame of one rendered sequence: raw per-frame data."""
     from .bench_reeb import one_core
 
-    run = _SequenceBench(steps["SequenceDir"](seq_dir), steps, params)
+    # carve from the silhouettes when the sequence has them, so the hull is timed on the studio's images
+    source = "silhouettes" if (Path(seq_dir) / "silhouettes").is_dir() and "hull" in steps else None
+    run = _SequenceBench(steps["SequenceDir"](seq_dir, source=source), steps, params)
     with one_core():  # as the step benchmarks do: one core, so two runs on the shared machine compare
         for i in range(len(run.seq)):
             times = run.frame(i)

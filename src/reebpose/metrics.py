@@ -7,6 +7,8 @@ Conventions
   error to average, so MPJPE is over the frames that have a pose, and the failed count is
   reported beside it; for PCK and PCP a failed frame counts as wrong (every joint, every limb).
 - Errors are returned in metres; ``Evaluation`` reports millimetres, as the papers do.
+- ``coverage(voxels, cylinders)`` (the paper's E_f, eq. 11) is ``reebpose.cylinders.coverage``,
+  re-exported here so every measure is found in one place.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .core import JOINT_INDEX, JOINT_NAMES, FrameResult, GroundTruth
+from .cylinders import coverage  # noqa: F401 - paper eq. 11 lives beside the cylinder scores; one copy
 from .errors import FormatError
 
 #: The 10 limbs of PCP: (name, near joint, far joint).
@@ -198,21 +201,21 @@ def _mm(x: float) -> float:
     return float(x) * 1000.0
 
 
-def evaluate(pred: np.ndarray, truth: np.ndarray, coverage: np.ndarray | None = None,
+def evaluate(pred: np.ndarray, truth: np.ndarray, frame_coverage: np.ndarray | None = None,
              indices: Sequence[int] | None = None, worst: int = 5) -> Evaluation:
     """Every figure of ``reebpose evaluate`` for one sequence.
 
     Parameters
     ----------
     pred, truth : (F, 15, 3) metres; NaN rows of ``pred`` are failed frames.
-    coverage : (F,) E_f per frame (NaN where unknown), or None.
+    frame_coverage : (F,) E_f per frame (NaN where unknown), or None.
     indices : (F,) the frame numbers to report (worst frames), default 0..F-1.
     worst : how many worst frames to list.
     """
     errors = joint_errors(pred, truth)
     fe = frame_errors(errors)
     indices = list(range(len(fe))) if indices is None else [int(i) for i in indices]
-    cov = np.full(len(fe), np.nan) if coverage is None else np.asarray(coverage, dtype=float)
+    cov = np.full(len(fe), np.nan) if frame_coverage is None else np.asarray(frame_coverage, dtype=float)
     finite_cov = cov[np.isfinite(cov)]
     limbs = limb_correct(pred, truth)
     swaps = detect_swaps(pred, truth)

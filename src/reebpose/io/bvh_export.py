@@ -112,26 +112,6 @@ def rest_lengths(joints: np.ndarray) -> np.ndarray:
     return out
 
 
-def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(3, 3) the smallest rotation taking unit vector ``a`` to the direction of ``b``."""
-    norm = np.linalg.norm(b)
-    if norm < 1e-12:
-        return np.eye(3)
-    b = b / norm
-    axis, c = np.cross(a, b), float(np.dot(a, b))
-    s = np.linalg.norm(axis)
-    if s < 1e-9:
-        if c > 0:
-            return np.eye(3)
-        other = np.eye(3)[np.argmin(np.abs(a))]  # half turn about an axis square to a
-        k = np.cross(a, other)
-        k /= np.linalg.norm(k)
-        return 2 * np.outer(k, k) - np.eye(3)
-    k = axis / s
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + s * K + (1 - c) * K @ K
-
-
 def _root_frame(j: np.ndarray, rest: np.ndarray) -> np.ndarray:
     """(3, 3) the root's rotation: rest axes (left, up, forward) onto the pelvis's current ones."""
     left = j[JOINT_INDEX["left_hip"]] - j[JOINT_INDEX["right_hip"]]
@@ -148,41 +128,41 @@ def _root_frame(j: np.ndarray, rest: np.ndarray) -> np.ndarray:
 def solve_rotations(joints: np.ndarray, rest_axes: np.ndarray) -> np.ndarray:
     """(F, J, 3, 3) local rotation of each BVH joint per frame, for joints (F, 15, 3) in BVH coordinates.
 
-    ``rest_axes`` (3, 3) has rows left, up, forward of the rest pose in BVH coordinates.
+    ``rest_axes`` (3, 3) has rows left, up, forward of the rest pose in BVH coordinates. Each bone
+    turns from its rest direction by the smallest rotation in its parent's frame (no twist).
     """
+    from .bvh import rotation_between
+
     rest_dirs = _REST_DIR @ rest_axes
-    local = np.zeros((len(joints), len(SKELETON), 3, 3))
-    for f, jf in enumerate(joints):
-        world = [None] * len(SKELETON)
-        for j, parent in enumerate(_PARENT):
-            if parent is None:
-                local[f, j] = world[j] = _root_frame(jf, rest_axes)
-                continue
-            bone = jf[_AIM[j]] - jf[_AT[j]]
-            local[f, j] = _swing(rest_dirs[j], world[parent].T @ bone)
-            world[j] = world[parent] @ local[f, j]
+    F, J = len(joints), len(SKELETON)
+    local, world = np.zeros((F, J, 3, 3)), np.zeros((F, J, 3, 3))
+    for j, parent in enumerate(_PARENT):
+        if parent is None:
+            local[:, j] = world[:, j] = [_root_frame(jf, rest_axes) for jf in joints]
+            continue
+        bone = joints[:, _AIM[j]] - joints[:, _AT[j]]
+        in_parent = np.einsum("fba,fb->fa", world[:, parent], bone)  # world[parent].T @ bone
+        rest = np.broadcast_to(rest_dirs[j], in_parent.shape)
+        zero = np.linalg.norm(in_parent, axis=1) < 1e-12  # a bone of no length keeps its rest direction
+        local[:, j] = rotation_between(rest, np.where(zero[:, None], rest, in_parent))
+        world[:, j] = world[:, parent] @ local[:, j]
     return local
 
 
-def forward_kinematics(root: np.ndarray, local: np.ndarray, bones: np.ndarray) -> np.ndarray:
-    """(F, 15, 3) body joints from root positions (F, 3), local rotations (F, J, 3, 3) and rest bones (J, 3).
+def joints_from_motion(motion, world_up: str = "z", params: BvhParams = BvhParams()) -> np.ndarray:
+    """(F, 15, 3) world joints (metres) of a parsed ``poses.bvh`` (``reebpose.io.bvh.BvhMotion``).
 
-    ``bones[j]`` is the rest vector from BVH joint j to the joint it aims at (its children's
-    OFFSET, or its End Site); the root's is zero.
+    ``world_up`` and ``params`` must be those it was written with (a BVH file records neither).
     """
-    F, J = len(root), len(SKELETON)
-    pos, world = np.zeros((F, J, 3)), np.zeros((F, J, 3, 3))
-    out = np.zeros((F, len(JOINT_INDEX), 3))
-    for j, parent in enumerate(_PARENT):
-        if parent is None:
-            pos[:, j], world[:, j] = root, local[:, j]
-        else:
-            pos[:, j] = pos[:, parent] + np.einsum("fab,b->fa", world[:, parent], bones[parent])
-            world[:, j] = world[:, parent] @ local[:, j]
-        out[:, _AT[j]] = pos[:, j]
-        if _AIM[j] is not None:
-            out[:, _AIM[j]] = pos[:, j] + np.einsum("fab,b->fa", world[:, j], bones[j])
-    return out
+    from .bvh import forward_kinematics
+
+    pos, _ = forward_kinematics(motion)
+    out = np.zeros((motion.frames, len(JOINT_INDEX), 3))
+    for j, (name, _parent, at, aim, _rest) in enumerate(SKELETON):
+        out[:, JOINT_INDEX[at]] = pos[:, motion.index(name)]
+        if aim is not None and not _HAS_CHILD[j]:
+            out[:, JOINT_INDEX[aim]] = pos[:, motion.index(f"{name}_end_site")]
+    return (out / UNITS[params.units]) @ world_to_bvh(world_up, params.up)  # file -> world: M is a rotation
 
 
 def _euler_zxy(local: np.ndarray) -> np.ndarray:
@@ -223,28 +203,29 @@ def bvh_text(joints: np.ndarray, fps: float, world_up: str = "z", up: str = "y",
              ) -> tuple[str, float, np.ndarray]:
     """The BVH file of poses (F, 15, 3) in world metres; every frame must have a pose.
 
-    Returns the text, the largest FK error in metres (file vs ``joints``) and the (J,) rest lengths.
+    Returns the text, the largest error in metres of the joints that the project's BVH reader gets
+    back from the text (``reebpose.io.bvh``: its rounding included) and the (J,) rest lengths.
     """
     if units not in UNITS:
         raise FormatError(f"BVH units must be one of {list(UNITS)}, got {units!r}")
     if not (np.isfinite(fps) and fps > 0):
         raise FormatError(f"BVH frame rate must be a positive number of frames per second, got {fps!r}")
+    from .bvh import parse_bvh
+
     joints = np.asarray(joints, dtype=float)
     M = world_to_bvh(world_up, up)
     rest_axes = to_y_to(up).T  # rows: left, up, forward in the file's frame
     local_joints = joints @ M.T
     lengths = rest_lengths(local_joints)
-    bones = (_REST_DIR @ rest_axes) * lengths[:, None]
-    local = solve_rotations(local_joints, rest_axes)
-    root = local_joints[:, JOINT_INDEX["pelvis"]]
-    fk_error = float(np.max(np.linalg.norm(forward_kinematics(root, local, bones) - local_joints, axis=-1)))
     scale = UNITS[units]
-    angles = _euler_zxy(local)
-    lines = _hierarchy_lines(bones * scale)
+    local = solve_rotations(local_joints, rest_axes)
+    lines = _hierarchy_lines((_REST_DIR @ rest_axes) * lengths[:, None] * scale)
     lines += ["MOTION", f"Frames: {len(joints)}", f"Frame Time: {1.0 / fps:.8f}"]
-    for f in range(len(joints)):
-        lines.append(_fmt(root[f] * scale) + " " + _fmt(angles[f], 5))
-    return "\n".join(lines) + "\n", fk_error, lengths
+    root, angles = local_joints[:, JOINT_INDEX["pelvis"]] * scale, _euler_zxy(local)
+    lines += [_fmt(root[f]) + " " + _fmt(angles[f], 5) for f in range(len(joints))]
+    text = "\n".join(lines) + "\n"
+    back = joints_from_motion(parse_bvh(text, "poses.bvh"), world_up, BvhParams(up, units))
+    return text, float(np.max(np.linalg.norm(back - joints, axis=-1))), lengths
 
 
 def write_poses_bvh(results: Sequence[FrameResult], path: str | Path, fps: float, world_up: str | None = "z",
