@@ -157,6 +157,16 @@ class _SequenceBench:
     def _true_tips(self, i: int):
         return None if self.truth is None or self.truth.tips is None else self.truth.tips[i]
 
+    def warm_up(self) -> None:
+        """Run frame 0 once untimed: kernels compile and caches fill before anything is timed."""
+        if len(self.seq) == 0:
+            return
+        try:
+            voxels, graph = _skeleton_steps(self.steps, self.seq.frame(0), self.grid, {})
+            _fit_methods(self.steps, graph, voxels, self.body, self.methods, {}, self.up, {})
+        except Exception:  # noqa: BLE001, S110 - frame 0's failure is measured, and reported, by the timed run
+            pass
+
     def frame(self, i: int) -> dict:
         times: dict = {}
         self.frames.append(times)
@@ -197,6 +207,7 @@ def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str
     source = "silhouettes" if (Path(seq_dir) / "silhouettes").is_dir() and "hull" in steps else None
     run = _SequenceBench(steps["SequenceDir"](seq_dir, source=source), steps, params)
     with one_core():  # as the step benchmarks do: one core, so two runs on the shared machine compare
+        run.warm_up()
         for i in range(len(run.seq)):
             times = run.frame(i)
             log(f"  frame {i}: " + ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in times.items() if not k.endswith("_wall")))

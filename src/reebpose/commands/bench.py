@@ -151,7 +151,8 @@ def markdown(doc: dict) -> str:
              "", f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory']}, {m['os']}, Python {m['python']}, numpy {m['numpy']}.",
              f"Clips: {doc['params']['clips']}, {doc['params']['frames']} frames each from frame {doc['params']['start']}, "
              "rendered by `reebpose.synth.cached_sequence`; every method fits the generic `default_body()` "
-             "(the true body is not given to the fit).", ""]
+             "(the true body is not given to the fit). Each sequence's first frame is run once untimed "
+             "(kernels compile), then every frame is timed on one pinned core.", ""]
     if sizes:
         lines += _timing_table(summary, sizes) + [""] + _ratio_table(summary, sizes) + [""] + _accuracy_table(summary, sizes)
         tips = [(s, t) for s in sizes for t in [summary["by_voxel_size"][s]["tips_found"]] if t]
