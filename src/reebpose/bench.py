@@ -321,6 +321,7 @@ def summarise(raw: dict) -> dict:
     for r in raw["runs"]:
         out["missing"].update(r.get("missing", {}))
     sizes = sorted({r["voxel_size"] for r in raw["runs"]}, reverse=True)
+    methods = [m for m in raw["params"]["methods"].split(",") if m]
     for size in sizes:
         runs = [r for r in raw["runs"] if r["voxel_size"] == size]
         frames = [t for r in runs for t in r["frames"]]
@@ -332,7 +333,8 @@ def summarise(raw: dict) -> dict:
                  "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
                  "load": max(r.get("load", float("nan")) for r in runs),
                  "stage_peak_mb": _max_dicts([r["memory_mb"] for r in runs]),
-                 "accuracy": {m: accuracy_summary(runs, m) for m in raw["params"]["methods"].split(",") if m},
+                 "accuracy": {m: accuracy_summary(runs, m) for m in methods},
+                 "accuracy_by_clip": {r["clip"]: {m: accuracy_summary([r], m) for m in methods} for r in runs},
                  "tips_found": {k: float(np.mean(v)) for k, v in _merge_lists([r["tips"] for r in runs]).items()}}
         if "total_wall" in timing:
             entry["fps"] = 1000.0 / timing["total_wall"]["median_ms"]  # what a user waits for: wall time

@@ -114,7 +114,9 @@ def _ratio_label(key: str) -> str:
 
 def _ratio_table(summary: dict, sizes: list[str]) -> list[str]:
     by = summary["by_voxel_size"]
-    keys = sorted({k for s in sizes for k in by[s]["ratios"]})
+    present = {k for s in sizes for k in by[s]["ratios"]}
+    order = [f"{st}_share" for st in STAGES[:-1]] + [f"reeb_skeleton_over_{p}" for p in PEERS] + ["fit_paper_over_improved"]
+    keys = [k for k in order if k in present] + sorted(present - set(order))
     if not keys:
         return []
     rows = ["| ratio (machine-independent) | " + " | ".join(f"{float(s) * 100:g} cm" for s in sizes) + " |",
