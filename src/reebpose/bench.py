@@ -37,7 +37,7 @@ STEPS: dict[str, str] = {
     "reeb": "reebpose.reeb:reeb_graph",
     "fit": "reebpose.fit:fit_pose",
     "baseline": "reebpose.baseline:fit_from_previous",
-    "default_body": "reebpose.body:default_body",
+    "sequence_body": "reebpose.jobs:sequence_body",
 }
 STAGES: tuple[str, ...] = ("hull", "surface", "mu", "reeb", "fit", "total")
 #: The peers of ``bench_reeb.peer_skeletoniser`` by its names, and the keys their figures go under.
@@ -139,13 +139,20 @@ def _peers(voxels, params: BenchParams, tips, times: dict, found: dict, missing:
             found.setdefault(key, []).append(tips_found(skeleton_ends(name, skeleton, voxels), tips, params.tip_radius))
 
 
+def _pipeline_params():
+    from .pipeline import PipelineParams
+
+    return PipelineParams()
+
+
 class _SequenceBench:
     """The running state of one sequence: per-frame times, each method's poses, failures, tip hits."""
 
     def __init__(self, seq, steps: dict, params: BenchParams):
         self.seq, self.steps, self.params = seq, steps, params
         self.truth, self.grid, self.up = seq.ground_truth, seq.info.grid, seq.info.up_vector
-        self.body = steps["default_body"]()
+        # the body `reebpose estimate` would use: measured from a few frames of the sequence, never the truth
+        self.body = steps["sequence_body"](str(seq.path), None, _pipeline_params(), seq.source)
         self.methods = [m for m in params.methods.split(",") if m]
         self.frames: list[dict] = []
         self.preds: dict = {m: [] for m in self.methods}
@@ -282,7 +289,7 @@ def run_bench(params: BenchParams = BenchParams(), log: Callable[[str], None] = 
     if "cached_sequence" not in steps or "SequenceDir" not in steps:
         log("bench: cannot render or read the CMU sequences: " + "; ".join(missing.values()))
         return raw
-    needed = [s for s in ("surface", "mu", "reeb", "default_body") if s not in steps]
+    needed = [s for s in ("surface", "mu", "reeb", "sequence_body") if s not in steps]
     if needed:
         log("bench: pipeline steps are missing: " + ", ".join(needed))
         return raw
