@@ -18,6 +18,7 @@ def test_a_pose_off_by_a_known_offset():
     ev = metrics.evaluate(truth + [0.036, 0.048, 0.0], truth)  # |offset| = 60 mm exactly
     assert ev.mpjpe_mm == pytest.approx(60.0)
     assert all(v == pytest.approx(60.0) for v in ev.per_joint_mm.values())
+    assert ev.per_joint_bias_mm["head"] == pytest.approx([36.0, 48.0, 0.0])  # a constant offset is all bias
     assert ev.pck == {"50mm": 0.0, "100mm": 1.0, "150mm": 1.0}
     # every limb's ends are 60 mm off; the shortest limb (head, 0.25 m) allows 125 mm
     assert ev.pcp == 1.0 and ev.failed == 0
@@ -42,6 +43,7 @@ def test_a_left_right_swap_is_detected_and_scored():
     assert ev.swapped == {"arms": 1, "legs": 1} and ev.swapped_frames == {"arms": [0], "legs": [0]}
     # arm joints 0.4 m off (shoulders 0.4 apart), leg joints 0.2 m, the 3 mid joints 0
     assert ev.mpjpe_mm == pytest.approx((6 * 400 + 6 * 200) / 15)
+    assert ev.per_joint_bias_mm["left_wrist"] == pytest.approx([-400.0, 0.0, 0.0])
     # legs: 200 mm mean end error <= 225 mm (half of 0.45 m) pass; arms fail; torso and head pass
     assert ev.per_limb_pcp["left_thigh"] == 1.0 and ev.per_limb_pcp["left_upper_arm"] == 0.0
     assert ev.pcp == pytest.approx(0.6)

@@ -107,6 +107,16 @@ def per_joint_mpjpe(errors: np.ndarray) -> np.ndarray:
     return errors[ok].mean(axis=0) if ok.any() else np.full(errors.shape[1], np.nan)
 
 
+def per_joint_bias(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """(15, 3) mean of (estimate - truth) per joint over the frames that have a pose, metres.
+
+    Random errors average out; what stays is a systematic offset (e.g. another definition of a joint).
+    """
+    pred, truth = _check_pair(pred, truth)
+    ok = np.all(np.isfinite(pred), axis=(1, 2))
+    return (pred[ok] - truth[ok]).mean(axis=0) if ok.any() else np.full(pred.shape[1:], np.nan)
+
+
 def pck(errors: np.ndarray, threshold: float) -> float:
     """Share of all joints (of all frames) within ``threshold`` metres; failed frames count as wrong."""
     errors = np.asarray(errors, dtype=float)
@@ -169,6 +179,7 @@ class Evaluation:
     failed: int
     mpjpe_mm: float
     per_joint_mm: dict[str, float]
+    per_joint_bias_mm: dict[str, list[float]]  # mean (estimate - truth) vector: a large one is a convention mismatch
     pck: dict[str, float]  # "50mm" -> share of joints within 50 mm
     pcp: float
     per_limb_pcp: dict[str, float]
@@ -224,6 +235,7 @@ def evaluate(pred: np.ndarray, truth: np.ndarray, frame_coverage: np.ndarray | N
         failed=int(np.sum(~np.isfinite(fe))),
         mpjpe_mm=_mm(mpjpe(errors)),
         per_joint_mm={n: _mm(e) for n, e in zip(JOINT_NAMES, per_joint_mpjpe(errors))},
+        per_joint_bias_mm={n: [_mm(c) for c in b] for n, b in zip(JOINT_NAMES, per_joint_bias(pred, truth))},
         pck={f"{round(t * 1000)}mm": pck(errors, t) for t in PCK_THRESHOLDS},
         pcp=float(limbs.mean()) if limbs.size else float("nan"),
         per_limb_pcp={n: float(c) for n, c in zip(LIMB_NAMES, limbs.mean(axis=0))} if limbs.size else {},

@@ -49,12 +49,13 @@ def format_table(ev: Evaluation) -> str:
         f"left/right swapped: arms in {ev.swapped['arms']} frames, legs in {ev.swapped['legs']}",
         f"coverage E_f  min {ev.coverage_min:.3f}   median {ev.coverage_median:.3f}",
         "",
-        f"{'joint':<16}{'error mm':>10}      {'limb':<17}{'PCP':>7}",
+        f"{'joint':<16}{'error mm':>10}  {'mean offset x, y, z mm':>24}      {'limb':<17}{'PCP':>7}",
     ]
     joints = list(ev.per_joint_mm.items())
     for k, (name, err) in enumerate(joints):
         limb = f"{LIMB_NAMES[k]:<17}{100 * ev.per_limb_pcp.get(LIMB_NAMES[k], float('nan')):6.1f}%" if k < len(LIMB_NAMES) else ""
-        lines.append(f"{name:<16}{err:>10.1f}      {limb}")
+        bias = " ".join(f"{b:7.0f}" for b in ev.per_joint_bias_mm[name])
+        lines.append(f"{name:<16}{err:>10.1f}  {bias:>24}      {limb}".rstrip())
     lines += ["", "worst frames: " + ", ".join(f"{w['index']} ({_mm_or_failed(w['error_mm'])})" for w in ev.worst)]
     return "\n".join(lines)
 
