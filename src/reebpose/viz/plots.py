@@ -120,7 +120,7 @@ def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path
     ``points`` (N, 3) voxel centres, ``truth`` (15, 3) true joints (blue triangles), ``failed`` (bool).
     """
     plt = _pyplot()
-    fig = plt.figure(figsize=(2.6 * max(1, len(frames)), 4.2))
+    fig = plt.figure(figsize=(2.6 * max(1, len(frames)), 5.0))
     for k, item in enumerate(frames):
         ax = fig.add_subplot(1, max(1, len(frames)), k + 1, projection="3d")
         joints = None if item.get("joints") is None else np.asarray(item["joints"])
@@ -129,7 +129,7 @@ def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path
         label = f"frame {item['index']}" + (" (failed)" if item.get("failed") else "")
         ax.set_title(label, fontsize=9)
         ax.view_init(elev=10, azim=-70, vertical_axis=up)
-        ax.set_box_aspect((1, 1, 1), zoom=1.3)
+        ax.set_box_aspect((1, 1, 1), zoom=1.6)
         ax.set_axis_off()
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)
     return _save(fig, path)
