@@ -145,6 +145,18 @@ def _accuracy_table(summary: dict, sizes: list[str]) -> list[str]:
     return rows
 
 
+def _clip_table(summary: dict, sizes: list[str]) -> list[str]:
+    """MPJPE (mm) and PCP of each method on each clip: the clips have three skeleton conventions."""
+    methods = list(next(iter(summary["by_voxel_size"].values()))["accuracy"])
+    rows = ["| clip | voxel | " + " | ".join(f"{m} MPJPE / PCP" for m in methods) + " |", "|---" * (len(methods) + 2) + "|"]
+    for s in sizes:
+        for clip, acc in summary["by_voxel_size"][s].get("accuracy_by_clip", {}).items():
+            cells = ["missing" if acc.get(m) is None else f"{_num(acc[m]['mpjpe_mm'], '{:.0f}')} mm / {_pct(acc[m]['pcp'])}"
+                     for m in methods]
+            rows.append(f"| {clip} | {float(s) * 100:g} cm | " + " | ".join(cells) + " |")
+    return rows if len(rows) > 2 else []
+
+
 def markdown(doc: dict) -> str:
     """The results section: command, machine, then timing, ratio, accuracy and peer tables."""
     m, summary = doc["machine"], doc["summary"]
@@ -157,6 +169,7 @@ def markdown(doc: dict) -> str:
              "(kernels compile), then every frame is timed on one pinned core.", ""]
     if sizes:
         lines += _timing_table(summary, sizes) + [""] + _ratio_table(summary, sizes) + [""] + _accuracy_table(summary, sizes)
+        lines += [""] + _clip_table(summary, sizes)
         tips = [(s, t) for s in sizes for t in [summary["by_voxel_size"][s]["tips_found"]] if t]
         if tips:
             lines += ["", f"Body tips found by each skeleton (mean of 5 per frame, an end within {doc['params']['tip_radius'] * 100:g} cm): "
