@@ -44,6 +44,14 @@ def test_the_rest_pose_stands_upright_in_the_file_frame():
     assert np.allclose(angles[legs], 0.0) and np.allclose(angles[0], 0.0)
 
 
+@pytest.mark.parametrize("up", ["x", "y", "z"])
+def test_a_standing_person_needs_no_rotation_whatever_the_files_up_axis(up):
+    text, _, _ = bx.bvh_text(TRUTH[None], fps=25.0, up=up)
+    angles = np.array(text.rstrip().split("\n")[-1].split(), dtype=float)[3:].reshape(-1, 3)
+    legs_and_spine = [bx.BVH_NAMES.index(n) for n in ("Hips", "Spine", "Head", "LeftUpLeg", "LeftLeg", "RightUpLeg")]
+    assert np.allclose(angles[legs_and_spine], 0.0, atol=1e-4)
+
+
 def test_up_axis_and_units_options():
     joints = moving_poses(4)
     text, fk_error, _ = bx.bvh_text(joints, fps=30.0, up="z", units="cm")

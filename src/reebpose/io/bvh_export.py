@@ -122,7 +122,7 @@ def _root_frame(j: np.ndarray, rest: np.ndarray) -> np.ndarray:
     y = up - np.dot(up, x) * x
     y = y / np.linalg.norm(y) if np.linalg.norm(y) > 1e-9 else rest[1]
     current = np.stack([x, y, np.cross(x, y)], axis=1)
-    return current @ rest.T
+    return current @ rest  # takes each rest axis (a row of rest) to the current one (a column of current)
 
 
 def solve_rotations(joints: np.ndarray, rest_axes: np.ndarray) -> np.ndarray:
