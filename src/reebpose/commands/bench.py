@@ -121,7 +121,7 @@ def _ratio_table(summary: dict, sizes: list[str]) -> list[str]:
         return []
     rows = ["| ratio (machine-independent) | " + " | ".join(f"{float(s) * 100:g} cm" for s in sizes) + " |",
             "|---" * (len(sizes) + 1) + "|"]
-    rows += [f"| {_ratio_label(k)} | " + " | ".join(_num(by[s]["ratios"].get(k), "{:.2f}") for s in sizes) + " |"
+    rows += [f"| {_ratio_label(k)} | " + " | ".join(_num(by[s]["ratios"].get(k), "{:.3f}") for s in sizes) + " |"
              for k in keys]
     fine = summary.get("fine_over_coarse", {})
     if fine:
