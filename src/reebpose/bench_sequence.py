@@ -209,6 +209,28 @@ def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float
     return report
 
 
+README_START, README_END = "<!-- bench-sequence:start -->", "<!-- bench-sequence:end -->"
+
+
+def markdown(report: dict) -> str:
+    """The report as a README section: one row per run."""
+    m = report.get("machine", {})
+    lines = [f"`{report.get('command', 'python -m reebpose.bench_sequence')}` on {m.get('cpu', '?')} "
+             f"({report['cpu_count']} cores, commit {m.get('commit', '?')}), {report.get('date', '')}: "
+             f"{report['frames']} frames at {report['voxel_size'] * 100:g} cm, frame task `{report['frame_fn']}`.", "",
+             "| run | frames/s | wall s | speedup | workers busy | CPU share of frame time | load before "
+             "| peak RSS per worker, MB (first tenth -> end) |", "|---|---|---|---|---|---|---|---|"]
+    base = report["runs"][0]["frames_per_second"]
+    for r in report["runs"]:
+        rss = ", ".join(f"{w['peak_rss_mb_first_tenth']:.0f} -> {w['peak_rss_mb_end']:.0f}" for w in r["workers"].values())
+        lines.append(f"| {r['run']} | {r['frames_per_second']:.2f} | {r['seconds']:.1f} | {r['frames_per_second'] / base:.2f}x "
+                     f"| {r['busy']:.2f} | {r['cpu_share_of_frame_time']:.2f} | {r['load_before']:.1f} | {rss} |")
+    lines += ["", "*workers busy*: the workers' summed frame time / (wall time x workers), 1 = never idle; "
+              "*CPU share*: CPU time / wall time inside the frames, below 1 when other processes had the cores "
+              "(the load average says how many were runnable)."]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
@@ -219,15 +241,36 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--dask-workers", type=int, default=2, help="0 = skip the Dask run")
     parser.add_argument("--work-dir", default=None, help="keeps the synthetic sequence: a second run reuses it")
+    parser.add_argument("--update-readme", nargs="?", const="README.md", metavar="README",
+                        help="rewrite the README section between the bench-sequence markers (default: README.md)")
+    parser.add_argument("--from-json", metavar="REPORT", help="do not measure: render a saved report")
     args = parser.parse_args(argv)
-    started = time.perf_counter()
+    if args.from_json:
+        report = json.loads(Path(args.from_json).read_text())
+    else:
+        report = _measured(args, " ".join(["python -m reebpose.bench_sequence", *(argv if argv is not None else sys.argv[1:])]))
+        print(json.dumps(report, indent=1))
+    if args.update_readme:
+        from .commands.bench import update_readme
+
+        update_readme(Path(args.update_readme), markdown(report), README_START, README_END,
+                      heading="## Long sequences: frame-parallel, resumable")
+    return 0
+
+
+def _measured(args, command: str) -> dict:
+    import datetime
+
     from reebpose.bench_sequence import voxel_workload as workload  # by its module name, not __main__, for pickling
 
+    from .commands.bench import machine_info
+
+    started = time.perf_counter()
     report = run(OnFrameInput(partial(workload, passes=args.passes)), args.frames, args.voxel_size, tuple(args.workers),
                  args.dask_workers, work_dir=args.work_dir)
-    report["bench_seconds"] = round(time.perf_counter() - started, 1)
-    print(json.dumps(report, indent=1))
-    return 0
+    report.update(bench_seconds=round(time.perf_counter() - started, 1), command=command, machine=machine_info(),
+                  date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))
+    return report
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -166,14 +166,14 @@ def markdown(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def update_readme(readme: Path, text: str) -> None:
-    """Replace the README section between the bench markers (appended under '## Results' when absent)."""
+def update_readme(readme: Path, text: str, start: str = START, end: str = END, heading: str = "## Results") -> None:
+    """Replace the README section between the ``start``/``end`` markers (appended under ``heading`` when absent)."""
     old = readme.read_text(encoding="utf-8") if readme.exists() else ""
-    block = f"{START}\n{text}{END}"
-    if START in old and END in old:
-        new = re.sub(re.escape(START) + r".*?" + re.escape(END), lambda _: block, old, count=1, flags=re.S)
+    block = f"{start}\n{text}{end}"
+    if start in old and end in old:
+        new = re.sub(re.escape(start) + r".*?" + re.escape(end), lambda _: block, old, count=1, flags=re.S)
     else:
-        new = old.rstrip("\n") + f"\n\n## Results\n\n{block}\n"
+        new = old.rstrip("\n") + f"\n\n{heading}\n\n{block}\n"
     atomic_write_text(readme, new)
 
 
