@@ -106,7 +106,8 @@ def test_a_run_killed_part_way_resumes_to_the_same_poses(seq, tmp_path):
     out = tmp_path / "crashed"
     script = ("import sys; from functools import partial; from sequence_tasks import frame_task; "
               "from reebpose.config import SequenceParams; from reebpose.sequence import run_sequence; "
-              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2), progress=False)")
+              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2, assemble_every=0.1), "
+              "progress=False)")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC), str(TESTS)]))
     proc = subprocess.Popen([sys.executable, "-c", script, str(seq), str(out)], env=env, start_new_session=True)
     try:
@@ -117,6 +118,9 @@ def test_a_run_killed_part_way_resumes_to_the_same_poses(seq, tmp_path):
         proc.wait(timeout=10)
     kept = len(list((out / "frames").glob("[0-9]*.json")))
     assert 4 <= kept < 12 and not list((out / "frames").glob(".*"))  # no half-written file left behind
+    mid_run = json.loads((out / "poses.json").read_text())["frames"]  # assembled while the run went on
+    assert len(mid_run) == 12 and 1 <= sum(f["status"] == "ok" for f in mid_run) <= kept
+    assert "not estimated: the run stopped before this frame" in {f.get("error") for f in mid_run}
     summary = run_sequence(seq, out, frame_task, FAST, resume=True, progress=False)
     assert summary.skipped + summary.done + summary.failed == 12 and summary.skipped >= kept - 1
     assert poses_without_timings(out) == poses_without_timings(tmp_path / "whole")

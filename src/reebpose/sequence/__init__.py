@@ -125,7 +125,7 @@ def _consume(results, store: FrameStore, total: int, skipped: int, progress: boo
     from tqdm import tqdm
 
     done, failures = 0, {}
-    last_assembly = time.monotonic()
+    last_assembly, took = time.monotonic(), 0.0
     enabled = progress and sys.stderr.isatty()
     with tqdm(total=total, initial=skipped, unit="frame", file=sys.stderr, disable=not enabled,
               dynamic_ncols=True, smoothing=0.1) as bar:
@@ -137,9 +137,10 @@ def _consume(results, store: FrameStore, total: int, skipped: int, progress: boo
                 failures[result.index] = result.error
                 bar.set_postfix(failed=len(failures), refresh=False)
             bar.update(1)
-            if assemble_every > 0 and time.monotonic() - last_assembly > assemble_every:
-                assemble()
-                last_assembly = time.monotonic()
+            if assemble_every > 0 and time.monotonic() - last_assembly > max(assemble_every, 20 * took):
+                began = time.monotonic()
+                assemble()  # the workers wait meanwhile: at most 1/20 of the time goes here
+                last_assembly, took = time.monotonic(), time.monotonic() - began
     return done, failures
 
 
