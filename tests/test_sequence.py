@@ -16,6 +16,7 @@ from reebpose.bench_sequence import (
     WORKLOAD_OFFSETS,
     dask_cluster,
     expected_centroid,
+    free_port,
     voxel_workload,
     write_synthetic_sequence,
 )
@@ -23,6 +24,7 @@ from reebpose.commands.sequence_flags import add_sequence_arguments, sequence_op
 from reebpose.config import SequenceParams
 from reebpose.errors import FormatError, InputError
 from reebpose.sequence import RUN_KEY, OnFrameInput, RunSummary, assemble_outputs, run_sequence
+from reebpose.sequence.cluster import run_dask
 from sequence_tasks import frame_task
 
 SRC = Path(__file__).parents[1] / "src"
@@ -189,3 +191,10 @@ def test_a_dask_cluster_losing_a_worker_mid_run_gets_every_frame(seq, tmp_path, 
 def _kill_after(frames_dir: Path, count: int, proc: subprocess.Popen) -> None:
     _wait_for_files(frames_dir, count, timeout=60)
     proc.send_signal(signal.SIGKILL)
+
+
+def test_an_unreachable_scheduler_is_an_error_naming_it():
+    pytest.importorskip("distributed")
+    address = f"tcp://127.0.0.1:{free_port()}"
+    with pytest.raises(InputError, match=f"cannot reach the Dask scheduler at '{address}'"):
+        next(run_dask(frame_task, "unused", [0], address, connect_timeout=1.0))
