@@ -10,6 +10,7 @@ It measures the runner, not pose estimation, and says so in its results.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import socket
@@ -27,7 +28,7 @@ import numpy as np
 from .config import SequenceParams
 from .core import JOINT_NAMES, FrameInput, Pose, SequenceInfo, Voxels
 from .errors import ReebposeError
-from .io.sequence import write_frame_voxels, write_sequence_info
+from .io.sequence import frame_name, read_sequence_info, write_frame_voxels, write_sequence_info
 from .sequence import RUN_KEY, FrameStore, FrameTask, OnFrameInput, run_sequence
 from .sequence.task import open_sequence
 
@@ -97,6 +98,31 @@ def _synthetic(seq_dir: Path, frames: int, voxel_size: float) -> Path:
     except ReebposeError:
         pass
     return write_synthetic_sequence(seq_dir, frames, voxel_size)
+
+
+def cycled_sequence(template: str | Path, seq_dir: str | Path, frames: int) -> Path:
+    """A ``frames``-long sequence made of a short one's voxel frames over and over (symlinks, no copies).
+
+    With a rendered clip as ``template`` the pipeline pays its real per-frame cost over as many
+    frames as wanted, without rendering them all.
+    """
+    template, seq_dir = Path(template).resolve(), Path(seq_dir)
+    info = read_sequence_info(template)
+    (seq_dir / "voxels").mkdir(parents=True, exist_ok=True)
+    for i in range(frames):
+        link = seq_dir / "voxels" / frame_name(i, ".npz")
+        if not link.is_symlink():
+            link.symlink_to(template / "voxels" / frame_name(i % info.frames, ".npz"))
+    write_sequence_info(dataclasses.replace(info, frames=frames), seq_dir)
+    return seq_dir
+
+
+def pipeline_task(seq_dir: str | Path) -> FrameTask:
+    """The real per-frame task of ``reebpose estimate`` (no viewer scene files), its body sized from the sequence."""
+    from .jobs import EstimateTask, sequence_body
+    from .pipeline import PipelineParams
+
+    return EstimateTask(body=sequence_body(str(Path(seq_dir).resolve()), None, PipelineParams()), scene=False)
 
 
 def free_port() -> int:
@@ -194,7 +220,8 @@ def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float
     name = frame_fn
     while hasattr(name, "func") or hasattr(name, "fn"):  # partial / OnFrameInput: name the function inside
         name = getattr(name, "func", None) or name.fn
-    report = {"frame_fn": f"{name.__module__}.{name.__qualname__}", "frames": frames, "voxel_size": voxel_size,
+    name = name if hasattr(name, "__qualname__") else type(name)  # a task object: its class
+    report = {"frame_fn": f"{name.__module__}.{name.__qualname__}", "sequence": str(seq), "frames": frames, "voxel_size": voxel_size,
               "cpu_count": os.cpu_count(), "runs": []}
     for n in workers:
         params = SequenceParams(workers=n, assemble_every=0)
@@ -243,17 +270,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work-dir", default=None, help="keeps the synthetic sequence: a second run reuses it")
     parser.add_argument("--update-readme", nargs="?", const="README.md", metavar="README",
                         help="rewrite the README section between the bench-sequence markers (default: README.md)")
-    parser.add_argument("--from-json", metavar="REPORT", help="do not measure: render a saved report")
+    parser.add_argument("--pipeline", metavar="SEQ", help="time the real pipeline on the voxel frames of the sequence "
+                        "directory SEQ (repeated to --frames) instead of the synthetic workload")
+    parser.add_argument("--from-json", metavar="REPORT", nargs="+", help="do not measure: render saved reports")
     args = parser.parse_args(argv)
     if args.from_json:
-        report = json.loads(Path(args.from_json).read_text())
+        reports = [json.loads(Path(p).read_text()) for p in args.from_json]
     else:
-        report = _measured(args, " ".join(["python -m reebpose.bench_sequence", *(argv if argv is not None else sys.argv[1:])]))
-        print(json.dumps(report, indent=1))
+        reports = [_measured(args, " ".join(["python -m reebpose.bench_sequence", *(argv if argv is not None else sys.argv[1:])]))]
+        print(json.dumps(reports[0], indent=1))
     if args.update_readme:
         from .commands.bench import update_readme
 
-        update_readme(Path(args.update_readme), markdown(report), README_START, README_END,
+        update_readme(Path(args.update_readme), "\n".join(markdown(r) for r in reports), README_START, README_END,
                       heading="## Long sequences: frame-parallel, resumable")
     return 0
 
@@ -266,8 +295,13 @@ def _measured(args, command: str) -> dict:
     from .commands.bench import machine_info
 
     started = time.perf_counter()
-    report = run(OnFrameInput(partial(workload, passes=args.passes)), args.frames, args.voxel_size, tuple(args.workers),
-                 args.dask_workers, work_dir=args.work_dir)
+    work = Path(args.work_dir or tempfile.mkdtemp(prefix="reebpose-bench-"))
+    if args.pipeline:
+        seq = cycled_sequence(args.pipeline, work / "pipeline-sequence", args.frames)
+        task, voxel_size = pipeline_task(seq), read_sequence_info(seq).voxel_size
+    else:
+        seq, task, voxel_size = None, OnFrameInput(partial(workload, passes=args.passes)), args.voxel_size
+    report = run(task, args.frames, voxel_size, tuple(args.workers), args.dask_workers, seq_dir=seq, work_dir=work)
     report.update(bench_seconds=round(time.perf_counter() - started, 1), command=command, machine=machine_info(),
                   date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))
     return report
