@@ -16,6 +16,7 @@ from reebpose.bench_sequence import (
     WORKLOAD_OFFSETS,
     dask_cluster,
     expected_centroid,
+    free_port,
     voxel_workload,
     write_synthetic_sequence,
 )
@@ -23,6 +24,7 @@ from reebpose.commands.sequence_flags import add_sequence_arguments, sequence_op
 from reebpose.config import SequenceParams
 from reebpose.errors import FormatError, InputError
 from reebpose.sequence import RUN_KEY, OnFrameInput, RunSummary, assemble_outputs, run_sequence
+from reebpose.sequence.cluster import run_dask
 from sequence_tasks import frame_task
 
 SRC = Path(__file__).parents[1] / "src"
@@ -106,7 +108,8 @@ def test_a_run_killed_part_way_resumes_to_the_same_poses(seq, tmp_path):
     out = tmp_path / "crashed"
     script = ("import sys; from functools import partial; from sequence_tasks import frame_task; "
               "from reebpose.config import SequenceParams; from reebpose.sequence import run_sequence; "
-              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2), progress=False)")
+              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2, assemble_every=0.1), "
+              "progress=False)")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC), str(TESTS)]))
     proc = subprocess.Popen([sys.executable, "-c", script, str(seq), str(out)], env=env, start_new_session=True)
     try:
@@ -117,6 +120,9 @@ def test_a_run_killed_part_way_resumes_to_the_same_poses(seq, tmp_path):
         proc.wait(timeout=10)
     kept = len(list((out / "frames").glob("[0-9]*.json")))
     assert 4 <= kept < 12 and not list((out / "frames").glob(".*"))  # no half-written file left behind
+    mid_run = json.loads((out / "poses.json").read_text())["frames"]  # assembled while the run went on
+    assert len(mid_run) == 12 and 1 <= sum(f["status"] == "ok" for f in mid_run) <= kept
+    assert "not estimated: the run stopped before this frame" in {f.get("error") for f in mid_run}
     summary = run_sequence(seq, out, frame_task, FAST, resume=True, progress=False)
     assert summary.skipped + summary.done + summary.failed == 12 and summary.skipped >= kept - 1
     assert poses_without_timings(out) == poses_without_timings(tmp_path / "whole")
@@ -185,3 +191,10 @@ def test_a_dask_cluster_losing_a_worker_mid_run_gets_every_frame(seq, tmp_path, 
 def _kill_after(frames_dir: Path, count: int, proc: subprocess.Popen) -> None:
     _wait_for_files(frames_dir, count, timeout=60)
     proc.send_signal(signal.SIGKILL)
+
+
+def test_an_unreachable_scheduler_is_an_error_naming_it():
+    pytest.importorskip("distributed")
+    address = f"tcp://127.0.0.1:{free_port()}"
+    with pytest.raises(InputError, match=f"cannot reach the Dask scheduler at '{address}'"):
+        next(run_dask(frame_task, "unused", [0], address, connect_timeout=1.0))
