@@ -32,7 +32,8 @@ def add_params(parser: argparse.ArgumentParser, cls: type, prefix: str = "", ski
         default = f.default
         flag = "--" + (prefix + f.name).replace("_", "-")
         dest = "_param_" + cls.__name__ + "_" + f.name
-        text = f"{helps.get(f.name, '')} (default: {default})".strip()
+        # argparse %-formats help strings: a literal % in a config comment must not break --help
+        text = f"{helps.get(f.name, '')} (default: {default})".strip().replace("%", "%%")
         if isinstance(default, bool):
             group.add_argument(flag, dest=dest, action=argparse.BooleanOptionalAction, default=None, help=text)
         else:
