@@ -44,14 +44,14 @@ class SurfaceParams:
     min_component_share: float = 0.0  # 0 = keep only the largest connected part (the person)
     fill_cavities: bool = True  # closed holes inside the body would add an inner surface with its own mu
     coarse_level: float = 0.25  # iso-level of the block-averaged occupancy: 0.5 erodes parts thinner than a block (a 1.5 cm hand vanished: its leaf sat 8 cm short); 0.25 keeps them, ~5 mm fatter
-    mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged): mu is smooth, and 1 cm bodies would give 4x the vertices
+    mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged, then interpolated): mu is smooth; 0.025 makes mu + Reeb 30 % faster at 2 cm voxels but fattens and closes gaps (README)
 
 
 # --- geodesic -------------------------------------------------------------
 @dataclass(frozen=True)
 class GeodesicParams:
-    base_points: int = 24  # measured (README): mu's error vs exact stops falling past ~24 (Hilaga et al. used 150); 0 = every vertex
-    cluster_size: float = 0.03  # metres; Dijkstra runs on 3 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.04 instead of 0.022 (0 = on the mesh)
+    base_points: int = 16  # measured (README): with clusters, mu's error vs exact is flat from 16 up (Hilaga et al. used 150); 0 = every vertex
+    cluster_size: float = 0.035  # metres; Dijkstra on 3.5 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.039 instead of 0.022 (0 = on the mesh)
     graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured to cut the graph's metric error by 3x for 2x the cost
 
 

@@ -7,6 +7,8 @@ Conventions
   error to average, so MPJPE is over the frames that have a pose, and the failed count is
   reported beside it; for PCK and PCP a failed frame counts as wrong (every joint, every limb).
 - Errors are returned in metres; ``Evaluation`` reports millimetres, as the papers do.
+- ``coverage(voxels, cylinders)`` (the paper's E_f, eq. 11) is ``reebpose.cylinders.coverage``,
+  re-exported here so every measure is found in one place.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .core import JOINT_INDEX, JOINT_NAMES, FrameResult, GroundTruth
+from .cylinders import coverage  # noqa: F401 - paper eq. 11 lives beside the cylinder scores; one copy
 from .errors import FormatError
 
 #: The 10 limbs of PCP: (name, near joint, far joint).
@@ -104,6 +107,16 @@ def per_joint_mpjpe(errors: np.ndarray) -> np.ndarray:
     return errors[ok].mean(axis=0) if ok.any() else np.full(errors.shape[1], np.nan)
 
 
+def per_joint_bias(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """(15, 3) mean of (estimate - truth) per joint over the frames that have a pose, metres.
+
+    Random errors average out; what stays is a systematic offset (e.g. another definition of a joint).
+    """
+    pred, truth = _check_pair(pred, truth)
+    ok = np.all(np.isfinite(pred), axis=(1, 2))
+    return (pred[ok] - truth[ok]).mean(axis=0) if ok.any() else np.full(pred.shape[1:], np.nan)
+
+
 def pck(errors: np.ndarray, threshold: float) -> float:
     """Share of all joints (of all frames) within ``threshold`` metres; failed frames count as wrong."""
     errors = np.asarray(errors, dtype=float)
@@ -166,6 +179,7 @@ class Evaluation:
     failed: int
     mpjpe_mm: float
     per_joint_mm: dict[str, float]
+    per_joint_bias_mm: dict[str, list[float]]  # mean (estimate - truth) vector: a large one is a convention mismatch
     pck: dict[str, float]  # "50mm" -> share of joints within 50 mm
     pcp: float
     per_limb_pcp: dict[str, float]
@@ -198,21 +212,21 @@ def _mm(x: float) -> float:
     return float(x) * 1000.0
 
 
-def evaluate(pred: np.ndarray, truth: np.ndarray, coverage: np.ndarray | None = None,
+def evaluate(pred: np.ndarray, truth: np.ndarray, frame_coverage: np.ndarray | None = None,
              indices: Sequence[int] | None = None, worst: int = 5) -> Evaluation:
     """Every figure of ``reebpose evaluate`` for one sequence.
 
     Parameters
     ----------
     pred, truth : (F, 15, 3) metres; NaN rows of ``pred`` are failed frames.
-    coverage : (F,) E_f per frame (NaN where unknown), or None.
+    frame_coverage : (F,) E_f per frame (NaN where unknown), or None.
     indices : (F,) the frame numbers to report (worst frames), default 0..F-1.
     worst : how many worst frames to list.
     """
     errors = joint_errors(pred, truth)
     fe = frame_errors(errors)
     indices = list(range(len(fe))) if indices is None else [int(i) for i in indices]
-    cov = np.full(len(fe), np.nan) if coverage is None else np.asarray(coverage, dtype=float)
+    cov = np.full(len(fe), np.nan) if frame_coverage is None else np.asarray(frame_coverage, dtype=float)
     finite_cov = cov[np.isfinite(cov)]
     limbs = limb_correct(pred, truth)
     swaps = detect_swaps(pred, truth)
@@ -221,6 +235,7 @@ def evaluate(pred: np.ndarray, truth: np.ndarray, coverage: np.ndarray | None = 
         failed=int(np.sum(~np.isfinite(fe))),
         mpjpe_mm=_mm(mpjpe(errors)),
         per_joint_mm={n: _mm(e) for n, e in zip(JOINT_NAMES, per_joint_mpjpe(errors))},
+        per_joint_bias_mm={n: [_mm(c) for c in b] for n, b in zip(JOINT_NAMES, per_joint_bias(pred, truth))},
         pck={f"{round(t * 1000)}mm": pck(errors, t) for t in PCK_THRESHOLDS},
         pcp=float(limbs.mean()) if limbs.size else float("nan"),
         per_limb_pcp={n: float(c) for n, c in zip(LIMB_NAMES, limbs.mean(axis=0))} if limbs.size else {},
