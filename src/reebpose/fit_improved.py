@@ -64,7 +64,20 @@ class Fitter:
             path = self.wg.shortest_path(start_node, hit[2])
             claimed = np.mean([self.wg.flag[n] for n in path[1:]]) if len(path) > 1 else 0.0
             out.append((s * (1.0 - 0.5 * claimed), d, hit))
+        prior = self.prior(i)
+        if prior is not None and self.params.limb_prior:  # a hand on the body hides its branch: try the rest pose too
+            d, s = self.search(i, prior, score, limit)
+            out.append((s, d, None))
         return sorted(out, key=lambda o: -o[0])
+
+    def prior(self, i: int) -> np.ndarray | None:
+        """Where a limb hangs when the graph shows no branch for it: arms and legs down the spine, forearm and
+        shank along their upper part."""
+        if i in (3, 5, 7, 9):
+            return -self.state.dirs[1]
+        if i in (4, 6, 8, 10):
+            return self.state.dirs[i - 1]
+        return None
 
     def accept(self, i: int, start_node: int, option: tuple[float, np.ndarray, tuple] | None, fallback: np.ndarray) -> None:
         """Set part ``i``'s axis, claim its sub-skeleton, mark its voxels explained."""
@@ -72,6 +85,9 @@ class Fitter:
             self.failed.append(self.body.names[i])
             d, _ = self.search(i, fallback, first=45.0, limit=self.limit(i))
             self.state.dirs[i] = d
+            self.ends[i] = self.wg.attach(self.state.end(i))
+        elif option[2] is None:  # the rest-pose candidate: no sub-skeleton to claim
+            self.state.dirs[i] = option[1]
             self.ends[i] = self.wg.attach(self.state.end(i))
         else:
             self.state.dirs[i] = option[1]
