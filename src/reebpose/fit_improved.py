@@ -99,6 +99,10 @@ class Fitter:
     def torso(self, up: np.ndarray | None) -> None:
         root = self.wg.root
         chest = self.options(1, root, score=Score())
+        if up is not None and self.params.up_prior > 0:  # a weak prior: people are mostly upright
+            d, sc = self.search(1, up, score=Score())  # and a candidate for when no branch goes up
+            chest.append((sc, d, None))
+            chest = sorted(((s * (1 + self.params.up_prior * float(d @ up)), d, h) for s, d, h in chest), key=lambda o: -o[0])
         self.accept(1, root, chest[0] if chest else None, up if up is not None else np.array([0, 0, 1.0]))
         c = self.state.dirs[1]
         pelvis = self.options(0, root, score=Score(), away_from=c, limit=(-c, np.radians(60)))
