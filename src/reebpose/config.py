@@ -83,7 +83,7 @@ class FitParams:
     facing: str = "limbs"  # improved: "limbs" (the turn from which shoulders and hips grow the best limbs) or "girdles"
     head_cone_deg: float = 60.0  # improved: the head's axis within this angle of the chest's (measured: a head folded back down the chest)
     limb_prior: bool = True  # improved: also try each limb hanging down (the new Reeb graphs prune arm branches lying on the body)
-    up_prior: float = 0.15  # improved, when `up` is given: chest candidates score x (1 + this x cos(angle to up)); 0 = off
+    up_prior: float = 0.0  # improved, with `up`: chest candidates x (1 + this x cos(angle to up)) + an up candidate; 0.15 measured worse (MPJPE 98.0 -> 100.9 mm, 6 CMU seqs), so off
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
     root_search_down: float = 0.25  # m searched down the spine (measured: the root 8-21 cm above the hips on figures, 14 cm on CMU arms-up frames)
     root_search_up: float = 0.08  # m searched up the spine
