@@ -247,15 +247,18 @@ def markdown(report: dict) -> str:
              f"{report['frames']} frames at {report['voxel_size'] * 100:g} cm, frame task `{report['frame_fn']}`.", "",
              "| run | frames/s | wall s | speedup | workers busy | CPU share of frame time | load before "
              "| peak RSS per worker, MB (first tenth -> end) |", "|---|---|---|---|---|---|---|---|"]
-    base = report["runs"][0]["frames_per_second"]
+    base = next((r["frames_per_second"] for r in report["runs"] if r["run"] == "local, 1 worker(s)"), None)
     for r in report["runs"]:
         rss = ", ".join(f"{w['peak_rss_mb_first_tenth']:.0f} -> {w['peak_rss_mb_end']:.0f}" for w in r["workers"].values())
-        lines.append(f"| {r['run']} | {r['frames_per_second']:.2f} | {r['seconds']:.1f} | {r['frames_per_second'] / base:.2f}x "
+        speedup = f"{r['frames_per_second'] / base:.2f}x" if base else "n/a"
+        lines.append(f"| {r['run']} | {r['frames_per_second']:.2f} | {r['seconds']:.1f} | {speedup} "
                      f"| {r['busy']:.2f} | {r['cpu_share_of_frame_time']:.2f} | {r['load_before']:.1f} | {rss} |")
-    lines += ["", "*workers busy*: the workers' summed frame time / (wall time x workers), 1 = never idle; "
-              "*CPU share*: CPU time / wall time inside the frames, below 1 when other processes had the cores "
-              "(the load average says how many were runnable)."]
     return "\n".join(lines) + "\n"
+
+
+FOOTNOTE = ("*speedup*: frames/s over the 1-worker run's; *workers busy*: the workers' summed frame time / "
+            "(wall time x workers), 1 = never idle; *CPU share*: CPU time / wall time inside the frames, below 1 "
+            "when other processes had the cores (the load average before the run says how many were runnable).\n")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -282,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.update_readme:
         from .commands.bench import update_readme
 
-        update_readme(Path(args.update_readme), "\n".join(markdown(r) for r in reports), README_START, README_END,
+        update_readme(Path(args.update_readme), "\n".join([*(markdown(r) for r in reports), FOOTNOTE]), README_START, README_END,
                       heading="## Long sequences: frame-parallel, resumable")
     return 0
 
