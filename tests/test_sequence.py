@@ -14,9 +14,11 @@ import pytest
 
 from reebpose.bench_sequence import (
     WORKLOAD_OFFSETS,
+    cycled_sequence,
     dask_cluster,
     expected_centroid,
     free_port,
+    markdown,
     voxel_workload,
     write_synthetic_sequence,
 )
@@ -198,3 +200,19 @@ def test_an_unreachable_scheduler_is_an_error_naming_it():
     address = f"tcp://127.0.0.1:{free_port()}"
     with pytest.raises(InputError, match=f"cannot reach the Dask scheduler at '{address}'"):
         next(run_dask(frame_task, "unused", [0], address, connect_timeout=1.0))
+
+
+def test_a_cycled_sequence_repeats_the_template_frames(seq, tmp_path):
+    long = cycled_sequence(seq, tmp_path / "long", 30)
+    assert json.loads((long / "sequence.json").read_text())["frames"] == 30
+    assert (long / "voxels" / "000025.npz").resolve() == (seq / "voxels" / "000001.npz").resolve()
+
+
+def test_bench_figures_are_rendered_from_the_report():
+    run = {"frames": 10, "done": 10, "failed": 0, "busy": 0.9, "cpu_share_of_frame_time": 0.5, "load_before": 1.0,
+           "workers": {"h:1": {"frames": 10, "peak_rss_mb_first_tenth": 90.2, "peak_rss_mb_end": 91.0}}}
+    report = {"frames": 10, "voxel_size": 0.01, "cpu_count": 2, "frame_fn": "f", "runs": [
+        {**run, "run": "local, 1 worker(s)", "seconds": 10.0, "frames_per_second": 1.0},
+        {**run, "run": "local, 2 worker(s)", "seconds": 5.5, "frames_per_second": 1.82}]}
+    rows = markdown(report).splitlines()
+    assert rows[-1] == "| local, 2 worker(s) | 1.82 | 5.5 | 1.82x | 0.90 | 0.50 | 1.0 | 90 -> 91 |"
