@@ -19,6 +19,7 @@ import time
 import tracemalloc
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -36,7 +37,7 @@ STEPS: dict[str, str] = {
     "reeb": "reebpose.reeb:reeb_graph",
     "fit": "reebpose.fit:fit_pose",
     "baseline": "reebpose.baseline:fit_from_previous",
-    "default_body": "reebpose.body:default_body",
+    "sequence_body": "reebpose.jobs:sequence_body",
 }
 STAGES: tuple[str, ...] = ("hull", "surface", "mu", "reeb", "fit", "total")
 #: The peers of ``bench_reeb.peer_skeletoniser`` by its names, and the keys their figures go under.
@@ -138,13 +139,20 @@ def _peers(voxels, params: BenchParams, tips, times: dict, found: dict, missing:
             found.setdefault(key, []).append(tips_found(skeleton_ends(name, skeleton, voxels), tips, params.tip_radius))
 
 
+def _pipeline_params():
+    from .pipeline import PipelineParams
+
+    return PipelineParams()
+
+
 class _SequenceBench:
     """The running state of one sequence: per-frame times, each method's poses, failures, tip hits."""
 
     def __init__(self, seq, steps: dict, params: BenchParams):
         self.seq, self.steps, self.params = seq, steps, params
         self.truth, self.grid, self.up = seq.ground_truth, seq.info.grid, seq.info.up_vector
-        self.body = steps["default_body"]()
+        # the body `reebpose estimate` would use: measured from a few frames of the sequence, never the truth
+        self.body = steps["sequence_body"](str(seq.path), None, _pipeline_params(), seq.source)
         self.methods = [m for m in params.methods.split(",") if m]
         self.frames: list[dict] = []
         self.preds: dict = {m: [] for m in self.methods}
@@ -155,6 +163,16 @@ class _SequenceBench:
 
     def _true_tips(self, i: int):
         return None if self.truth is None or self.truth.tips is None else self.truth.tips[i]
+
+    def warm_up(self) -> None:
+        """Run frame 0 once untimed: kernels compile and caches fill before anything is timed."""
+        if len(self.seq) == 0:
+            return
+        try:
+            voxels, graph = _skeleton_steps(self.steps, self.seq.frame(0), self.grid, {})
+            _fit_methods(self.steps, graph, voxels, self.body, self.methods, {}, self.up, {})
+        except Exception:  # noqa: BLE001, S110 - frame 0's failure is measured, and reported, by the timed run
+            pass
 
     def frame(self, i: int) -> dict:
         times: dict = {}
@@ -192,8 +210,11 @@ def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str
     """Time and score every frame of one rendered sequence: raw per-frame data."""
     from .bench_reeb import one_core
 
-    run = _SequenceBench(steps["SequenceDir"](seq_dir), steps, params)
+    # carve from the silhouettes when the sequence has them, so the hull is timed on the studio's images
+    source = "silhouettes" if (Path(seq_dir) / "silhouettes").is_dir() and "hull" in steps else None
+    run = _SequenceBench(steps["SequenceDir"](seq_dir, source=source), steps, params)
     with one_core():  # as the step benchmarks do: one core, so two runs on the shared machine compare
+        run.warm_up()
         for i in range(len(run.seq)):
             times = run.frame(i)
             log(f"  frame {i}: " + ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in times.items() if not k.endswith("_wall")))
@@ -268,7 +289,7 @@ def run_bench(params: BenchParams = BenchParams(), log: Callable[[str], None] = 
     if "cached_sequence" not in steps or "SequenceDir" not in steps:
         log("bench: cannot render or read the CMU sequences: " + "; ".join(missing.values()))
         return raw
-    needed = [s for s in ("surface", "mu", "reeb", "default_body") if s not in steps]
+    needed = [s for s in ("surface", "mu", "reeb", "sequence_body") if s not in steps]
     if needed:
         log("bench: pipeline steps are missing: " + ", ".join(needed))
         return raw
@@ -307,6 +328,7 @@ def summarise(raw: dict) -> dict:
     for r in raw["runs"]:
         out["missing"].update(r.get("missing", {}))
     sizes = sorted({r["voxel_size"] for r in raw["runs"]}, reverse=True)
+    methods = [m for m in raw["params"]["methods"].split(",") if m]
     for size in sizes:
         runs = [r for r in raw["runs"] if r["voxel_size"] == size]
         frames = [t for r in runs for t in r["frames"]]
@@ -318,7 +340,8 @@ def summarise(raw: dict) -> dict:
                  "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
                  "load": max(r.get("load", float("nan")) for r in runs),
                  "stage_peak_mb": _max_dicts([r["memory_mb"] for r in runs]),
-                 "accuracy": {m: accuracy_summary(runs, m) for m in raw["params"]["methods"].split(",") if m},
+                 "accuracy": {m: accuracy_summary(runs, m) for m in methods},
+                 "accuracy_by_clip": {r["clip"]: {m: accuracy_summary([r], m) for m in methods} for r in runs},
                  "tips_found": {k: float(np.mean(v)) for k, v in _merge_lists([r["tips"] for r in runs]).items()}}
         if "total_wall" in timing:
             entry["fps"] = 1000.0 / timing["total_wall"]["median_ms"]  # what a user waits for: wall time

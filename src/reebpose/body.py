@@ -11,7 +11,7 @@ degrees of freedom (no twist). The root (waist joint, the ``pelvis`` joint)
 carries a position and a rotation (facing about the spine + tilt): its local
 frame has x = the person's right, y = forward, z = up along the spine. The
 pelvis cylinder points along -z from the root and carries the two hips at
-``root + R (+-hip_offset)``; the chest cylinder runs from the root to the
+``root + R (+-hip_offset)`` (x mirrored; the pelvis joint is their midpoint, a little behind the root); the chest cylinder runs from the root to the
 neck and carries the two shoulders at ``neck + R_chest (+-shoulder_offset)``
 (``R_chest`` = the root frame turned, without twist, onto the chest axis).
 The offsets are given for the person's RIGHT side; the left mirrors x.
@@ -53,7 +53,9 @@ MIRROR: tuple[int, ...] = (0, 1, 2, 5, 6, 3, 4, 9, 10, 7, 8)
 _LENGTH_SHARE = (0.05, 0.34, 0.14, 0.17, 0.145, 0.17, 0.145, 0.24, 0.235, 0.24, 0.235)
 _RADIUS_SHARE = (0.085, 0.075, 0.05, 0.027, 0.022, 0.027, 0.022, 0.045, 0.032, 0.045, 0.032)
 _SHOULDER_SHARE = (0.10, 0.0, -0.03)  # right shoulder from the neck, chest frame
-_HIP_SHARE = (0.05, 0.0, 0.0)  # right hip from the waist joint (the hips' midpoint), root frame
+# right hip from the waist joint, root frame. (The anny body's true hips sit 7-9 cm behind our fitted
+# root on cmu_05_06; moving the model's hips back by that made the legs' fit worse: 74 -> 121 mm.)
+_HIP_SHARE = (0.05, 0.0, 0.0)
 
 FORMAT = "reebpose-body"
 
@@ -126,7 +128,7 @@ def body_from_joints(joints: np.ndarray, radii: np.ndarray | None = None) -> Bod
     drop = np.nanmedian(np.linalg.norm(mid - J[:, JOINT_INDEX["neck"]], axis=1))
     base = default_body(float(np.clip(lengths[1] / _LENGTH_SHARE[1], 0.6, 2.5)))
     lengths[0] = base.lengths[0]
-    return BodyModel(lengths, base.radii if radii is None else radii, (shoulders, 0.0, -drop), (hips, 0.0, 0.0))
+    return BodyModel(lengths, base.radii if radii is None else radii, (shoulders, 0.0, -drop), (hips, base.hip_offset[1], 0.0))
 
 
 def body_to_dict(body: BodyModel) -> dict:
@@ -182,3 +184,115 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
     return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"))
+
+
+def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:
+    """How tall the voxels stand: their extent along ``up``, or along their long axis (metres)."""
+    p = np.asarray(points, dtype=float)
+    if up is None:
+        centred = p - p.mean(0)
+        up = np.linalg.eigh(centred.T @ centred)[1][:, 2]
+    t = p @ (np.asarray(up, float) / np.linalg.norm(up))
+    return float(np.percentile(t, 99.9) - np.percentile(t, 0.1))
+
+
+#: Median graph distance between two of the five leaves, over standing height: measured 1.22 on the
+#: anny body (cmu_05_06, 30 frames, any pose; hands and feet as a person's) and 1.10-1.17 on capsule figures.
+GRAPH_HEIGHT_RATIO = 1.21
+
+
+def graph_height(graph) -> float:
+    """Standing height from a Reeb graph, whatever the pose (nan unless it has exactly 5 leaves).
+
+    Of the ten leaf-to-leaf paths (head, 2 hands, 2 feet) along the graph, the median is
+    about one body height: foot-foot and head-hand are shorter, hand-foot longer.
+    """
+    from .subskeleton import WorkGraph
+
+    leaves = list(graph.leaves)
+    if len(leaves) != 5:  # a hand on the body hides its leaf and the median shifts (cmu_131_03: 1.24 m)
+        return float("nan")
+    wg = WorkGraph(graph)
+    d = [wg.distances(a)[b] for i, a in enumerate(leaves) for b in leaves[i + 1:]]
+    d = [x for x in d if np.isfinite(x)]
+    return float(np.median(d) / GRAPH_HEIGHT_RATIO) if d else float("nan")
+
+
+def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
+                  scales: Sequence[float] = (1.0,), max_frames: int = 6,
+                  radius_quantile: float = 0.9) -> BodyModel:
+    """One person's sizes from a sequence: height from the voxels, then a scale the fit prefers.
+
+    Parameters
+    ----------
+    voxels : the frames' ``core.Voxels``.
+    graphs : their Reeb graphs; when given, each body scale of ``scales`` is fitted (improved
+        method) on up to ``max_frames`` evenly spread frames and the scale whose cylinders best
+        overlap the voxels (median intersection-over-union) wins.
+    up : world up, optional.
+    radius_quantile : each part's radius holds this share of the voxels nearest its axis
+        (medians over the fitted frames; lengths keep the proportions of the height).
+
+    Returns
+    -------
+    BodyModel : the default proportions at the estimated height, radii measured (medians over frames).
+    """
+    if not len(voxels):
+        raise InputError("estimate_body: no frames given")
+    heights = [graph_height(g) for g in graphs] if graphs is not None else []
+    heights = [h for h in heights if np.isfinite(h)]
+    if len(heights) < max(1, 0.2 * len(voxels)):  # too few 5-leaf graphs: the voxels' median extent
+        heights = [np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 50)]
+    base = default_body(float(np.clip(np.median(heights), 0.6, 2.5)))
+    if graphs is None:
+        return base
+    from .config import FitParams
+    from .cylinders import covered_grid
+    from .fit import fit_pose
+
+    pick = np.unique(np.linspace(0, len(voxels) - 1, min(max_frames, len(voxels))).astype(int))
+    best, best_iou, best_poses = base, -1.0, []
+    for s in scales:
+        body = base.scaled(s)
+        ious, poses = [], []
+        for k in pick:
+            try:
+                pose = fit_pose(graphs[k], voxels[k], body, FitParams(), up)
+            except Exception:  # noqa: BLE001 - a frame the fit cannot do says nothing about the size
+                continue
+            inside = covered_grid(voxels[k], pose.cylinders)
+            ious.append(np.count_nonzero(inside & voxels[k].occupancy) / max(np.count_nonzero(inside | voxels[k].occupancy), 1))
+            poses.append((k, pose))
+        if ious and np.median(ious) > best_iou:
+            best, best_iou, best_poses = body, float(np.median(ious)), poses
+    if not best_poses:
+        return best
+    radii = np.median([part_radii(voxels[k], pose.cylinders, radius_quantile) for k, pose in best_poses], axis=0)
+    radii = np.where(np.isfinite(radii), radii, best.radii)
+    radii = np.minimum(radii, radii[list(MIRROR)])  # one person, two equal sides: the slimmer side's
+    return BodyModel(best.lengths, np.clip(radii, 0.8 * best.radii, 1.4 * best.radii), best.shoulder_offset, best.hip_offset)
+
+
+def part_radii(voxels, cylinders, quantile: float = 0.9) -> np.ndarray:
+    """(11,) per part, the radius holding ``quantile`` of the voxels nearest its axis (nan: none).
+
+    Each voxel goes to the cylinder whose surface is nearest (segment distance minus radius);
+    only voxels beside the axis (between its ends) measure the radius.
+    """
+    p = voxels.points
+    dist = np.full((len(cylinders), len(p)), np.inf)
+    beside = np.zeros((len(cylinders), len(p)), bool)
+    for i, c in enumerate(cylinders):
+        a, b = np.asarray(c.start, float), np.asarray(c.end, float)
+        d = b - a
+        t = (p - a) @ d / max(float(d @ d), 1e-12)
+        dist[i] = np.linalg.norm(p - (a + np.clip(t, 0, 1)[:, None] * d), axis=1)
+        beside[i] = (t >= 0.15) & (t <= 0.85)  # away from the joints, where hands, feet and the torso join
+    radii = np.array([c.radius for c in cylinders])
+    nearest = np.argmin(dist - radii[:, None], axis=0)  # the nearest surface: the torso's voxels stay the torso's
+    out = np.full(len(cylinders), np.nan)
+    for i in range(len(cylinders)):
+        mine = (nearest == i) & beside[i]
+        if mine.sum() >= 20:
+            out[i] = np.quantile(dist[i, mine], quantile)
+    return out
