@@ -32,7 +32,7 @@ def add_params(parser: argparse.ArgumentParser, cls: type, prefix: str = "", ski
         default = f.default
         flag = "--" + (prefix + f.name).replace("_", "-")
         dest = "_param_" + cls.__name__ + "_" + f.name
-        text = f"{helps.get(f.name, '')} (default: {default})".strip()
+        text = f"{helps.get(f.name, '')} (default: {default})".strip().replace("%", "%%")  # argparse formats help with %
         if isinstance(default, bool):
             group.add_argument(flag, dest=dest, action=argparse.BooleanOptionalAction, default=None, help=text)
         else:
