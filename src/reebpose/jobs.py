@@ -7,7 +7,6 @@ small picklable object, so only a path and a frame index cross process borders.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +40,7 @@ class EstimateTask:
     frame_source: str | None = None  # voxels, silhouettes or meshes; None = the sequence's default
 
     def __call__(self, source: str, index: int) -> FrameResult:
-        seq = open_frames(source, self.frame_source)
+        seq = open_sequence(source, self.frame_source)
         frame = seq.frame(index)
         return self.finish(index, run_stages(frame, self.body, self.params, seq.info.grid, seq.info.up_vector))
 
@@ -55,22 +54,12 @@ class EstimateTask:
         return result_of(index, stages)
 
 
-@functools.lru_cache(maxsize=4)
-def open_frames(source: str, frame_source: str | None = None):
-    """The sequence at ``source`` reading ``frame_source`` frames, opened once per process."""
-    if frame_source is None:
-        return open_sequence(source)
-    from .io.sequence import SequenceDir
-
-    return SequenceDir(source, source=frame_source)
-
-
 def sequence_body(source: str, body_file: str | None, params: PipelineParams,
                   frame_source: str | None = None) -> BodyModel:
     """The body model of a run: the user's file, or one estimated from a few frames spread over the sequence."""
     if body_file:
         return read_body(body_file)
-    seq = open_frames(source, frame_source)
+    seq = open_sequence(source, frame_source)
     picks = np.unique(np.linspace(0, max(seq.info.frames - 1, 0), BODY_SAMPLE_FRAMES).round().astype(int))
     return body_from_frames((seq.frame(int(i)) for i in picks), params, seq.info.grid, seq.info.up_vector)
 
@@ -148,7 +137,7 @@ class _TrackTask:
         self.previous = None
 
     def __call__(self, source: str, index: int) -> FrameResult:
-        seq = open_frames(source, self.inner.frame_source)
+        seq = open_sequence(source, self.inner.frame_source)
         try:
             stages = run_stages(seq.frame(index), self.inner.body, self.inner.params, seq.info.grid,
                                 seq.info.up_vector, previous=self.previous)

@@ -49,24 +49,25 @@ def run_frame(task: FrameTask, source: str, index: int) -> FrameResult:
     return dataclasses.replace(result, extras={**result.extras, RUN_KEY: run})
 
 
-def open_sequence(source: str):
+def open_sequence(source: str, frames_from: str | None = None):
     """The ``SequenceDir`` at ``source``, opened once per process while its sequence.json is unchanged.
 
     Opening lists every frame file, so a worker does it once, not once per frame; a long-lived
-    (Dask) worker still sees a sequence rewritten in place.
+    (Dask) worker still sees a sequence rewritten in place. ``frames_from`` picks the frames'
+    input (voxels, silhouettes or meshes; None = the directory's default).
     """
     try:
         stamp = os.stat(Path(source) / "sequence.json").st_mtime_ns
     except OSError:
         stamp = None  # SequenceDir says what is missing
-    return _open_sequence(source, stamp)
+    return _open_sequence(source, stamp, frames_from)
 
 
 @functools.lru_cache(maxsize=4)
-def _open_sequence(source: str, stamp: int | None):
+def _open_sequence(source: str, stamp: int | None, frames_from: str | None):
     from ..io.sequence import SequenceDir
 
-    return SequenceDir(source)
+    return SequenceDir(source, source=frames_from)
 
 
 def read_frame(source: str, index: int) -> FrameInput:
