@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import BenchParams, FitParams
+from .config import BenchParams
 from .errors import ReebposeError
 from .metrics import evaluate
 
@@ -37,6 +37,7 @@ STEPS: dict[str, str] = {
     "reeb": "reebpose.reeb:reeb_graph",
     "fit": "reebpose.fit:fit_pose",
     "baseline": "reebpose.baseline:fit_from_previous",
+    "fit_sequence": "reebpose.bench_fit:fit_sequence",
     "sequence_body": "reebpose.jobs:sequence_body",
 }
 STAGES: tuple[str, ...] = ("hull", "surface", "mu", "reeb", "fit", "total")
@@ -78,23 +79,6 @@ def _skeleton_steps(steps: dict, frame, grid, times: dict):
     mu = _timed(times, "mu", steps["mu"], mesh)
     graph = _timed(times, "reeb", steps["reeb"], mesh, mu)
     return voxels, graph
-
-
-def _fit_methods(steps: dict, graph, voxels, body, methods, previous, up, times: dict) -> dict:
-    """Every method's pose of one frame (a method that raises gives its message instead)."""
-    poses = {}
-    for m in methods:
-        if ("baseline" if m == "baseline" else "fit") not in steps:
-            continue  # the step is missing: reported once in "missing", never as failed frames
-        try:
-            if m == "baseline":
-                poses[m] = _timed(times, "fit_baseline", steps["baseline"], voxels, body, previous.get(m),
-                                  FitParams(method="baseline"), up=up)
-            else:
-                poses[m] = _timed(times, f"fit_{m}", steps["fit"], graph, voxels, body, FitParams(method=m), up=up)
-        except Exception as exc:  # noqa: BLE001 - any failure of a method is recorded, the bench goes on
-            poses[m] = f"{type(exc).__name__}: {exc}"
-    return poses
 
 
 def skeleton_ends(peer: str, skeleton, voxels) -> np.ndarray:
@@ -146,64 +130,72 @@ def _pipeline_params():
 
 
 class _SequenceBench:
-    """The running state of one sequence: per-frame times, each method's poses, failures, tip hits."""
+    """The running state of one sequence: per-frame times, volumes and graphs, failures, tip hits."""
 
     def __init__(self, seq, steps: dict, params: BenchParams):
         self.seq, self.steps, self.params = seq, steps, params
         self.truth, self.grid, self.up = seq.ground_truth, seq.info.grid, seq.info.up_vector
         # the body `reebpose estimate` would use: measured from a few frames of the sequence, never the truth
         self.body = steps["sequence_body"](str(seq.path), None, _pipeline_params(), seq.source)
-        self.methods = [m for m in params.methods.split(",") if m]
+        self.methods = [m for m in params.methods.split(",") if m and _method_step(m) in steps]
         self.frames: list[dict] = []
-        self.preds: dict = {m: [] for m in self.methods}
-        self.previous: dict = {}
+        self.volumes: list = []  # (voxels, graph) per frame, None where a step before the fit failed
         self.tips: dict = {}
         self.failures: list[dict] = []
         self.missing: dict = {}
-
-    def _true_tips(self, i: int):
-        return None if self.truth is None or self.truth.tips is None else self.truth.tips[i]
+        self.accuracy: dict = {}
 
     def warm_up(self) -> None:
         """Run frame 0 once untimed: kernels compile and caches fill before anything is timed."""
-        if len(self.seq) == 0:
-            return
         try:
             voxels, graph = _skeleton_steps(self.steps, self.seq.frame(0), self.grid, {})
-            _fit_methods(self.steps, graph, voxels, self.body, self.methods, {}, self.up, {})
+            self.steps["fit_sequence"]([voxels], [graph], self.body, "improved", self.up)
         except Exception:  # noqa: BLE001, S110 - frame 0's failure is measured, and reported, by the timed run
             pass
 
     def frame(self, i: int) -> dict:
+        """The steps before the fit, and the peers, on frame ``i``: their times."""
         times: dict = {}
         self.frames.append(times)
         try:
             voxels, graph = _skeleton_steps(self.steps, self.seq.frame(i), self.grid, times)
         except Exception as exc:  # noqa: BLE001 - recorded per frame, never hidden
             self.failures.append({"frame": i, "stage": _failed_stage(times), "error": f"{type(exc).__name__}: {exc}"})
-            for m in self.methods:
-                self.preds[m].append(None)
-                self.previous[m] = None
+            self.volumes.append(None)
             return times
-        poses = _fit_methods(self.steps, graph, voxels, self.body, self.methods, self.previous, self.up, times)
-        for m, pose in poses.items():
-            failed = isinstance(pose, str)
-            if failed:
-                self.failures.append({"frame": i, "stage": f"fit_{m}", "error": pose})
-            self.preds[m].append(None if failed else pose)
-            self.previous[m] = None if failed else pose
-        tips = self._true_tips(i)
+        self.volumes.append((voxels, graph))
+        tips = None if self.truth is None or self.truth.tips is None else self.truth.tips[i]
         if tips is not None:
             self.tips.setdefault("reeb_leaves", []).append(
                 tips_found(graph.positions[list(graph.leaves)], tips, self.params.tip_radius))
         if self.params.peers:
             _peers(voxels, self.params, tips, times, self.tips, self.missing)
-        if "fit_improved" in times:
-            times["fit"], times["fit_wall"] = times["fit_improved"], times["fit_improved_wall"]
-        if all(s in times for s in STAGES[:-1]):  # no total without every stage, hull included
-            times["total"] = sum(times[s] for s in STAGES[:-1])
-            times["total_wall"] = sum(times[f"{s}_wall"] for s in STAGES[:-1])
         return times
+
+    def fit_all(self) -> None:
+        """Every method on the frames' volumes (``bench_fit.fit_sequence``): CPU time and accuracy per frame."""
+        ok = [i for i, v in enumerate(self.volumes) if v is not None]
+        for m in self.methods:
+            result = self.steps["fit_sequence"]([self.volumes[i][0] for i in ok], [self.volumes[i][1] for i in ok],
+                                                self.body, m, self.up)
+            pred, cov = np.full((len(self.frames), 15, 3), np.nan), np.full(len(self.frames), np.nan)
+            for k, i in enumerate(ok):
+                if result["status"][k].startswith("failed"):
+                    self.failures.append({"frame": i, "stage": f"fit_{m}", "error": result["status"][k][8:]})
+                    continue
+                pred[i], cov[i] = result["joints"][k], result["coverage"][k]
+                self.frames[i][f"fit_{m}"] = float(result["cpu"][k])
+            if self.truth is not None:
+                self.accuracy[m] = {"pred": pred, "truth": self.truth.joints[: len(pred)], "coverage": cov}
+        for times in self.frames:
+            if "fit_improved" in times:
+                times["fit"] = times["fit_improved"]
+            if all(s in times for s in STAGES[:-1]):  # no total without every stage, hull included
+                times["total"] = sum(times[s] for s in STAGES[:-1])
+
+
+def _method_step(method: str) -> str:
+    return "baseline" if method == "baseline" else "fit"
 
 
 def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str], None]) -> dict:
@@ -218,8 +210,12 @@ def bench_sequence(seq_dir, steps: dict, params: BenchParams, log: Callable[[str
         for i in range(len(run.seq)):
             times = run.frame(i)
             log(f"  frame {i}: " + ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in times.items() if not k.endswith("_wall")))
+        if "fit_sequence" in steps:
+            run.fit_all()
+            log("  fit: " + ", ".join(f"{m} {1000 * np.nanmedian([t.get(f'fit_{m}', np.nan) for t in run.frames]):.0f} ms"
+                                      for m in run.methods))
     return {"frames": run.frames, "failures": run.failures, "tips": run.tips, "missing": run.missing,
-            "accuracy": _accuracy(run.preds, run.truth), "memory_mb": _stage_memory(steps, run.seq, run.grid)}
+            "accuracy": run.accuracy, "memory_mb": _stage_memory(steps, run.seq, run.grid)}
 
 
 def _failed_stage(times: dict) -> str:
@@ -227,23 +223,6 @@ def _failed_stage(times: dict) -> str:
         if s not in times:
             return s
     return "fit"
-
-
-def _accuracy(preds: dict, truth) -> dict:
-    """Per method: the stacked predictions (NaN = failed) against the truth, as JSON figures."""
-    if truth is None:
-        return {}
-    out = {}
-    for m, poses in preds.items():
-        if not poses:
-            continue  # the method's step is missing: no accuracy, reported as missing
-        pred = np.full((len(poses), 15, 3), np.nan)
-        cov = np.full(len(poses), np.nan)
-        for k, p in enumerate(poses):
-            if p is not None:
-                pred[k], cov[k] = p.joints, p.coverage
-        out[m] = {"pred": pred, "truth": truth.joints[: len(poses)], "coverage": cov}
-    return out
 
 
 def _stage_memory(steps: dict, seq, grid) -> dict:
@@ -343,8 +322,8 @@ def summarise(raw: dict) -> dict:
                  "accuracy": {m: accuracy_summary(runs, m) for m in methods},
                  "accuracy_by_clip": {r["clip"]: {m: accuracy_summary([r], m) for m in methods} for r in runs},
                  "tips_found": {k: float(np.mean(v)) for k, v in _merge_lists([r["tips"] for r in runs]).items()}}
-        if "total_wall" in timing:
-            entry["fps"] = 1000.0 / timing["total_wall"]["median_ms"]  # what a user waits for: wall time
+        if "total" in timing:
+            entry["fps"] = 1000.0 / timing["total"]["median_ms"]  # one core, CPU time: the shared machine's load aside
         entry["ratios"] = _ratios(timing)
         out["by_voxel_size"][f"{size:g}"] = entry
     if len(sizes) >= 2:

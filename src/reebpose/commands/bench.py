@@ -95,8 +95,7 @@ def _timing_table(summary: dict, sizes: list[str]) -> list[str]:
               "kimimaro_teasar": "peer: kimimaro TEASAR", "skimage_skeletonize": "peer: scikit-image skeletonize"}
     for key, label in labels.items():
         rows.append(f"| {label} | " + " | ".join(_cell(by[s]["timing"].get(key)) for s in sizes) + " |")
-    rows.append("| total, wall time | " + " | ".join(_cell(by[s]["timing"].get("total_wall")) for s in sizes) + " |")
-    rows.append("| frames per second (1 / median wall total) | " + " | ".join(_num(by[s].get("fps"), "{:.2f}") for s in sizes) + " |")
+    rows.append("| frames per second on one core (1 / median total) | " + " | ".join(_num(by[s].get("fps"), "{:.2f}") for s in sizes) + " |")
     rows.append("| peak memory, whole process (RSS, MB) | " + " | ".join(_num(by[s]["peak_rss_mb"], "{:.0f}") for s in sizes) + " |")
     rows.append("| frames timed | " + " | ".join(str(by[s]["frames"]) for s in sizes) + " |")
     rows.append("| machine load (1-minute average, highest) | " + " | ".join(_num(by[s].get("load"), "{:.1f}") for s in sizes) + " |")
@@ -166,7 +165,8 @@ def markdown(doc: dict) -> str:
              f"Clips: {doc['params']['clips']}, {doc['params']['frames']} frames each from frame {doc['params']['start']}, "
              "rendered by `reebpose.synth.cached_sequence`; every method fits the body `reebpose estimate` would "
              "use (`jobs.sequence_body`: measured from the sequence's voxels; the true body is not given). Each sequence's first frame is run once untimed "
-             "(kernels compile), then every frame is timed on one pinned core.", ""]
+             "(kernels compile), then every frame is timed on one pinned core; the fits are timed and scored by "
+             "`bench_fit.fit_sequence` on the same volumes and graphs.", ""]
     if sizes:
         lines += _timing_table(summary, sizes) + [""] + _ratio_table(summary, sizes) + [""] + _accuracy_table(summary, sizes)
         lines += [""] + _clip_table(summary, sizes)
