@@ -11,7 +11,7 @@ degrees of freedom (no twist). The root (waist joint, the ``pelvis`` joint)
 carries a position and a rotation (facing about the spine + tilt): its local
 frame has x = the person's right, y = forward, z = up along the spine. The
 pelvis cylinder points along -z from the root and carries the two hips at
-``root + R (+-hip_offset)``; the chest cylinder runs from the root to the
+``root + R (+-hip_offset)`` (x mirrored; the pelvis joint is their midpoint, a little behind the root); the chest cylinder runs from the root to the
 neck and carries the two shoulders at ``neck + R_chest (+-shoulder_offset)``
 (``R_chest`` = the root frame turned, without twist, onto the chest axis).
 The offsets are given for the person's RIGHT side; the left mirrors x.
@@ -53,7 +53,9 @@ MIRROR: tuple[int, ...] = (0, 1, 2, 5, 6, 3, 4, 9, 10, 7, 8)
 _LENGTH_SHARE = (0.05, 0.34, 0.14, 0.17, 0.145, 0.17, 0.145, 0.24, 0.235, 0.24, 0.235)
 _RADIUS_SHARE = (0.085, 0.075, 0.05, 0.027, 0.022, 0.027, 0.022, 0.045, 0.032, 0.045, 0.032)
 _SHOULDER_SHARE = (0.10, 0.0, -0.03)  # right shoulder from the neck, chest frame
-_HIP_SHARE = (0.05, 0.0, 0.0)  # right hip from the waist joint (the hips' midpoint), root frame
+# right hip from the waist joint, root frame. (The anny body's true hips sit 7-9 cm behind our fitted
+# root on cmu_05_06; moving the model's hips back by that made the legs' fit worse: 74 -> 121 mm.)
+_HIP_SHARE = (0.05, 0.0, 0.0)
 
 FORMAT = "reebpose-body"
 
@@ -126,7 +128,7 @@ def body_from_joints(joints: np.ndarray, radii: np.ndarray | None = None) -> Bod
     drop = np.nanmedian(np.linalg.norm(mid - J[:, JOINT_INDEX["neck"]], axis=1))
     base = default_body(float(np.clip(lengths[1] / _LENGTH_SHARE[1], 0.6, 2.5)))
     lengths[0] = base.lengths[0]
-    return BodyModel(lengths, base.radii if radii is None else radii, (shoulders, 0.0, -drop), (hips, 0.0, 0.0))
+    return BodyModel(lengths, base.radii if radii is None else radii, (shoulders, 0.0, -drop), (hips, base.hip_offset[1], 0.0))
 
 
 def body_to_dict(body: BodyModel) -> dict:
@@ -194,8 +196,30 @@ def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:
     return float(np.percentile(t, 99.9) - np.percentile(t, 0.1))
 
 
+#: Median graph distance between two of the five leaves, over standing height: measured 1.22 on the
+#: anny body (cmu_05_06, 30 frames, any pose; hands and feet as a person's) and 1.10-1.17 on capsule figures.
+GRAPH_HEIGHT_RATIO = 1.21
+
+
+def graph_height(graph) -> float:
+    """Standing height from a Reeb graph, whatever the pose (nan unless it has exactly 5 leaves).
+
+    Of the ten leaf-to-leaf paths (head, 2 hands, 2 feet) along the graph, the median is
+    about one body height: foot-foot and head-hand are shorter, hand-foot longer.
+    """
+    from .subskeleton import WorkGraph
+
+    leaves = list(graph.leaves)
+    if len(leaves) != 5:  # a hand on the body hides its leaf and the median shifts (cmu_131_03: 1.24 m)
+        return float("nan")
+    wg = WorkGraph(graph)
+    d = [wg.distances(a)[b] for i, a in enumerate(leaves) for b in leaves[i + 1:]]
+    d = [x for x in d if np.isfinite(x)]
+    return float(np.median(d) / GRAPH_HEIGHT_RATIO) if d else float("nan")
+
+
 def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
-                  scales: Sequence[float] = (0.9, 0.95, 1.0, 1.05), max_frames: int = 6,
+                  scales: Sequence[float] = (1.0,), max_frames: int = 6,
                   radius_quantile: float = 0.9) -> BodyModel:
     """One person's sizes from a sequence: height from the voxels, then a scale the fit prefers.
 
@@ -215,9 +239,11 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     """
     if not len(voxels):
         raise InputError("estimate_body: no frames given")
-    # raised arms lengthen a frame, a crouch shortens it: a low quartile of the frames' extents
-    height = float(np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 25))
-    base = default_body(float(np.clip(height, 0.6, 2.5)))
+    heights = [graph_height(g) for g in graphs] if graphs is not None else []
+    heights = [h for h in heights if np.isfinite(h)]
+    if len(heights) < max(1, 0.2 * len(voxels)):  # too few 5-leaf graphs: the voxels' median extent
+        heights = [np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 50)]
+    base = default_body(float(np.clip(np.median(heights), 0.6, 2.5)))
     if graphs is None:
         return base
     from .config import FitParams
