@@ -96,7 +96,11 @@ def _timing_table(summary: dict, sizes: list[str]) -> list[str]:
     for key, label in labels.items():
         rows.append(f"| {label} | " + " | ".join(_cell(by[s]["timing"].get(key)) for s in sizes) + " |")
     rows.append("| frames per second on one core (1 / median total) | " + " | ".join(_num(by[s].get("fps"), "{:.2f}") for s in sizes) + " |")
-    rows.append("| peak memory, whole process (RSS, MB) | " + " | ".join(_num(by[s]["peak_rss_mb"], "{:.0f}") for s in sizes) + " |")
+    rows.append("| peak memory of the process so far, rendering included (RSS, MB) | "
+                + " | ".join(_num(by[s]["peak_rss_mb"], "{:.0f}") for s in sizes) + " |")
+    for stage in ("hull", "surface", "mu", "reeb"):
+        rows.append(f"| peak memory of {labels[stage]} on frame 0 (tracemalloc, MB) | "
+                    + " | ".join(_num(by[s]["stage_peak_mb"].get(stage), "{:.1f}") for s in sizes) + " |")
     rows.append("| frames timed | " + " | ".join(str(by[s]["frames"]) for s in sizes) + " |")
     rows.append("| machine load (1-minute average, highest) | " + " | ".join(_num(by[s].get("load"), "{:.1f}") for s in sizes) + " |")
     return rows
