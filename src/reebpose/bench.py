@@ -1,11 +1,14 @@
 """The benchmark behind ``reebpose bench``: timings per stage, accuracy per method, and the peers.
 
 For each CMU clip and voxel size it renders (once, cached) a synthetic studio sequence with
-``reebpose.synth.cached_sequence``, then on every frame times the steps in pipeline order
-(hull, surface, mu, Reeb graph, fit), fits with every method (``paper``, ``improved`` and the
-paper's ``baseline`` that starts from the previous frame), and runs the peer skeletonisers
-(kimimaro's TEASAR, scikit-image's skeletonize) on the same voxels. A step that is not built
-is reported as missing; a frame whose step raises is reported as failed with the message.
+``reebpose.synth.cached_sequence``; then, pinned to one core (``bench_reeb.one_core``), it
+times on every frame the steps before the fit in pipeline order (hull from the silhouettes,
+surface, mu, Reeb graph; CPU and wall time) and the peer skeletonisers on the same voxels
+(``bench_reeb.peer_skeletoniser``: kimimaro's TEASAR, scikit-image's skeletonize); the fit
+developer's ``bench_fit.fit_sequence`` then fits and times every method (``paper``,
+``improved``, the paper's ``baseline`` tracker) on those volumes and graphs, and
+``metrics.evaluate`` scores them against the ground truth. A piece that is not built is
+reported as missing; a frame whose step raises is reported as failed with the message.
 Nothing is estimated or filled in.
 """
 
