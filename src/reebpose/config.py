@@ -144,3 +144,20 @@ class SynthParams:
     conservative_silhouettes: bool = True  # a pixel partly covered by the body is person (as matting keeps edges)
     align_hip_offsets: bool = False  # True lays LHipJoint/RHipJoint along the actor's: swings anny's thighs into each other
     write_meshes: bool = True  # also write meshes/NNNNNN.ply (the posed body) and body_voxels/ (its exact voxels)
+    color: bool = False  # also write shaded colour images/CAM/NNNNNN.png and clean plates backgrounds/CAM.png (synth.shade)
+
+
+@dataclass(frozen=True)
+class ShadeParams:
+    supersample: int = 2  # render s x s samples per pixel and box-filter: edge pixels blend body and room as a lens does
+    light_azimuth_deg: float = 35.0  # key light direction around z (0 = from +x), a studio's main lamp off to one side
+    light_elevation_deg: float = 60.0  # key light height above the horizon: high enough that the body's shadow stays near its feet
+    ambient: float = 0.55  # share of the light that comes from everywhere (bounced off walls): shadows are never black
+    key: float = 0.5  # strength of the key light (Lambert); ambient + key ~ 1 keeps the albedos' brightness
+    shadow_opacity: float = 0.6  # share of the key light the body blocks on the floor (an area lamp: a partial shadow)
+    shadow_blur: float = 0.05  # metres: the penumbra's softness (Gaussian sigma on the floor)
+    noise_sigma: float = 2.5  # grey levels of sensor noise per channel, independent in every frame and the plate
+    gain_jitter: float = 0.04  # per-camera, per-channel gain spread (white balance), the same in frames and plate
+    room_half_size: float = 6.0  # metres from the volume centre to the walls: the cameras stand inside the room
+    ceiling: float = 3.2  # metres
+    seed: int = 0  # the room's texture and the noise
