@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import SynthParams
+from ..config import ShadeParams, SynthParams
 from ..errors import InputError
 from . import add_params, params_from
 
@@ -20,7 +20,9 @@ BVH is a .bvh file, the name of a shared CMU clip (cmu_05_06, cmu_131_03, cmu_55
 see REEBPOSE_MOCAP), or "routine" (the project's own keyframed dance, as in the bundled sample).
 Writes the sequence directory SEQ: sequence.json, cameras.json, silhouettes/, voxels/
 (when the visual hull is installed), ground_truth.json (15 joints + 5 body tips),
-meshes/, body_voxels/, synth.json and contact_sheet.png."""
+meshes/, body_voxels/, synth.json and contact_sheet.png. With --color also images/CAM/NNNNNN.png
+(the body shaded in a furnished room, sensor noise) and backgrounds/CAM.png (the clean plates):
+  reebpose silhouettes SEQ --images SEQ/images --backgrounds SEQ/backgrounds"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="frames of the motion resampled to --fps (python slice; default all)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_params(parser, SynthParams)
+    add_params(parser, ShadeParams)
 
 
 def parse_frames(text: str | None) -> slice | None:
@@ -60,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{source}: no such BVH file")
     else:
         source = clip_path(args.bvh)
-    out = render_sequence(source, args.output, params, frames, progress=not args.no_progress)
+    out = render_sequence(source, args.output, params, frames, progress=not args.no_progress,
+                          shade=params_from(args, ShadeParams))
     report = json.loads((out / "synth.json").read_text())
     overlap = np.asarray(report["self_overlap_cm3"])
     print(f"wrote {out}: {len(overlap)} frames, {report['seconds_per_frame']} s per frame; look at {out / 'contact_sheet.png'}")

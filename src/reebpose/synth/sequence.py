@@ -6,7 +6,10 @@ hull carved from the silhouettes, when ``reebpose.hull`` is installed),
 ``ground_truth.json`` (15 joints + the 5 body tips), and beside the format:
 ``meshes/NNNNNN.ply`` and ``body_voxels/NNNNNN.npz`` (the posed body and its
 exact voxels on the carving grid), ``synth.json`` (what was rendered, the
-per-frame self-intersection volume) and ``contact_sheet.png``.
+per-frame self-intersection volume) and ``contact_sheet.png``; with
+``SynthParams.color`` also ``images/CAM/NNNNNN.png`` (shaded colour frames, see
+synth.shade) and ``backgrounds/CAM.png`` (each camera's clean plate), the input
+of ``reebpose silhouettes SEQ --images SEQ/images --backgrounds SEQ/backgrounds``.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import SynthParams
+from ..config import ShadeParams, SynthParams
 from ..core import JOINT_INDEX, Grid, GroundTruth, Mesh, SequenceInfo, Voxels
 from ..errors import FormatError, InputError
 from ..io.atomic import atomic_write_text
@@ -64,7 +67,7 @@ def clip_path(name: str) -> Path:
 
 
 def render_sequence(source: str | Path | BvhMotion, out_dir: str | Path, params: SynthParams = SynthParams(),
-                    frames: slice | None = None, progress: bool = False) -> Path:
+                    frames: slice | None = None, progress: bool = False, shade: ShadeParams = ShadeParams()) -> Path:
     """Render ``source`` (a BVH file or a parsed one) at ``params.fps`` into the sequence directory ``out_dir``.
 
     ``frames`` selects frames of the resampled motion (e.g. ``slice(0, 60)``).
@@ -80,11 +83,11 @@ def render_sequence(source: str | Path | BvhMotion, out_dir: str | Path, params:
     posed = Posed(*(a + shift for a in (posed.vertices, posed.heads, posed.tails, posed.joints, posed.tips)))
     meta = {"source": Path(motion.source).name, "frames_selected": _slice_text(frames), "body": body.name,
             "phenotype": body.phenotype, "retarget_scale": rt.scale, "params": asdict(params)}
-    return write_sequence(posed, body, out_dir, params, meta, progress)
+    return write_sequence(posed, body, out_dir, params, meta, progress, shade)
 
 
 def write_sequence(posed: Posed, body: Body, out_dir: str | Path, params: SynthParams, meta: dict,
-                   progress: bool = False) -> Path:
+                   progress: bool = False, shade: ShadeParams = ShadeParams()) -> Path:
     """Write the posed frames as a sequence directory (see the module docstring)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -93,7 +96,8 @@ def write_sequence(posed: Posed, body: Body, out_dir: str | Path, params: SynthP
     grid = Grid.from_bounds(bounds, params.voxel_size)
     carve = _carver()
     write_cameras(cameras, out / "cameras.json")
-    overlap, timing = [], {"render": 0.0, "voxelise": 0.0, "carve": 0.0}
+    colour = _colour_writer(out, cameras, body, bounds, shade) if params.color else None
+    overlap, timing = [], {"render": 0.0, "voxelise": 0.0, "carve": 0.0, "shade": 0.0}
     for i in _progress(range(len(posed.vertices)), progress, out.name):
         mesh = Mesh(posed.vertices[i], body.faces)
         t0 = time.perf_counter()
@@ -109,10 +113,13 @@ def write_sequence(posed: Posed, body: Body, out_dir: str | Path, params: SynthP
         if params.write_meshes:
             write_frame_mesh(out, i, mesh)
             write_npz(voxels, out / "body_voxels" / f"{i:06d}.npz")
-        for key, dt in zip(timing, (t1 - t0, t2 - t1, t3 - t2)):
+        if colour is not None:
+            colour(mesh, i)
+        for key, dt in zip(timing, (t1 - t0, t2 - t1, t3 - t2, time.perf_counter() - t3)):
             timing[key] += dt
     write_ground_truth(GroundTruth(posed.joints, posed.tips), out / "ground_truth.json")
     n = len(posed.vertices)
+    meta = {**meta, "shade": asdict(shade)} if params.color else meta
     report = {**meta, "frames": n, "self_overlap_cm3": overlap, "carved": carve is not None,
               "seconds_per_frame": {k: round(v / n, 3) for k, v in timing.items()}}
     atomic_write_text(out / "synth.json", json.dumps(report, indent=1, default=float))
@@ -145,6 +152,22 @@ def _body_voxels(mesh: Mesh, grid: Grid) -> tuple[Voxels, float]:
     sub = Grid(grid.origin + lo * grid.spacing, grid.spacing, tuple(hi - lo))
     w = winding_numbers(mesh, sub)
     return Voxels(w >= 1, sub.origin, sub.spacing), float(np.count_nonzero(w >= 2) * grid.spacing**3)
+
+
+def _colour_writer(out: Path, cameras, body: Body, bounds: np.ndarray, shade: ShadeParams):
+    """Write the clean plates now; return ``write(mesh, i)`` for each frame's colour images."""
+    from ..io.sequence import frame_name
+    from .shade import ColourStudio, body_albedo, write_image
+
+    studio = ColourStudio(cameras, body_albedo(body), bounds.mean(axis=0), shade)
+    for cam, plate in zip(cameras, studio.plates()):
+        write_image(plate, out / "backgrounds" / f"{cam.name}.png")
+
+    def write(mesh: Mesh, i: int) -> None:
+        for cam, image in zip(cameras, studio.frame(mesh, i)):
+            write_image(image, out / "images" / cam.name / frame_name(i, ".png"))
+
+    return write
 
 
 def _carver():
@@ -191,7 +214,7 @@ def cached_sequence(clip_name: str, frames: slice = slice(0, 24), body: str = "d
     p = replace(SynthParams(), body=body, voxel_size=voxel_size, cameras=cameras, **params)
     source = clip_path(clip_name)
     key = json.dumps([CACHE_VERSION, _code_digest(), source.name, source.stat().st_size, _slice_text(frames), asdict(p),
-                      _carver() is not None])
+                      _carver() is not None] + ([asdict(ShadeParams())] if p.color else []))
     digest = hashlib.sha1(key.encode()).hexdigest()[:12]
     final = cache_dir() / "sequences" / f"{Path(clip_name).stem}_{body}_{_slice_text(frames).replace(':', '-')}_{digest}"
     if (final / "sequence.json").is_file():

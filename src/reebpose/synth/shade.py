@@ -14,7 +14,9 @@ noise itself independent.
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -87,14 +89,17 @@ def shaded_vertices(mesh: Mesh, albedo: np.ndarray, params: ShadeParams) -> np.n
     return albedo * (params.ambient + params.key * lam)[:, None]
 
 
-def supersampled(camera: Camera, s: int) -> Camera:
-    """The camera with ``s`` x ``s`` pixels per pixel (centres at integers at both resolutions)."""
-    if s == 1:
+def scaled(camera: Camera, factor: float) -> Camera:
+    """The camera with ``factor`` times the pixels along each axis (2: 2 x 2 per pixel; 0.5: half the size).
+
+    Pixel centres stay at integers: pixel u spans the finer pixels around ``factor * u + (factor - 1) / 2``.
+    """
+    if factor == 1:
         return camera
     K = camera.K.copy()
-    K[:2] *= s
-    K[:2, 2] += (s - 1) / 2.0
-    return dataclasses.replace(camera, width=camera.width * s, height=camera.height * s, K=K)
+    K[:2] *= factor
+    K[:2, 2] += (factor - 1) / 2.0
+    return dataclasses.replace(camera, width=round(camera.width * factor), height=round(camera.height * factor), K=K)
 
 
 def zbuffer(mesh: Mesh, camera: Camera, outward: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -191,7 +196,7 @@ class ColourStudio:
         from .backdrop import backdrop
 
         self.cameras, self.albedo, self.params = cameras, np.asarray(albedo, float), params
-        self.backdrops = [backdrop(supersampled(cam, params.supersample), np.asarray(centre, float), params, k)
+        self.backdrops = [backdrop(scaled(cam, params.supersample), np.asarray(centre, float), params, k)
                           for k, cam in enumerate(cameras)]
 
     def plates(self) -> list[np.ndarray]:
@@ -224,3 +229,16 @@ class ColourStudio:
 
     def _rng(self, frame: int, camera: int) -> np.random.Generator:
         return np.random.default_rng([self.params.seed, frame + 1, camera])  # frame -1: the plates
+
+
+def write_image(image: np.ndarray, path: str | os.PathLike) -> None:
+    """Write an (H, W, 3) uint8 image as PNG, atomically (parents created)."""
+    import io
+
+    from PIL import Image
+
+    from ..io.atomic import atomic_write_bytes
+
+    buf = io.BytesIO()
+    Image.fromarray(np.asarray(image, dtype=np.uint8)).save(buf, format="PNG", compress_level=1)  # noisy frames barely compress
+    atomic_write_bytes(Path(path), buf.getvalue())

@@ -1,0 +1,168 @@
+"""Benchmark: silhouettes from rendered colour images, end to end (``reebpose bench`` calls ``run``).
+
+A CMU clip is rendered (once, cached) with ``SynthParams.color``: shaded colour frames
+over a furnished room and each camera's clean plate. Then, into a copy of the sequence,
+``reebpose silhouettes SEQ --images SEQ/images --backgrounds SEQ/backgrounds`` extracts
+the masks, which are scored against the rendered ones (IoU per camera and frame), and
+``reebpose estimate --source silhouettes`` runs on the clean masks and on the extracted
+ones; both are scored against the ground truth, and the ratio of their MPJPEs is the
+price of the background subtraction. Run it alone with ``python -m reebpose.bench_color``.
+
+Two truths for the IoU: the sequence's masks are conservative (a pixel partly covered
+by the body is person, half a pixel wider all round than the body), the "centre" masks
+mark the pixels whose centre the body covers, the silhouette an ideal matting of the
+box-filtered image gives at half coverage.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import time
+from dataclasses import asdict, fields
+from pathlib import Path
+
+import numpy as np
+
+from .config import SilhouetteParams
+
+COPIED = ("sequence.json", "cameras.json", "ground_truth.json")
+
+
+def run(clip: str = "cmu_05_06", frames: slice = slice(0, 6), method: str = "improved",
+        params: SilhouetteParams = SilhouetteParams(), work: str | Path | None = None) -> dict:
+    """Extract, score and estimate; returns the figures (see :func:`format_report`).
+
+    Parameters
+    ----------
+    frames : frames of the clip at 30 fps (each costs about 2 s to render once, and two estimates).
+    work : directory for the copy and the estimates (default: a temporary one, removed).
+    """
+    from .synth import cached_sequence
+
+    seq = cached_sequence(clip, frames, color=True)
+    tmp = None if work is not None else tempfile.mkdtemp(prefix="bench_color_")
+    root = Path(work if work is not None else tmp)
+    try:
+        extracted = root / "extracted"
+        extracted.mkdir(parents=True, exist_ok=True)
+        for name in COPIED:
+            shutil.copy2(seq / name, extracted / name)
+        t0 = time.perf_counter()
+        _cli(["silhouettes", str(extracted), "--images", str(seq / "images"), "--backgrounds", str(seq / "backgrounds"),
+              *_flags(params)])
+        seconds = time.perf_counter() - t0
+        report = {"sequence": str(seq), "clip": clip, "frames": _count(seq), "method": method,
+                  "silhouette_params": asdict(params), "extract_seconds_per_frame": seconds / _count(seq),
+                  "iou": mask_iou(seq, extracted)}
+        report["estimates"] = {name: _estimate(path, root / f"poses_{name}", method)
+                               for name, path in (("clean", seq), ("extracted", extracted))}
+        clean, ext = (report["estimates"][k]["mpjpe_mm"] for k in ("clean", "extracted"))
+        report["mpjpe_ratio"] = ext / clean if clean else float("nan")
+        return report
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def mask_iou(seq: Path, extracted: Path) -> dict:
+    """IoU of ``extracted``'s silhouettes with ``seq``'s (conservative) and with centre-sampled renders of its meshes."""
+    from .io.cameras import read_cameras
+    from .io.images import read_mask
+    from .io.meshes import read_mesh
+    from .io.sequence import frame_name
+    from .synth.render import render_silhouettes
+
+    cameras = read_cameras(seq / "cameras.json")
+    iou = {"conservative": np.zeros((_count(seq), len(cameras))), "centre": np.zeros((_count(seq), len(cameras)))}
+    for i in range(_count(seq)):
+        centre = render_silhouettes(read_mesh(seq / "meshes" / frame_name(i, ".ply")), cameras, conservative=False)
+        for k, cam in enumerate(cameras):
+            got = read_mask(extracted / "silhouettes" / cam.name / frame_name(i, ".png"))
+            iou["conservative"][i, k] = _iou(got, read_mask(seq / "silhouettes" / cam.name / frame_name(i, ".png")))
+            iou["centre"][i, k] = _iou(got, centre[k])
+    return {truth: {"mean": float(a.mean()), "min": float(a.min()),
+                    "per_camera": {c.name: float(v) for c, v in zip(cameras, a.mean(axis=0))},
+                    "per_frame": [float(v) for v in a.mean(axis=1)]} for truth, a in iou.items()}
+
+
+def _estimate(seq: Path, out: Path, method: str) -> dict:
+    from .io.ground_truth import read_ground_truth
+    from .io.poses import read_poses_json
+    from .metrics import evaluate_results
+
+    t0 = time.perf_counter()
+    _cli(["estimate", str(seq), "-o", str(out), "--source", "silhouettes", "--method", method, "--no-scene"])
+    seconds = time.perf_counter() - t0
+    _fps, results = read_poses_json(out / "poses.json")
+    ev = evaluate_results(results, read_ground_truth(seq / "ground_truth.json"))
+    return {"mpjpe_mm": ev.mpjpe_mm, "pcp": ev.pcp, "pck": ev.pck, "failed": ev.failed,
+            "coverage_median": ev.coverage_median, "seconds_per_frame": seconds / max(ev.frames, 1)}
+
+
+def format_report(report: dict) -> str:
+    """A few lines: IoU against both truths, and clean vs extracted MPJPE."""
+    iou = report["iou"]
+    lines = [f"colour images -> silhouettes -> poses: {report['clip']}, {report['frames']} frames, method {report['method']}",
+             f"  extraction: {report['extract_seconds_per_frame']:.2f} s per frame (all cameras)"]
+    for truth in ("centre", "conservative"):
+        per_cam = " ".join(f"{v:.3f}" for v in iou[truth]["per_camera"].values())
+        lines.append(f"  IoU vs {truth:12s} masks: mean {iou[truth]['mean']:.4f}, min {iou[truth]['min']:.4f} (per camera {per_cam})")
+    for name, e in report["estimates"].items():
+        lines.append(f"  MPJPE from {name:9s} masks: {e['mpjpe_mm']:.1f} mm, PCP {e['pcp']:.3f}, failed {e['failed']}, "
+                     f"E_f median {e['coverage_median']:.3f}")
+    lines.append(f"  MPJPE ratio extracted / clean: {report['mpjpe_ratio']:.3f} (done when <= 1.1, IoU >= 0.97)")
+    return "\n".join(lines)
+
+
+def _flags(params: SilhouetteParams) -> list[str]:
+    """The ``reebpose silhouettes`` flags that reproduce ``params``."""
+    out = []
+    for f in fields(params):
+        value, flag = getattr(params, f.name), "--" + f.name.replace("_", "-")
+        out += [flag if value else "--no-" + flag[2:]] if isinstance(value, bool) else [flag, str(value)]
+    return out
+
+
+def _cli(argv: list[str]) -> None:
+    import contextlib
+    import io
+
+    from . import cli
+    from .errors import ReebposeError
+
+    with contextlib.redirect_stdout(io.StringIO()) as text:
+        code = cli.main(argv)
+    if code != 0:
+        raise ReebposeError(f"reebpose {' '.join(argv)} exited with {code}:\n{text.getvalue()[-2000:]}")
+
+
+def _count(seq: Path) -> int:
+    return int(json.loads((seq / "sequence.json").read_text())["frames"])
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.count_nonzero(a | b)
+    return float(np.count_nonzero(a & b) / union) if union else 1.0
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m reebpose.bench_color", description=__doc__.splitlines()[0])
+    ap.add_argument("--clip", default="cmu_05_06")
+    ap.add_argument("--frames", type=int, default=6, help="frames from the start of the clip (default 6)")
+    ap.add_argument("--method", default="improved", choices=("improved", "paper", "baseline"))
+    ap.add_argument("--work", default=None, help="keep the copy and the estimates here")
+    ap.add_argument("--json", default=None, help="also write the figures to this file")
+    args = ap.parse_args(argv)
+    report = run(args.clip, slice(0, args.frames), args.method, work=args.work)
+    print(format_report(report))
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
