@@ -120,17 +120,22 @@ def test_background_subtraction_on_a_rendered_frame(anny_frame):
 def test_synth_color_then_silhouettes_cli(tmp_path):
     pytest.importorskip("anny")
     from reebpose import cli
+    from reebpose.io.cameras import read_cameras
     from reebpose.io.images import read_mask
+    from reebpose.io.meshes import read_mesh
 
     seq = tmp_path / "seq"
     assert cli.main(["synth", "routine", "-o", str(seq), "--frames", "0:1", "--color", "--cameras", "2", "--width", "240",
-                     "--height", "180", "--no-write-meshes", "--no-progress"]) == 0
+                     "--height", "180", "--no-progress"]) == 0
     assert (seq / "backgrounds" / "cam1.png").is_file() and (seq / "images" / "cam1" / "000000.png").is_file()
     copy = tmp_path / "copy"
     copy.mkdir()
     for name in ("sequence.json", "cameras.json"):
         shutil.copy(seq / name, copy / name)
     assert cli.main(["silhouettes", str(copy), "--images", str(seq / "images"), "--backgrounds", str(seq / "backgrounds")]) == 0
-    for cam in ("cam0", "cam1"):
-        got, want = (read_mask(d / "silhouettes" / cam / "000000.png") for d in (copy, seq))
-        assert _iou(got, want) >= 0.8  # conservative masks at this size: about 0.85
+    cameras = read_cameras(seq / "cameras.json")
+    centred = render_silhouettes(read_mesh(seq / "meshes" / "000000.ply"), cameras, conservative=False)
+    for cam, truth in zip(cameras, centred):
+        got, loose = (read_mask(d / "silhouettes" / cam.name / "000000.png") for d in (copy, seq))
+        assert (got & ~loose).sum() <= 0.01 * got.sum()  # measured 0 and 0 pixels outside the conservative mask
+        assert _iou(got, truth) >= 0.9  # a person 90 px tall: measured 0.961, 0.914 (0.97-0.98 at 640x480)
