@@ -110,7 +110,7 @@ def test_background_subtraction_on_a_rendered_frame(anny_frame):
     rig = ColourStudio(cams, albedo, centre)
     centred = render_silhouettes(mesh, cams, conservative=False)
     for image, plate, truth in zip(rig.frame(mesh, 1), rig.plates(), centred):
-        assert _iou(subtract_background(image, plate), truth) >= 0.97  # measured 0.981, 0.976
+        assert _iou(subtract_background(image, plate), truth) >= 0.97  # measured 0.977, 0.973
         wall = ~np.any(truth, axis=1)[:, None] & np.ones_like(truth)
         wall[truth.shape[0] // 3:] = False  # the wall, above the person: no body, no shadow
         diff = image[wall].astype(float) - plate[wall]

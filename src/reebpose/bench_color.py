@@ -97,8 +97,9 @@ def _estimate(seq: Path, out: Path, method: str) -> dict:
     seconds = time.perf_counter() - t0
     _fps, results = read_poses_json(out / "poses.json")
     ev = evaluate_results(results, read_ground_truth(seq / "ground_truth.json"))
-    return {"mpjpe_mm": ev.mpjpe_mm, "pcp": ev.pcp, "pck": ev.pck, "failed": ev.failed,
-            "coverage_median": ev.coverage_median, "seconds_per_frame": seconds / max(ev.frames, 1)}
+    return {"mpjpe_mm": ev.mpjpe_mm, "pcp": ev.pcp, "pck": ev.pck, "failed": ev.failed, "swapped": ev.swapped,
+            "coverage_median": ev.coverage_median, "frame_error_mm": ev.frame_error_mm,
+            "seconds_per_frame": seconds / max(ev.frames, 1)}
 
 
 def format_report(report: dict) -> str:
@@ -110,8 +111,9 @@ def format_report(report: dict) -> str:
         per_cam = " ".join(f"{v:.3f}" for v in iou[truth]["per_camera"].values())
         lines.append(f"  IoU vs {truth:12s} masks: mean {iou[truth]['mean']:.4f}, min {iou[truth]['min']:.4f} (per camera {per_cam})")
     for name, e in report["estimates"].items():
+        per_frame = " ".join("-" if v is None else f"{v:.0f}" for v in e["frame_error_mm"])
         lines.append(f"  MPJPE from {name:9s} masks: {e['mpjpe_mm']:.1f} mm, PCP {e['pcp']:.3f}, failed {e['failed']}, "
-                     f"E_f median {e['coverage_median']:.3f}")
+                     f"swapped {e['swapped']}, E_f median {e['coverage_median']:.3f}; per frame (mm) {per_frame}")
     lines.append(f"  MPJPE ratio extracted / clean: {report['mpjpe_ratio']:.3f} (done when <= 1.1, IoU >= 0.97)")
     return "\n".join(lines)
 

@@ -18,7 +18,7 @@ from ..core import Camera, Mesh
 from ..studio import pixel_rays
 from .render import triangle_pixels
 
-FLOOR = np.array([170.0, 124.0, 84.0])  # oak
+FLOOR = np.array([128.0, 131.0, 138.0])  # grey laminate: a wooden floor is the hue of skin, and studios avoid it
 WALL = np.array([150.0, 184.0, 172.0])  # sage green-grey
 CEILING = np.array([200.0, 200.0, 196.0])
 PLANK = 0.18  # metres wide

@@ -30,7 +30,7 @@ REGIONS: dict[str, tuple[tuple[float, float, float], tuple[str, ...]]] = {
                                      "RightForeArm", "RightHand", "RThumb", "RightFingerBase", "RightHandFinger1", "Head")),
     "shirt": ((178.0, 48.0, 44.0), ("LowerBack", "Spine", "Spine1", "Neck", "LeftShoulder", "LeftArm",
                                      "RightShoulder", "RightArm")),
-    "trousers": ((44.0, 58.0, 96.0), ("Hips", "LHipJoint", "RHipJoint", "LeftUpLeg", "LeftLeg", "RightUpLeg", "RightLeg")),
+    "trousers": ((35.0, 50.0, 105.0), ("Hips", "LHipJoint", "RHipJoint", "LeftUpLeg", "LeftLeg", "RightUpLeg", "RightLeg")),
     "shoes": ((32.0, 30.0, 30.0), ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase")),
 }
 HAIR = (58.0, 40.0, 28.0)  # dark brown, on the crown and the back of the head
