@@ -28,6 +28,7 @@ import numpy as np
 from .config import SilhouetteParams
 
 COPIED = ("sequence.json", "cameras.json", "ground_truth.json")
+GROSS_MM = 300.0  # a frame this wrong has the body turned round or its limbs exchanged: the fit's failure, not the masks' detail
 
 
 def run(clip: str = "cmu_05_06", frames: slice = slice(0, 6), method: str = "improved",
@@ -56,10 +57,14 @@ def run(clip: str = "cmu_05_06", frames: slice = slice(0, 6), method: str = "imp
         report = {"sequence": str(seq), "clip": clip, "frames": _count(seq), "method": method,
                   "silhouette_params": asdict(params), "extract_seconds_per_frame": seconds / _count(seq),
                   "iou": mask_iou(seq, extracted)}
-        report["estimates"] = {name: _estimate(path, root / f"poses_{name}", method)
-                               for name, path in (("clean", seq), ("extracted", extracted))}
-        clean, ext = (report["estimates"][k]["mpjpe_mm"] for k in ("clean", "extracted"))
-        report["mpjpe_ratio"] = ext / clean if clean else float("nan")
+        est = {"clean": _estimate(seq, root / "poses_clean", method),
+               "extracted": _estimate(extracted, root / "poses_extracted", method)}
+        est["extracted_clean_body"] = _estimate(extracted, root / "poses_extracted_clean_body", method,
+                                                root / "poses_clean" / "body.json")
+        report["estimates"] = est
+        report["mpjpe_ratio"] = _ratio(est["extracted"]["mpjpe_mm"], est["clean"]["mpjpe_mm"])
+        report["mpjpe_ratio_clean_body"] = _ratio(est["extracted_clean_body"]["mpjpe_mm"], est["clean"]["mpjpe_mm"])
+        report["median_frame_ratio"] = _ratio(est["extracted"]["median_frame_mm"], est["clean"]["median_frame_mm"])
         return report
     finally:
         if tmp is not None:
@@ -87,18 +92,21 @@ def mask_iou(seq: Path, extracted: Path) -> dict:
                     "per_frame": [float(v) for v in a.mean(axis=1)]} for truth, a in iou.items()}
 
 
-def _estimate(seq: Path, out: Path, method: str) -> dict:
+def _estimate(seq: Path, out: Path, method: str, body: Path | None = None) -> dict:
     from .io.ground_truth import read_ground_truth
     from .io.poses import read_poses_json
     from .metrics import evaluate_results
 
     t0 = time.perf_counter()
-    _cli(["estimate", str(seq), "-o", str(out), "--source", "silhouettes", "--method", method, "--no-scene"])
+    _cli(["estimate", str(seq), "-o", str(out), "--source", "silhouettes", "--method", method, "--no-scene"]
+         + (["--body", str(body)] if body is not None else []))
     seconds = time.perf_counter() - t0
     _fps, results = read_poses_json(out / "poses.json")
     ev = evaluate_results(results, read_ground_truth(seq / "ground_truth.json"))
+    errors = np.array([np.nan if v is None else v for v in ev.frame_error_mm])
     return {"mpjpe_mm": ev.mpjpe_mm, "pcp": ev.pcp, "pck": ev.pck, "failed": ev.failed, "swapped": ev.swapped,
             "coverage_median": ev.coverage_median, "frame_error_mm": ev.frame_error_mm,
+            "median_frame_mm": float(np.nanmedian(errors)), "gross_frames": int(np.sum(errors > GROSS_MM)),
             "seconds_per_frame": seconds / max(ev.frames, 1)}
 
 
@@ -112,9 +120,12 @@ def format_report(report: dict) -> str:
         lines.append(f"  IoU vs {truth:12s} masks: mean {iou[truth]['mean']:.4f}, min {iou[truth]['min']:.4f} (per camera {per_cam})")
     for name, e in report["estimates"].items():
         per_frame = " ".join("-" if v is None else f"{v:.0f}" for v in e["frame_error_mm"])
-        lines.append(f"  MPJPE from {name:9s} masks: {e['mpjpe_mm']:.1f} mm, PCP {e['pcp']:.3f}, failed {e['failed']}, "
-                     f"swapped {e['swapped']}, E_f median {e['coverage_median']:.3f}; per frame (mm) {per_frame}")
-    lines.append(f"  MPJPE ratio extracted / clean: {report['mpjpe_ratio']:.3f} (done when <= 1.1, IoU >= 0.97)")
+        lines.append(f"  MPJPE from {name:20s} masks: {e['mpjpe_mm']:.1f} mm, PCP {e['pcp']:.3f}, failed {e['failed']}, "
+                     f"swapped {e['swapped']}, gross (> {GROSS_MM:.0f} mm) {e['gross_frames']}, median frame "
+                     f"{e['median_frame_mm']:.0f} mm, E_f median {e['coverage_median']:.3f}; per frame (mm) {per_frame}")
+    lines.append(f"  MPJPE ratio extracted / clean: {report['mpjpe_ratio']:.3f} (done when <= 1.1, IoU >= 0.97); "
+                 f"with the clean run's body {report['mpjpe_ratio_clean_body']:.3f}; "
+                 f"median frame error ratio {report['median_frame_ratio']:.3f}")
     return "\n".join(lines)
 
 
@@ -138,6 +149,10 @@ def _cli(argv: list[str]) -> None:
         code = cli.main(argv)
     if code != 0:
         raise ReebposeError(f"reebpose {' '.join(argv)} exited with {code}:\n{text.getvalue()[-2000:]}")
+
+
+def _ratio(a: float, b: float) -> float:
+    return a / b if b else float("nan")
 
 
 def _count(seq: Path) -> int:
