@@ -14,8 +14,11 @@ import pytest
 
 from reebpose.bench_sequence import (
     WORKLOAD_OFFSETS,
+    cycled_sequence,
     dask_cluster,
     expected_centroid,
+    free_port,
+    markdown,
     voxel_workload,
     write_synthetic_sequence,
 )
@@ -23,6 +26,7 @@ from reebpose.commands.sequence_flags import add_sequence_arguments, sequence_op
 from reebpose.config import SequenceParams
 from reebpose.errors import FormatError, InputError
 from reebpose.sequence import RUN_KEY, OnFrameInput, RunSummary, assemble_outputs, run_sequence
+from reebpose.sequence.cluster import run_dask
 from sequence_tasks import frame_task
 
 SRC = Path(__file__).parents[1] / "src"
@@ -106,7 +110,8 @@ def test_a_run_killed_part_way_resumes_to_the_same_poses(seq, tmp_path):
     out = tmp_path / "crashed"
     script = ("import sys; from functools import partial; from sequence_tasks import frame_task; "
               "from reebpose.config import SequenceParams; from reebpose.sequence import run_sequence; "
-              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2), progress=False)")
+              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2, assemble_every=0.1), "
+              "progress=False)")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC), str(TESTS)]))
     proc = subprocess.Popen([sys.executable, "-c", script, str(seq), str(out)], env=env, start_new_session=True)
     try:
@@ -117,6 +122,9 @@ def test_a_run_killed_part_way_resumes_to_the_same_poses(seq, tmp_path):
         proc.wait(timeout=10)
     kept = len(list((out / "frames").glob("[0-9]*.json")))
     assert 4 <= kept < 12 and not list((out / "frames").glob(".*"))  # no half-written file left behind
+    mid_run = json.loads((out / "poses.json").read_text())["frames"]  # assembled while the run went on
+    assert len(mid_run) == 12 and 1 <= sum(f["status"] == "ok" for f in mid_run) <= kept
+    assert "not estimated: the run stopped before this frame" in {f.get("error") for f in mid_run}
     summary = run_sequence(seq, out, frame_task, FAST, resume=True, progress=False)
     assert summary.skipped + summary.done + summary.failed == 12 and summary.skipped >= kept - 1
     assert poses_without_timings(out) == poses_without_timings(tmp_path / "whole")
@@ -185,3 +193,26 @@ def test_a_dask_cluster_losing_a_worker_mid_run_gets_every_frame(seq, tmp_path, 
 def _kill_after(frames_dir: Path, count: int, proc: subprocess.Popen) -> None:
     _wait_for_files(frames_dir, count, timeout=60)
     proc.send_signal(signal.SIGKILL)
+
+
+def test_an_unreachable_scheduler_is_an_error_naming_it():
+    pytest.importorskip("distributed")
+    address = f"tcp://127.0.0.1:{free_port()}"
+    with pytest.raises(InputError, match=f"cannot reach the Dask scheduler at '{address}'"):
+        next(run_dask(frame_task, "unused", [0], address, connect_timeout=1.0))
+
+
+def test_a_cycled_sequence_repeats_the_template_frames(seq, tmp_path):
+    long = cycled_sequence(seq, tmp_path / "long", 30)
+    assert json.loads((long / "sequence.json").read_text())["frames"] == 30
+    assert (long / "voxels" / "000025.npz").resolve() == (seq / "voxels" / "000001.npz").resolve()
+
+
+def test_bench_figures_are_rendered_from_the_report():
+    run = {"frames": 10, "done": 10, "failed": 0, "busy": 0.9, "cpu_share_of_frame_time": 0.5, "load_before": 1.0,
+           "workers": {"h:1": {"frames": 10, "peak_rss_mb_first_tenth": 90.2, "peak_rss_mb_end": 91.0}}}
+    report = {"frames": 10, "voxel_size": 0.01, "cpu_count": 2, "frame_fn": "f", "runs": [
+        {**run, "run": "local, 1 worker(s)", "seconds": 10.0, "frames_per_second": 1.0},
+        {**run, "run": "local, 2 worker(s)", "seconds": 5.5, "frames_per_second": 1.82}]}
+    rows = markdown(report).splitlines()
+    assert rows[-1] == "| local, 2 worker(s) | 1.82 | 5.5 | 1.82x | 0.90 | 0.50 | 1.0 | 90 -> 91 |"

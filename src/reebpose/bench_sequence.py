@@ -10,6 +10,7 @@ It measures the runner, not pose estimation, and says so in its results.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import socket
@@ -27,7 +28,7 @@ import numpy as np
 from .config import SequenceParams
 from .core import JOINT_NAMES, FrameInput, Pose, SequenceInfo, Voxels
 from .errors import ReebposeError
-from .io.sequence import write_frame_voxels, write_sequence_info
+from .io.sequence import frame_name, read_sequence_info, write_frame_voxels, write_sequence_info
 from .sequence import RUN_KEY, FrameStore, FrameTask, OnFrameInput, run_sequence
 from .sequence.task import open_sequence
 
@@ -97,6 +98,31 @@ def _synthetic(seq_dir: Path, frames: int, voxel_size: float) -> Path:
     except ReebposeError:
         pass
     return write_synthetic_sequence(seq_dir, frames, voxel_size)
+
+
+def cycled_sequence(template: str | Path, seq_dir: str | Path, frames: int) -> Path:
+    """A ``frames``-long sequence made of a short one's voxel frames over and over (symlinks, no copies).
+
+    With a rendered clip as ``template`` the pipeline pays its real per-frame cost over as many
+    frames as wanted, without rendering them all.
+    """
+    template, seq_dir = Path(template).resolve(), Path(seq_dir)
+    info = read_sequence_info(template)
+    (seq_dir / "voxels").mkdir(parents=True, exist_ok=True)
+    for i in range(frames):
+        link = seq_dir / "voxels" / frame_name(i, ".npz")
+        if not link.is_symlink():
+            link.symlink_to(template / "voxels" / frame_name(i % info.frames, ".npz"))
+    write_sequence_info(dataclasses.replace(info, frames=frames), seq_dir)
+    return seq_dir
+
+
+def pipeline_task(seq_dir: str | Path) -> FrameTask:
+    """The real per-frame task of ``reebpose estimate`` (no viewer scene files), its body sized from the sequence."""
+    from .jobs import EstimateTask, sequence_body
+    from .pipeline import PipelineParams
+
+    return EstimateTask(body=sequence_body(str(Path(seq_dir).resolve()), None, PipelineParams()), scene=False)
 
 
 def free_port() -> int:
@@ -194,7 +220,8 @@ def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float
     name = frame_fn
     while hasattr(name, "func") or hasattr(name, "fn"):  # partial / OnFrameInput: name the function inside
         name = getattr(name, "func", None) or name.fn
-    report = {"frame_fn": f"{name.__module__}.{name.__qualname__}", "frames": frames, "voxel_size": voxel_size,
+    name = name if hasattr(name, "__qualname__") else type(name)  # a task object: its class
+    report = {"frame_fn": f"{name.__module__}.{name.__qualname__}", "sequence": str(seq), "frames": frames, "voxel_size": voxel_size,
               "cpu_count": os.cpu_count(), "runs": []}
     for n in workers:
         params = SequenceParams(workers=n, assemble_every=0)
@@ -209,6 +236,31 @@ def run(frame_fn: FrameTask | None = None, frames: int = 1000, voxel_size: float
     return report
 
 
+README_START, README_END = "<!-- bench-sequence:start -->", "<!-- bench-sequence:end -->"
+
+
+def markdown(report: dict) -> str:
+    """The report as a README section: one row per run."""
+    m = report.get("machine", {})
+    lines = [f"`{report.get('command', 'python -m reebpose.bench_sequence')}` on {m.get('cpu', '?')} "
+             f"({report['cpu_count']} cores, commit {m.get('commit', '?')}), {report.get('date', '')}: "
+             f"{report['frames']} frames at {report['voxel_size'] * 100:g} cm, frame task `{report['frame_fn']}`.", "",
+             "| run | frames/s | wall s | speedup | workers busy | CPU share of frame time | load before "
+             "| peak RSS per worker, MB (first tenth -> end) |", "|---|---|---|---|---|---|---|---|"]
+    base = next((r["frames_per_second"] for r in report["runs"] if r["run"] == "local, 1 worker(s)"), None)
+    for r in report["runs"]:
+        rss = ", ".join(f"{w['peak_rss_mb_first_tenth']:.0f} -> {w['peak_rss_mb_end']:.0f}" for w in r["workers"].values())
+        speedup = f"{r['frames_per_second'] / base:.2f}x" if base else "n/a"
+        lines.append(f"| {r['run']} | {r['frames_per_second']:.2f} | {r['seconds']:.1f} | {speedup} "
+                     f"| {r['busy']:.2f} | {r['cpu_share_of_frame_time']:.2f} | {r['load_before']:.1f} | {rss} |")
+    return "\n".join(lines) + "\n"
+
+
+FOOTNOTE = ("*speedup*: frames/s over the 1-worker run's; *workers busy*: the workers' summed frame time / "
+            "(wall time x workers), 1 = never idle; *CPU share*: CPU time / wall time inside the frames, below 1 "
+            "when other processes had the cores (the load average before the run says how many were runnable).\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
@@ -219,15 +271,43 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--dask-workers", type=int, default=2, help="0 = skip the Dask run")
     parser.add_argument("--work-dir", default=None, help="keeps the synthetic sequence: a second run reuses it")
+    parser.add_argument("--update-readme", nargs="?", const="README.md", metavar="README",
+                        help="rewrite the README section between the bench-sequence markers (default: README.md)")
+    parser.add_argument("--pipeline", metavar="SEQ", help="time the real pipeline on the voxel frames of the sequence "
+                        "directory SEQ (repeated to --frames) instead of the synthetic workload")
+    parser.add_argument("--from-json", metavar="REPORT", nargs="+", help="do not measure: render saved reports")
     args = parser.parse_args(argv)
-    started = time.perf_counter()
+    if args.from_json:
+        reports = [json.loads(Path(p).read_text()) for p in args.from_json]
+    else:
+        reports = [_measured(args, " ".join(["python -m reebpose.bench_sequence", *(argv if argv is not None else sys.argv[1:])]))]
+        print(json.dumps(reports[0], indent=1))
+    if args.update_readme:
+        from .commands.bench import update_readme
+
+        update_readme(Path(args.update_readme), "\n".join([*(markdown(r) for r in reports), FOOTNOTE]), README_START, README_END,
+                      heading="## Long sequences: frame-parallel, resumable")
+    return 0
+
+
+def _measured(args, command: str) -> dict:
+    import datetime
+
     from reebpose.bench_sequence import voxel_workload as workload  # by its module name, not __main__, for pickling
 
-    report = run(OnFrameInput(partial(workload, passes=args.passes)), args.frames, args.voxel_size, tuple(args.workers),
-                 args.dask_workers, work_dir=args.work_dir)
-    report["bench_seconds"] = round(time.perf_counter() - started, 1)
-    print(json.dumps(report, indent=1))
-    return 0
+    from .commands.bench import machine_info
+
+    started = time.perf_counter()
+    work = Path(args.work_dir or tempfile.mkdtemp(prefix="reebpose-bench-"))
+    if args.pipeline:
+        seq = cycled_sequence(args.pipeline, work / "pipeline-sequence", args.frames)
+        task, voxel_size = pipeline_task(seq), read_sequence_info(seq).voxel_size
+    else:
+        seq, task, voxel_size = None, OnFrameInput(partial(workload, passes=args.passes)), args.voxel_size
+    report = run(task, args.frames, voxel_size, tuple(args.workers), args.dask_workers, seq_dir=seq, work_dir=work)
+    report.update(bench_seconds=round(time.perf_counter() - started, 1), command=command, machine=machine_info(),
+                  date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))
+    return report
 
 
 if __name__ == "__main__":  # pragma: no cover

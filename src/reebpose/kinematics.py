@@ -58,13 +58,29 @@ def cone_directions(centre: np.ndarray, half_angle: float, step: float) -> np.nd
     return local @ np.stack([c, u, w])
 
 
+_CIRCLES: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _perp(c: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to unit ``c`` (cross product written out: this runs thousands of times)."""
+    if abs(c[2]) < 0.9:
+        u = np.array([c[1], -c[0], 0.0])
+    else:
+        u = np.array([0.0, c[2], -c[1]])
+    return u / np.sqrt(u @ u)
+
+
 def ring_directions(centre: np.ndarray, angle: float, count: int) -> np.ndarray:
     """``count`` directions at ``angle`` radians around ``centre``, plus the centre itself first."""
-    c = unit(centre)
-    u = unit(np.cross(c, [0, 0, 1.0]) if abs(c[2]) < 0.9 else np.cross(c, [1.0, 0, 0]))
-    w = np.cross(c, u)
-    phi = np.arange(count) * 2 * np.pi / count
-    ring = np.cos(angle) * c + np.sin(angle) * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w)
+    c = np.asarray(centre, dtype=float)
+    c = c / np.sqrt(c @ c)
+    u = _perp(c)
+    w = np.array([c[1] * u[2] - c[2] * u[1], c[2] * u[0] - c[0] * u[2], c[0] * u[1] - c[1] * u[0]])
+    if count not in _CIRCLES:
+        phi = np.arange(count) * 2 * np.pi / count
+        _CIRCLES[count] = (np.cos(phi)[:, None], np.sin(phi)[:, None])
+    cos, sin = _CIRCLES[count]
+    ring = np.cos(angle) * c + np.sin(angle) * (cos * u + sin * w)
     return np.vstack([c, ring])
 
 
@@ -115,7 +131,8 @@ class PoseState:
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order."""
         s, e = self.start, self.end
-        return np.array([self.root, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), s(7), e(7), e(8), s(9), e(9), e(10)])
+        pelvis = (s(7) + s(9)) / 2  # formats.md: the midpoint of the hips
+        return np.array([pelvis, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), s(7), e(7), e(8), s(9), e(9), e(10)])
 
     def cylinder(self, i: int) -> Cylinder:
         return Cylinder(PART_NAMES[i], self.start(i), self.end(i), float(self.body.radii[i]))
@@ -135,8 +152,8 @@ class PoseState:
 def state_from_pose(body: BodyModel, pose: Pose) -> PoseState:
     """Recover root, root rotation and part axes from a pose made by ``PoseState.to_pose``."""
     j = pose.joints
-    state = PoseState(body, j[0])
     pel = [c for c in pose.cylinders if c.name == "pelvis"]
+    state = PoseState(body, np.asarray(pel[0].start) if pel else j[0])
     up = -unit(np.asarray(pel[0].end) - pel[0].start) if pel else unit(j[1] - j[0])
     state.set_root_rotation(frame_from(up, j[12] - j[9]))
     ends = {1: (0, 1), 2: (1, 2), 3: (3, 4), 4: (4, 5), 5: (6, 7), 6: (7, 8), 7: (9, 10), 8: (10, 11), 9: (12, 13), 10: (13, 14)}

@@ -1,0 +1,81 @@
+"""The skeleton graph on realistic bodies: the anny body carved from 8 cameras.
+
+The bundled sample (``reebpose.synth.sequence.sample_dir``: the project's keyframed
+routine, 121 frames at 30 fps, 1 cm voxels) runs everywhere; the rendered CMU clip
+(``cmu_sequence`` fixture) needs anny and is marked slow. Each frame's ground truth
+records the 15 joints and the five body tips (crown, ends of the hands, ends of the
+feet): the leaves must find the tips, the root the waist.
+"""
+
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+from reebpose.core import JOINT_INDEX
+from reebpose.geodesic import integral_geodesic
+from reebpose.io.sequence import SequenceDir
+from reebpose.reeb import reeb_graph
+from reebpose.surface import extract_surface
+from reebpose.synth.sequence import sample_dir
+
+#: Frames of the routine: standing, arms raised, the turn (arms out), and a kick: every limb free.
+FREE = (3, 15, 45, 66, 81)
+HANDS_ON_HIPS = 30
+
+
+def graph_of(seq: SequenceDir, i: int):
+    mesh = extract_surface(seq.frame(i).voxels)
+    return reeb_graph(mesh, integral_geodesic(mesh))
+
+
+def tip_distances(graph, tips: np.ndarray) -> np.ndarray:
+    """(matched tips,) distance from each tip to its own leaf (one leaf per tip, least total distance)."""
+    leaves = graph.positions[list(graph.leaves)]
+    dist = np.linalg.norm(tips[:, None] - leaves[None], axis=2)
+    rows, cols = linear_sum_assignment(dist)
+    return dist[rows, cols]
+
+
+@pytest.fixture(scope="module")
+def sample():
+    seq = SequenceDir(sample_dir())
+    return seq, seq.ground_truth
+
+
+@pytest.mark.parametrize("frame", FREE)
+def test_free_limbs_give_five_leaves_at_the_five_tips(sample, frame):
+    seq, gt = sample
+    graph = graph_of(seq, frame)
+    near = tip_distances(graph, gt.tips[frame])
+    assert len(near) == 5 and near.max() < 0.08  # measured 0.2-3.4 cm over the routine's free frames
+    assert graph.loops == 0
+
+
+@pytest.mark.parametrize("frame", FREE)
+def test_root_is_the_waist_band_within_15_cm_of_the_pelvis(sample, frame):
+    seq, gt = sample
+    graph = graph_of(seq, frame)
+    joints = gt.joints[frame]
+    pelvis, neck = joints[JOINT_INDEX["pelvis"]], joints[JOINT_INDEX["neck"]]
+    offset = graph.positions[graph.root] - pelvis
+    assert np.linalg.norm(offset) < 0.15  # measured 9-12 cm on these frames
+    axis = (neck - pelvis) / np.linalg.norm(neck - pelvis)
+    assert offset @ axis > 0  # above the hip joints, up the trunk (near the navel)
+    assert np.linalg.norm(offset - (offset @ axis) * axis) < 0.06  # on the trunk's axis, inside the body
+
+
+def test_hands_on_hips_close_two_loops_and_keep_the_other_tips(sample):
+    seq, gt = sample
+    graph = graph_of(seq, HANDS_ON_HIPS)
+    assert graph.loops == 2 and len(graph.stats["cycles"]) == 2
+    tips = gt.tips[HANDS_ON_HIPS][[0, 3, 4]]  # crown and feet; the hands are on the hips
+    assert tip_distances(graph, tips).max() < 0.08
+
+
+@pytest.mark.slow
+def test_cmu_dance_leaves_find_the_tips_in_every_frame(cmu_sequence):
+    seq = SequenceDir(cmu_sequence)
+    gt = seq.ground_truth
+    for i in range(0, len(seq), 3):
+        near = tip_distances(graph_of(seq, i), gt.tips[i])
+        assert len(near) == 5 and near.max() < 0.08, f"frame {i}: {np.round(near, 3)}"  # measured <= 4.0 cm
