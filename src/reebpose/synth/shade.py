@@ -22,6 +22,7 @@ import numpy as np
 
 from ..config import ShadeParams
 from ..core import Camera, Cameras, Mesh
+from ..errors import InputError
 from .render import _cross, _outward, triangle_pixels
 
 #: Albedo (0-255 sRGB-ish) of each clothing region and the anny cmu_mb bones it covers.
@@ -195,6 +196,9 @@ class ColourStudio:
     def __init__(self, cameras: Cameras, albedo: np.ndarray, centre: np.ndarray, params: ShadeParams = ShadeParams()):
         from .backdrop import backdrop
 
+        if params.supersample < 1 or params.noise_sigma < 0:
+            raise InputError(f"ShadeParams: supersample must be >= 1 and noise_sigma >= 0, got {params.supersample} and "
+                             f"{params.noise_sigma}")
         self.cameras, self.albedo, self.params = cameras, np.asarray(albedo, float), params
         self.backdrops = [backdrop(scaled(cam, params.supersample), np.asarray(centre, float), params, k)
                           for k, cam in enumerate(cameras)]
