@@ -99,6 +99,8 @@ class Fitter:
     def torso(self, up: np.ndarray | None) -> None:
         root = self.wg.root
         chest = self.options(1, root, score=Score())
+        if up is not None:  # a "chest" pointing down from the waist is the legs (and the phantom between them)
+            chest = [o for o in chest if o[1] @ up > np.cos(np.radians(self.params.chest_max_tilt_deg))]
         if up is not None and self.params.up_prior > 0:  # a weak prior: people are mostly upright
             d, sc = self.search(1, up, score=Score())  # and a candidate for when no branch goes up
             chest.append((sc, d, None))
