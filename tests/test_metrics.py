@@ -18,6 +18,7 @@ def test_a_pose_off_by_a_known_offset():
     ev = metrics.evaluate(truth + [0.036, 0.048, 0.0], truth)  # |offset| = 60 mm exactly
     assert ev.mpjpe_mm == pytest.approx(60.0)
     assert all(v == pytest.approx(60.0) for v in ev.per_joint_mm.values())
+    assert ev.per_joint_bias_mm["head"] == pytest.approx([36.0, 48.0, 0.0])  # a constant offset is all bias
     assert ev.pck == {"50mm": 0.0, "100mm": 1.0, "150mm": 1.0}
     # every limb's ends are 60 mm off; the shortest limb (head, 0.25 m) allows 125 mm
     assert ev.pcp == 1.0 and ev.failed == 0
@@ -42,6 +43,7 @@ def test_a_left_right_swap_is_detected_and_scored():
     assert ev.swapped == {"arms": 1, "legs": 1} and ev.swapped_frames == {"arms": [0], "legs": [0]}
     # arm joints 0.4 m off (shoulders 0.4 apart), leg joints 0.2 m, the 3 mid joints 0
     assert ev.mpjpe_mm == pytest.approx((6 * 400 + 6 * 200) / 15)
+    assert ev.per_joint_bias_mm["left_wrist"] == pytest.approx([-400.0, 0.0, 0.0])
     # legs: 200 mm mean end error <= 225 mm (half of 0.45 m) pass; arms fail; torso and head pass
     assert ev.per_limb_pcp["left_thigh"] == 1.0 and ev.per_limb_pcp["left_upper_arm"] == 0.0
     assert ev.pcp == pytest.approx(0.6)
@@ -56,7 +58,7 @@ def test_a_swapped_arm_pair_only_flags_the_arms():
 
 def test_a_failed_frame_counts_as_wrong_but_not_in_mpjpe():
     pred = frames(TRUTH + [0, 0, 0.01], np.full_like(TRUTH, np.nan), TRUTH)
-    ev = metrics.evaluate(pred, frames(TRUTH, TRUTH, TRUTH), coverage=[0.8, np.nan, 0.9], indices=[10, 11, 12])
+    ev = metrics.evaluate(pred, frames(TRUTH, TRUTH, TRUTH), frame_coverage=[0.8, np.nan, 0.9], indices=[10, 11, 12])
     assert ev.failed == 1
     assert ev.mpjpe_mm == pytest.approx(10.0 / 2)  # frames 10 (10 mm) and 12 (0 mm)
     assert ev.pck["50mm"] == pytest.approx(2 / 3)
@@ -97,3 +99,12 @@ def test_evaluate_results_matches_frames_by_index():
     assert ev.frames == 2 and ev.failed == 1 and ev.mpjpe_mm == pytest.approx(20.0)
     with pytest.raises(FormatError, match=r"frames \[3\] that the ground truth \(frames 0..2\) lacks"):
         metrics.evaluate_results([FrameResult(3, "ok", Pose(TRUTH))], truth)
+
+
+def test_coverage_is_the_share_of_voxels_inside_the_cylinders():
+    from reebpose.core import Cylinder, Voxels
+
+    voxels = Voxels(np.ones((10, 10, 20), bool), origin=(0.0, 0.0, 0.0), spacing=0.01)  # z centres 0 .. 0.19
+    lower = Cylinder("lower", np.array([0.045, 0.045, -0.005]), np.array([0.045, 0.045, 0.0945]), radius=1.0)
+    assert metrics.coverage(voxels, [lower]) == pytest.approx(0.5)  # layers z = 0 .. 0.09 of 20
+    assert metrics.coverage(voxels, []) == 0.0

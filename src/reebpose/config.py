@@ -79,14 +79,14 @@ class SurfaceParams:
     min_component_share: float = 0.0  # 0 = keep only the largest connected part (the person)
     fill_cavities: bool = True  # closed holes inside the body would add an inner surface with its own mu
     coarse_level: float = 0.25  # iso-level of the block-averaged occupancy: 0.5 erodes parts thinner than a block (a 1.5 cm hand vanished: its leaf sat 8 cm short); 0.25 keeps them, ~5 mm fatter
-    mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged): mu is smooth, and 1 cm bodies would give 4x the vertices
+    mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged, then interpolated): mu is smooth; 0.025 makes mu + Reeb 30 % faster at 2 cm voxels but fattens and closes gaps (README)
 
 
 # --- geodesic -------------------------------------------------------------
 @dataclass(frozen=True)
 class GeodesicParams:
-    base_points: int = 24  # measured (README): mu's error vs exact stops falling past ~24 (Hilaga et al. used 150); 0 = every vertex
-    cluster_size: float = 0.03  # metres; Dijkstra runs on 3 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.04 instead of 0.022 (0 = on the mesh)
+    base_points: int = 16  # measured (README): with clusters, mu's error vs exact is flat from 16 up (Hilaga et al. used 150); 0 = every vertex
+    cluster_size: float = 0.035  # metres; Dijkstra on 3.5 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.039 instead of 0.022 (0 = on the mesh)
     graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured to cut the graph's metric error by 3x for 2x the cost
 
 
@@ -116,11 +116,16 @@ class FitParams:
     candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
     min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
     facing: str = "limbs"  # improved: "limbs" (the turn from which shoulders and hips grow the best limbs) or "girdles"
+    head_cone_deg: float = 60.0  # improved: the head's axis within this angle of the chest's (measured: a head folded back down the chest)
+    limb_prior: bool = True  # improved: also try each limb hanging down (the new Reeb graphs prune arm branches lying on the body)
+    up_prior: float = 0.0  # improved, with `up`: chest candidates x (1 + this x cos(angle to up)) + an up candidate; 0.15 measured worse on clean data (MPJPE 98.0 -> 100.9 mm, 6 CMU seqs, fit branch), so off
     chest_max_tilt_deg: float = 90.0  # improved, up known: chest candidates further than this from up are dropped (4 cameras: 417 -> 74 mm on 5 CMU frames, clean unchanged)
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
-    root_search_down: float = 0.2  # m searched down the spine (measured root 8-21 cm above the hips on test figures)
+    root_search_down: float = 0.25  # m searched down the spine (measured: the root 8-21 cm above the hips on figures, 14 cm on CMU arms-up frames)
     root_search_up: float = 0.08  # m searched up the spine
     root_search_step: float = 0.02  # m: a 2 cm grid (the cells' size)
+    second_pass: bool = True  # improved: after a big root move, fit the limbs again from the graph (not only locally)
+    second_pass_move: float = 0.06  # m: a smaller move only needs the local refit
     baseline_half_angle_deg: float = 30.0  # baseline: each part searched within this cone of its previous direction
 
 
@@ -180,3 +185,20 @@ class SynthParams:
     conservative_silhouettes: bool = True  # a pixel partly covered by the body is person (as matting keeps edges)
     align_hip_offsets: bool = False  # True lays LHipJoint/RHipJoint along the actor's: swings anny's thighs into each other
     write_meshes: bool = True  # also write meshes/NNNNNN.ply (the posed body) and body_voxels/ (its exact voxels)
+    color: bool = False  # also write shaded colour images/CAM/NNNNNN.png and clean plates backgrounds/CAM.png (synth.shade)
+
+
+@dataclass(frozen=True)
+class ShadeParams:
+    supersample: int = 2  # render s x s samples per pixel and box-filter: edge pixels blend body and room as a lens does
+    light_azimuth_deg: float = 35.0  # key light direction around z (0 = from +x), a studio's main lamp off to one side
+    light_elevation_deg: float = 60.0  # key light height above the horizon: high enough that the body's shadow stays near its feet
+    ambient: float = 0.55  # share of the light that comes from everywhere (bounced off walls): shadows are never black
+    key: float = 0.5  # strength of the key light (Lambert); ambient + key ~ 1 keeps the albedos' brightness
+    shadow_opacity: float = 0.6  # share of the key light the body blocks on the floor (an area lamp: a partial shadow)
+    shadow_blur: float = 0.05  # metres: the penumbra's softness (Gaussian sigma on the floor)
+    noise_sigma: float = 2.5  # grey levels of sensor noise per channel, independent in every frame and the plate
+    gain_jitter: float = 0.04  # per-camera, per-channel gain spread (white balance), the same in frames and plate
+    room_half_size: float = 6.0  # metres from the volume centre to the walls: the cameras stand inside the room
+    ceiling: float = 3.2  # metres
+    seed: int = 0  # the room's texture and the noise
