@@ -120,9 +120,7 @@ def test_frame_health_reports_cameras_only_for_silhouette_input(rig_and_masks):
 def test_the_pipeline_fits_the_person_not_the_ball_and_records_the_health_check(rig_and_masks):
     from reebpose import degrade
     from reebpose.body import default_body
-    from reebpose.pipeline import estimate_frame
-
-    from reebpose.pipeline import PipelineParams
+    from reebpose.pipeline import PipelineParams, estimate_frame
 
     rig, masks, _ = rig_and_masks
     grid = Grid.from_bounds(np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]]), 0.02)  # 2 cm: the fit in a few seconds
