@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..config import BvhParams, FitParams, GeodesicParams, HullParams, ReebParams, SurfaceParams
+from ..config import BvhParams, FitParams, GeodesicParams, HealthParams, HullParams, ReebParams, SurfaceParams
 from . import add_params, params_from
 from .sequence_flags import add_sequence_arguments, sequence_options
 
@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-scene", dest="scene", action="store_false",
                         help="do not write scene/ for the viewer (saves ~0.15 s a frame)")
     add_sequence_arguments(parser)
-    for cls in (HullParams, SurfaceParams, GeodesicParams, ReebParams):
+    for cls in (HullParams, SurfaceParams, GeodesicParams, ReebParams, HealthParams):
         add_params(parser, cls)
     add_params(parser, FitParams, skip=("method",))
     add_params(parser, BvhParams, prefix="bvh_")
@@ -51,7 +51,7 @@ def pipeline_params(args: argparse.Namespace):
 
     return PipelineParams(hull=params_from(args, HullParams), surface=params_from(args, SurfaceParams),
                           geodesic=params_from(args, GeodesicParams), reeb=params_from(args, ReebParams),
-                          fit=params_from(args, FitParams, method=args.method))
+                          fit=params_from(args, FitParams, method=args.method), health=params_from(args, HealthParams))
 
 
 def run(args: argparse.Namespace) -> int:
