@@ -32,6 +32,8 @@ from reebpose.io.calib_opencv import read_opencv, write_opencv
 from reebpose.io.calib_projection import read_projections, write_projections
 from reebpose.viz.scene import read_scene_frame, write_scene_frame
 
+pytestmark = pytest.mark.filterwarnings("ignore::numpy.exceptions.ComplexWarning")  # complex npz members: cast, then rejected or read
+
 EXAMPLES = int(os.environ.get("REEBPOSE_FUZZ_EXAMPLES", "12"))  # per reader and strategy; raise it for a longer hunt
 HANG_SECONDS = 10
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
