@@ -34,7 +34,7 @@ from reebpose.viz.scene import read_scene_frame, write_scene_frame
 
 pytestmark = pytest.mark.filterwarnings("ignore::numpy.exceptions.ComplexWarning")  # complex npz members: cast, then rejected or read
 
-EXAMPLES = int(os.environ.get("REEBPOSE_FUZZ_EXAMPLES", "12"))  # per reader and strategy; raise it for a longer hunt
+EXAMPLES = int(os.environ.get("REEBPOSE_FUZZ_EXAMPLES", "30"))  # per reader and strategy; raise it for a longer hunt
 HANG_SECONDS = 10
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
