@@ -137,20 +137,21 @@ def test_paper_fit_takes_the_wrong_arm_when_hands_touch_the_hips():
     assert errs["paper"].max() > 0.2 and errs["improved"].max() < 0.06
 
 
-def test_fig10_and_fig11_draw_the_frame_and_the_curves(tmp_path):
+def test_fig10_and_the_fig11_curves_draw(tmp_path):
     from PIL import Image
 
     from reebpose.viz.fig10 import plot_fig10
-    from reebpose.viz.fig11 import plot_fig11
+    from reebpose.viz.plots import plot_coverage_per_frame, plot_error_per_frame
 
     vox, graph, truth, body = make_figure("t_pose", spacing=0.03)
     pose = fit_pose(graph, vox, body, FitParams(method="improved"))
     png = plot_fig10(vox, graph, pose, tmp_path / "fig10.png", truth=truth)
     img = np.asarray(Image.open(png).convert("L"))
     assert img.shape[1] > 2 * img.shape[0] and img.std() > 10  # three panels, not blank
-    curves = plot_fig11({"improved": [0.85, 0.86], "baseline": [0.8, 0.6]}, tmp_path / "fig11.png",
-                        {"improved": [30.0, 35.0], "baseline": [40.0, 120.0]})
-    assert np.asarray(Image.open(curves).convert("L")).std() > 10
+    curves = plot_coverage_per_frame({"improved": [0.85, 0.86], "baseline": [0.8, 0.6]}, tmp_path / "fig11.png")
+    errors = plot_error_per_frame({"improved": [30.0, 35.0], "baseline": [40.0, 120.0]}, tmp_path / "err.png")
+    for png in (curves, errors):
+        assert np.asarray(Image.open(png).convert("L")).std() > 10
 
 
 def test_estimated_body_fits_the_figure_it_was_measured_on():

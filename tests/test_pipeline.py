@@ -40,3 +40,37 @@ def test_an_empty_grid_is_a_clear_error(tmp_path, capsys):
     assert cli.main(["estimate", str(empty), "-o", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
     assert "empty.npz" in err and "empty" in err and "Traceback" not in err
+
+
+def test_a_sequence_run_writes_poses_report_and_figure(tmp_path):
+    """Six frames of the sample through `reebpose estimate` (hull from silhouettes), then Fig. 10 of one."""
+    import shutil
+
+    from reebpose.io.sequence import read_sequence_info, write_sequence_info
+
+    src, seq = sample_dir(), tmp_path / "seq"
+    shutil.copytree(src, seq, ignore=shutil.ignore_patterns("voxels", "contact_sheet.png"))
+    for cam in (seq / "silhouettes").iterdir():  # keep frames 0..5 (the first standing frames)
+        for png in cam.glob("*.png"):
+            if int(png.stem) > 5:
+                png.unlink()
+    info = read_sequence_info(seq)
+    from dataclasses import replace
+
+    write_sequence_info(replace(info, frames=6), seq)
+    gt = json.loads((seq / "ground_truth.json").read_text())
+    gt["frames"], gt["tips"] = gt["frames"][:6], gt["tips"][:6]
+    (seq / "ground_truth.json").write_text(json.dumps(gt))
+    out = tmp_path / "out"
+    assert cli.main(["estimate", str(seq), "-o", str(out), "--workers", "2", "--no-progress"]) == 0
+    poses = json.loads((out / "poses.json").read_text())
+    assert [f["status"] for f in poses["frames"]] == ["ok"] * 6
+    truth = read_ground_truth(seq / "ground_truth.json").joints
+    pelvis = np.array([f["joints"][0] for f in poses["frames"]])
+    assert np.median(np.linalg.norm(pelvis - truth[:, 0], axis=1)) < 0.15
+    assert "Coverage per frame" in (out / "report.html").read_text()
+    assert cli.main(["figure", str(out), "--frame", "2", "--truth", str(seq / "ground_truth.json")]) == 0
+    from PIL import Image
+
+    img = np.asarray(Image.open(out / "fig10_000002.png").convert("L"))
+    assert img.shape[1] > 2 * img.shape[0] and img.std() > 10

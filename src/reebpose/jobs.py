@@ -96,8 +96,29 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
     write_body(body, out / "body.json")
     task = EstimateTask(body=body, params=params, out_dir=str(out), scene=scene, frame_source=frame_source)
     if params.fit.method == "baseline":
-        return _track_sequence(source, out, task, resume, progress, bvh)
-    return run_sequence(source, out, task, sequence, scheduler=scheduler, resume=resume, progress=progress, bvh=bvh)
+        summary = _track_sequence(source, out, task, resume, progress, bvh)
+    else:
+        summary = run_sequence(source, out, task, sequence, scheduler=scheduler, resume=resume, progress=progress,
+                               bvh=bvh)
+    write_run_report(source, out, params.fit.method)
+    return summary
+
+
+def write_run_report(source: str, out: Path, method: str) -> Path:
+    """OUT/report.html: summary, coverage and error per frame (with ground truth), a few fitted frames."""
+    from .io.poses import read_poses_json
+    from .viz.report import write_report
+    from .viz.scene import read_scene_frame, scene_path
+
+    seq = open_sequence(source)
+    fps, results = read_poses_json(out / "poses.json")
+
+    def voxels_of(index: int):
+        path = scene_path(out, index)
+        return read_scene_frame(path).voxels() if path.exists() else None
+
+    return write_report(out, results, fps, seq.ground_truth, voxels_of, label=method, up=seq.info.up or "z",
+                        title=f"reebpose: {Path(source).name} ({method})")
 
 
 def _track_sequence(source: str, out: Path, inner: EstimateTask, resume: bool, progress: bool,

@@ -69,6 +69,14 @@ class SceneFrame:
             return None
         return self.voxel_origin + self.voxel_size * self.voxel_ijk
 
+    def voxels(self) -> Voxels | None:
+        """The coarse shell voxels as ``Voxels`` (for drawing), or None."""
+        if self.voxel_ijk is None or not len(self.voxel_ijk):
+            return None
+        occ = np.zeros(tuple(self.voxel_ijk.max(axis=0) + 1), dtype=bool)
+        occ[tuple(self.voxel_ijk.T)] = True
+        return Voxels(occ, self.voxel_origin, self.voxel_size)
+
 
 def scene_path(out_dir: str | os.PathLike, index: int) -> Path:
     """``OUT/scene/NNNNNN.json``."""
