@@ -11,7 +11,10 @@ price of the background subtraction. Run it alone with ``python -m reebpose.benc
 Two truths for the IoU: the sequence's masks are conservative (a pixel partly covered
 by the body is person, half a pixel wider all round than the body), the "centre" masks
 mark the pixels whose centre the body covers, the silhouette an ideal matting of the
-box-filtered image gives at half coverage.
+box-filtered image gives at half coverage. Poses are also estimated from the centre
+masks, and from both with the clean run's body: a control that tells the fit's own
+instability (a frame turned round flips on a 2 % change of the body) from the price of
+the extraction.
 """
 
 from __future__ import annotations
@@ -46,50 +49,75 @@ def run(clip: str = "cmu_05_06", frames: slice = slice(0, 6), method: str = "imp
     tmp = None if work is not None else tempfile.mkdtemp(prefix="bench_color_")
     root = Path(work if work is not None else tmp)
     try:
-        extracted = root / "extracted"
-        extracted.mkdir(parents=True, exist_ok=True)
-        for name in COPIED:
-            shutil.copy2(seq / name, extracted / name)
+        extracted, centre = root / "extracted", root / "centre"
+        _copy(seq, extracted)
         t0 = time.perf_counter()
         _cli(["silhouettes", str(extracted), "--images", str(seq / "images"), "--backgrounds", str(seq / "backgrounds"),
               *_flags(params)])
         seconds = time.perf_counter() - t0
+        write_centre_masks(seq, centre)
         report = {"sequence": str(seq), "clip": clip, "frames": _count(seq), "method": method,
                   "silhouette_params": asdict(params), "extract_seconds_per_frame": seconds / _count(seq),
-                  "iou": mask_iou(seq, extracted)}
-        est = {"clean": _estimate(seq, root / "poses_clean", method),
-               "extracted": _estimate(extracted, root / "poses_extracted", method)}
-        est["extracted_clean_body"] = _estimate(extracted, root / "poses_extracted_clean_body", method,
-                                                root / "poses_clean" / "body.json")
-        report["estimates"] = est
-        report["mpjpe_ratio"] = _ratio(est["extracted"]["mpjpe_mm"], est["clean"]["mpjpe_mm"])
-        report["mpjpe_ratio_clean_body"] = _ratio(est["extracted_clean_body"]["mpjpe_mm"], est["clean"]["mpjpe_mm"])
-        report["median_frame_ratio"] = _ratio(est["extracted"]["median_frame_mm"], est["clean"]["median_frame_mm"])
+                  "iou": mask_iou(seq, extracted, centre)}
+        report.update(_estimates(seq, extracted, centre, root, method))
         return report
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def mask_iou(seq: Path, extracted: Path) -> dict:
-    """IoU of ``extracted``'s silhouettes with ``seq``'s (conservative) and with centre-sampled renders of its meshes."""
+def _estimates(seq: Path, extracted: Path, centre: Path, root: Path, method: str) -> dict:
+    """Estimates from the clean, extracted and centre masks (the last two also with the clean run's body), and ratios."""
+    est = {"clean": _estimate(seq, root / "poses_clean", method),
+           "extracted": _estimate(extracted, root / "poses_extracted", method),
+           "centre": _estimate(centre, root / "poses_centre", method)}
+    body = root / "poses_clean" / "body.json"
+    est["extracted_clean_body"] = _estimate(extracted, root / "poses_extracted_clean_body", method, body)
+    est["centre_clean_body"] = _estimate(centre, root / "poses_centre_clean_body", method, body)
+    clean = est["clean"]
+    return {"estimates": est,
+            "mpjpe_ratio": _ratio(est["extracted"]["mpjpe_mm"], clean["mpjpe_mm"]),
+            "mpjpe_ratio_clean_body": _ratio(est["extracted_clean_body"]["mpjpe_mm"], clean["mpjpe_mm"]),
+            "median_frame_ratio": _ratio(est["extracted"]["median_frame_mm"], clean["median_frame_mm"]),
+            "mpjpe_ratio_centre": _ratio(est["centre"]["mpjpe_mm"], clean["mpjpe_mm"])}
+
+
+def write_centre_masks(seq: Path, out: Path) -> None:
+    """A copy of ``seq`` whose silhouettes mark the pixels whose centre its meshes cover (the ideal extraction)."""
+    from .io.cameras import read_cameras
+    from .io.meshes import read_mesh
+    from .io.sequence import frame_name, write_frame_silhouettes
+    from .synth.render import render_silhouettes
+
+    _copy(seq, out)
+    cameras = read_cameras(seq / "cameras.json")
+    for i in range(_count(seq)):
+        masks = render_silhouettes(read_mesh(seq / "meshes" / frame_name(i, ".ply")), cameras, conservative=False)
+        write_frame_silhouettes(out, i, cameras, masks)
+
+
+def mask_iou(seq: Path, extracted: Path, centre: Path) -> dict:
+    """IoU of ``extracted``'s silhouettes with ``seq``'s (conservative) and with ``centre``'s (:func:`write_centre_masks`)."""
     from .io.cameras import read_cameras
     from .io.images import read_mask
-    from .io.meshes import read_mesh
     from .io.sequence import frame_name
-    from .synth.render import render_silhouettes
 
     cameras = read_cameras(seq / "cameras.json")
     iou = {"conservative": np.zeros((_count(seq), len(cameras))), "centre": np.zeros((_count(seq), len(cameras)))}
     for i in range(_count(seq)):
-        centre = render_silhouettes(read_mesh(seq / "meshes" / frame_name(i, ".ply")), cameras, conservative=False)
         for k, cam in enumerate(cameras):
             got = read_mask(extracted / "silhouettes" / cam.name / frame_name(i, ".png"))
-            iou["conservative"][i, k] = _iou(got, read_mask(seq / "silhouettes" / cam.name / frame_name(i, ".png")))
-            iou["centre"][i, k] = _iou(got, centre[k])
+            for truth, where in (("conservative", seq), ("centre", centre)):
+                iou[truth][i, k] = _iou(got, read_mask(where / "silhouettes" / cam.name / frame_name(i, ".png")))
     return {truth: {"mean": float(a.mean()), "min": float(a.min()),
                     "per_camera": {c.name: float(v) for c, v in zip(cameras, a.mean(axis=0))},
                     "per_frame": [float(v) for v in a.mean(axis=1)]} for truth, a in iou.items()}
+
+
+def _copy(seq: Path, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    for name in COPIED:
+        shutil.copy2(seq / name, out / name)
 
 
 def _estimate(seq: Path, out: Path, method: str, body: Path | None = None) -> dict:
@@ -125,7 +153,8 @@ def format_report(report: dict) -> str:
                      f"{e['median_frame_mm']:.0f} mm, E_f median {e['coverage_median']:.3f}; per frame (mm) {per_frame}")
     lines.append(f"  MPJPE ratio extracted / clean: {report['mpjpe_ratio']:.3f} (done when <= 1.1, IoU >= 0.97); "
                  f"with the clean run's body {report['mpjpe_ratio_clean_body']:.3f}; "
-                 f"median frame error ratio {report['median_frame_ratio']:.3f}")
+                 f"median frame error ratio {report['median_frame_ratio']:.3f}; "
+                 f"ideal (centre) masks / clean {report['mpjpe_ratio_centre']:.3f}")
     return "\n".join(lines)
 
 
@@ -145,7 +174,8 @@ def _cli(argv: list[str]) -> None:
     from . import cli
     from .errors import ReebposeError
 
-    with contextlib.redirect_stdout(io.StringIO()) as text:
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text), contextlib.redirect_stderr(text):
         code = cli.main(argv)
     if code != 0:
         raise ReebposeError(f"reebpose {' '.join(argv)} exited with {code}:\n{text.getvalue()[-2000:]}")
