@@ -34,13 +34,14 @@ COPIED = ("sequence.json", "cameras.json", "ground_truth.json")
 GROSS_MM = 300.0  # a frame this wrong has the body turned round or its limbs exchanged: the fit's failure, not the masks' detail
 
 
-def run(clip: str = "cmu_05_06", frames: slice = slice(0, 6), method: str = "improved",
+def run(clip: str = "cmu_05_06", frames: slice = slice(0, 12), method: str = "improved",
         params: SilhouetteParams = SilhouetteParams(), work: str | Path | None = None) -> dict:
     """Extract, score and estimate; returns the figures (see :func:`format_report`).
 
     Parameters
     ----------
-    frames : frames of the clip at 30 fps (each costs about 2 s to render once, and two estimates).
+    frames : frames of the clip at 30 fps (each costs about 2 s to render once, and five estimates; fewer than 12
+        say little: one frame the fit turns round moves the MPJPE by 20-30 mm).
     work : directory for the copy and the estimates (default: a temporary one, removed).
     """
     from .synth import cached_sequence
@@ -199,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m reebpose.bench_color", description=__doc__.splitlines()[0])
     ap.add_argument("--clip", default="cmu_05_06")
-    ap.add_argument("--frames", type=int, default=6, help="frames from the start of the clip (default 6)")
+    ap.add_argument("--frames", type=int, default=12, help="frames from the start of the clip (default 12)")
     ap.add_argument("--method", default="improved", choices=("improved", "paper", "baseline"))
     ap.add_argument("--work", default=None, help="keep the copy and the estimates here")
     ap.add_argument("--json", default=None, help="also write the figures to this file")
