@@ -95,7 +95,17 @@ def format_report(result: dict) -> str:
     )
 
 
-if __name__ == "__main__":  # pragma: no cover
-    import sys
+def main(argv: list[str] | None = None) -> int:
+    """``python -m reebpose.bench_hull [SEQ]``: the capsule studio, or a sequence's own silhouettes."""
+    import argparse
 
-    print(format_report(benchmark(sequence=sys.argv[1] if len(sys.argv) > 1 else None)))
+    parser = argparse.ArgumentParser(prog="python -m reebpose.bench_hull", description=main.__doc__)
+    parser.add_argument("sequence", nargs="?", default=None, help="a sequence directory with silhouettes/ (default: "
+                        "8 synthetic cameras of 640x480 watching a capsule person, into a 1 cm grid)")
+    args = parser.parse_args(argv)
+    print(format_report(benchmark(sequence=args.sequence)))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

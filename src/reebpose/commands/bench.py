@@ -32,6 +32,16 @@ Writes OUT/results.json and OUT/results.md; --update-readme rewrites the README 
 
 START, END = "<!-- bench:start -->", "<!-- bench:end -->"
 
+#: The focused benchmarks, each a module with ``main(argv) -> int`` (its own --help lists its options).
+SUITES: dict[str, str] = {
+    "hull": "reebpose.bench_hull",  # the visual hull alone: 8 cameras 640x480 into a 1 cm grid
+    "reeb": "reebpose.bench_reeb",  # surface, mu, Reeb graph vs kimimaro / skimage; mu accuracy vs exact geodesics
+    "fit": "reebpose.bench_fit",  # paper / improved / baseline on sequence directories, hard frames tagged
+    "sequence": "reebpose.bench_sequence",  # frames per second with 1 and 2 workers and on Dask, memory per worker
+    "hard": "reebpose.bench_hard",  # 4 cameras, noisy silhouettes, bad calibration, clutter, a second person
+    "color": "reebpose.bench_color",  # colour images + clean plates -> silhouettes -> poses, IoU and MPJPE ratio
+}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", default="bench-results", help="output directory (default: bench-results)")
@@ -40,6 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="rewrite the bench section of README (default: README.md)")
     parser.add_argument("--from-json", metavar="RESULTS", help="do not measure: render the tables of a saved results.json")
     add_params(parser, BenchParams)
+    parser.add_argument("--suite", choices=sorted(SUITES), default=None,
+                        help="run one focused benchmark instead; its own options follow `--`, e.g. "
+                             "`reebpose bench --suite hard -- --frames 10` (`-- --help` lists them)")
+    parser.add_argument("suite_args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
 
 
 def _params(args: argparse.Namespace) -> BenchParams:
@@ -214,6 +228,11 @@ def _command_line(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     from ..bench import run_bench, summarise
 
+    if args.suite:
+        import importlib
+
+        rest = list(args.suite_args)
+        return int(importlib.import_module(SUITES[args.suite]).main(rest[1:] if rest[:1] == ["--"] else rest) or 0)
     if args.from_json:
         doc = json.loads(Path(args.from_json).read_text())
     else:
