@@ -56,6 +56,10 @@ _SHOULDER_SHARE = (0.10, 0.0, -0.03)  # right shoulder from the neck, chest fram
 # right hip from the waist joint, root frame. (The anny body's true hips sit 7-9 cm behind our fitted
 # root on cmu_05_06; moving the model's hips back by that made the legs' fit worse: 74 -> 121 mm.)
 _HIP_SHARE = (0.05, 0.0, 0.0)
+# Measured on the anny body (fit2, 11:20, improved fit, 3 CMU seqs x 10 frames + the sample): true hip joints
+# 204 mm apart, fitted 140-150 mm, the fitted pelvis 45-55 mm in front of the true one; yet hip x share
+# 0.062 made the sample worse (100.5 -> 105.9 mm). Body scale search by IoU (0.94..1.06) helped CMU
+# (135 -> 91.5 mm) and hurt the sample (100.5 -> 116.3 mm); radius_quantile 0.95: coverage 0.79 -> 0.83, MPJPE 100.5 -> 117.6.
 
 FORMAT = "reebpose-body"
 
