@@ -220,8 +220,17 @@ def graph_height(graph) -> float:
     return float(np.median(d) / GRAPH_HEIGHT_RATIO) if d else float("nan")
 
 
+#: Length scales tried on the height estimate; the one whose fitted cylinders best overlap the voxels wins
+#: (the graph's height is off by -5..+7% with the pose: the same anny body 1.56 m arms up, 1.76 m T-pose).
+#: With LENGTH_BIAS, measured (improved fit, 10 frames each): 6 CMU seqs 137.5 -> 113.2 mm, the sample 100.5 -> 105.0 mm;
+#: mixed per sequence (cmu_05_06 219 -> 59, 55_01 93 -> 121): see the commit. Costs ~25 fits more per sequence.
+BODY_SCALES: tuple[float, ...] = (0.94, 0.97, 1.0, 1.03, 1.06)
+#: The winner's lengths are then made this much longer: the fit does best a little larger than the overlap's pick.
+LENGTH_BIAS = 1.05
+
+
 def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
-                  scales: Sequence[float] = (1.0,), max_frames: int = 6,
+                  scales: Sequence[float] = BODY_SCALES, max_frames: int = 6,
                   radius_quantile: float = 0.9) -> BodyModel:
     """One person's sizes from a sequence: height from the voxels, then a scale the fit prefers.
 
@@ -254,8 +263,8 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
 
     pick = np.unique(np.linspace(0, len(voxels) - 1, min(max_frames, len(voxels))).astype(int))
     best, best_iou, best_poses = base, -1.0, []
-    for s in scales:
-        body = base.scaled(s)
+    for s in scales:  # lengths only: thicker cylinders always overlap more (the IoU grew with the radii on every sequence)
+        body = BodyModel(base.lengths * s, base.radii, base.shoulder_offset * s, base.hip_offset * s)
         ious, poses = [], []
         for k in pick:
             try:
@@ -272,7 +281,8 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     radii = np.median([part_radii(voxels[k], pose.cylinders, radius_quantile) for k, pose in best_poses], axis=0)
     radii = np.where(np.isfinite(radii), radii, best.radii)
     radii = np.minimum(radii, radii[list(MIRROR)])  # one person, two equal sides: the slimmer side's
-    return BodyModel(best.lengths, np.clip(radii, 0.8 * best.radii, 1.4 * best.radii), best.shoulder_offset, best.hip_offset)
+    k = LENGTH_BIAS if len(scales) > 1 else 1.0
+    return BodyModel(best.lengths * k, np.clip(radii, 0.8 * best.radii, 1.4 * best.radii), best.shoulder_offset * k, best.hip_offset * k)
 
 
 def part_radii(voxels, cylinders, quantile: float = 0.9) -> np.ndarray:
