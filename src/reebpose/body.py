@@ -222,11 +222,11 @@ def graph_height(graph) -> float:
 
 #: Length scales tried on the height estimate; the one whose fitted cylinders best overlap the voxels wins
 #: (the graph's height is off by -5..+7% with the pose: the same anny body 1.56 m arms up, 1.76 m T-pose).
-#: With LENGTH_BIAS, measured (improved fit, 10 frames each): 6 CMU seqs 137.5 -> 113.2 mm, the sample 100.5 -> 105.0 mm;
-#: mixed per sequence (cmu_05_06 219 -> 59, 55_01 93 -> 121): see the commit. Costs ~25 fits more per sequence.
+#: Measured (improved fit, 10 frames each): 6 CMU seqs 137.5 -> 90.9 mm (LENGTH_BIAS 1.03; 1.05: 113.2), the sample
+#: 100.5 -> 112.9 mm (1.05: 105.0); mixed per sequence: see the commits. Costs ~25 fits more per sequence.
 BODY_SCALES: tuple[float, ...] = (0.94, 0.97, 1.0, 1.03, 1.06)
-#: The winner's lengths are then made this much longer: the fit does best a little larger than the overlap's pick.
-LENGTH_BIAS = 1.05
+#: The winner's lengths are then made this much longer: the fit does better a little larger than the overlap's pick.
+LENGTH_BIAS = 1.03
 
 
 def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
