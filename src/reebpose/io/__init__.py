@@ -18,10 +18,10 @@ import numpy as np
 from ..core import Cameras, FrameInput, FrameResult, GroundTruth, Mesh, SequenceInfo, Voxels
 from ..errors import FormatError
 from .cameras import read_cameras, write_cameras
-from .common import read_json, reading
+from .common import read_json
 from .ground_truth import read_ground_truth, write_ground_truth
 from .images import read_mask, write_mask
-from .meshes import MESH_SUFFIXES, read_mesh, write_mesh
+from .meshes import MESH_SUFFIXES, read_mesh, read_mesh_voxels, write_mesh
 from .poses import read_poses_csv, read_poses_json, write_poses_csv, write_poses_json
 from .sequence import SequenceDir, read_sequence_info, write_sequence_info
 from .voxels import read_binvox, read_npy, read_npz, write_binvox, write_npy, write_npz
@@ -110,13 +110,7 @@ def load_frame(path: str | os.PathLike, voxel_size: float | None = None) -> Fram
     if suffix not in MESH_SUFFIXES:
         options = {"voxel_size": voxel_size} if suffix == ".npy" else {}
         return FrameInput(index=0, voxels=load(path, **options), source=str(path))
-    if voxel_size is None:
-        raise FormatError(f"{path}: a mesh input is voxelised at a voxel size: give one (--voxel-size)")
-    from ..voxelize import voxelize_mesh
-
-    mesh = read_mesh(path)
-    with reading(path, "mesh"):
-        voxels = voxelize_mesh(mesh, voxel_size).require_nonempty()
+    mesh, voxels = read_mesh_voxels(path, voxel_size)
     return FrameInput(index=0, voxels=voxels, mesh=mesh, source=str(path))
 
 

@@ -19,8 +19,9 @@ _FIELDS = ("name", "width", "height", "K", "R", "t")
 def read_cameras(path: str | os.PathLike) -> Cameras:
     """Read ``cameras.json``; errors name the file, the camera and the bad field."""
     path = Path(path)
-    data = require_list(path, read_json(path, "cameras.json (a list of cameras)"), "the top level")
+    data = read_json(path, "cameras.json (a list of cameras)")
     with reading(path, "cameras.json"):
+        require_list(data, "the top level")
         return Cameras(tuple(_camera(path, i, entry) for i, entry in enumerate(data)))
 
 
@@ -29,7 +30,7 @@ def _camera(path: Path, i: int, entry: object) -> Camera:
         raise FormatError(f"{path}: camera {i} must be an object with {list(_FIELDS)}, got {type(entry).__name__}")
     name = entry.get("name")
     where = f"camera {i} ({name!r})" if isinstance(name, str) else f"camera {i}"
-    values = {key: require_field(path, entry, key, where) for key in _FIELDS}
+    values = {key: require_field(entry, key, where) for key in _FIELDS}
     if not isinstance(name, str) or not name:
         raise FormatError(f"{path}: {where}: 'name' must be a non-empty string, got {name!r:.60}")
     return Camera(**values, dist=entry.get("dist"))

@@ -81,18 +81,34 @@ def _kind(value: Any) -> str:
     return names.get(type(value), "a number")
 
 
-def require_field(path: Path, data: Mapping, key: str, where: str = "") -> Any:
-    """``data[key]``, or a FormatError naming the file, the place and the missing field."""
+def require_field(data: Mapping, key: str, where: str = "") -> Any:
+    """``data[key]``, or a FormatError naming the place and the missing field (use inside ``reading``)."""
     if key not in data:
-        place = f" {where}" if where else ""
-        raise FormatError(f"{path}:{place} missing required field \"{key}\"")
+        raise FormatError(f"{where + ' ' if where else ''}missing required field \"{key}\"")
     return data[key]
 
 
-def require_list(path: Path, value: Any, what: str) -> list:
+def require_list(value: Any, what: str) -> list:
+    """``value`` if it is a JSON list, else a FormatError saying what it was."""
     if not isinstance(value, list):
-        raise FormatError(f"{path}: {what} must be a list, got {_kind(value)}")
+        raise FormatError(f"{what} must be a list, got {_kind(value)}")
     return value
+
+
+def name_order(data: Mapping, names_key: str, wanted: tuple[str, ...]) -> list[int]:
+    """Where each of ``wanted`` stands in the list ``data[names_key]`` (files may order names freely)."""
+    names = require_list(require_field(data, names_key), f'"{names_key}"')
+    missing = [n for n in wanted if n not in names]
+    if missing:
+        raise FormatError(f"\"{names_key}\" lacks {missing}; expected all of {list(wanted)}")
+    return [names.index(n) for n in wanted]
+
+
+def positive_number(value: Any, what: str) -> float:
+    """``value`` as a float if it is a finite number > 0 (not a bool), else a FormatError."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise FormatError(f"{what} must be a positive number, got {value!r:.60}")
+    return float(value)
 
 
 def to_jsonable(value: Any) -> Any:

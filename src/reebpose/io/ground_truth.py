@@ -14,7 +14,16 @@ import numpy as np
 
 from ..core import JOINT_NAMES, TIP_NAMES, GroundTruth
 from ..errors import FormatError
-from .common import FORMAT_VERSION, check_header, read_json, reading, require_field, require_list, write_json
+from .common import (
+    FORMAT_VERSION,
+    check_header,
+    name_order,
+    read_json,
+    reading,
+    require_field,
+    require_list,
+    write_json,
+)
 
 FORMAT = "reebpose-joints"
 _KNOWN = ("format", "version", "joint_names", "frames", "tip_names", "tips")
@@ -25,31 +34,29 @@ def read_ground_truth(path: str | os.PathLike) -> GroundTruth:
     path = Path(path)
     data = check_header(path, read_json(path, "ground_truth.json"), FORMAT)
     with reading(path, "ground_truth.json"):
-        joints = named_points(path, data, "joint_names", "frames", JOINT_NAMES)
-        tips = named_points(path, data, "tip_names", "tips", TIP_NAMES) if "tips" in data else None
+        joints = named_points(data, "joint_names", "frames", JOINT_NAMES)
+        tips = named_points(data, "tip_names", "tips", TIP_NAMES) if "tips" in data else None
         extras = {k: v for k, v in data.items() if k not in _KNOWN}
         return GroundTruth(joints=joints, tips=tips, extras=extras)
 
 
-def named_points(path: Path, data: dict, names_key: str, frames_key: str, wanted: tuple[str, ...]) -> np.ndarray:
-    """(F, len(wanted), 3) points from a per-frame list, columns picked by name.
+def named_points(data: dict, names_key: str, frames_key: str, wanted: tuple[str, ...]) -> np.ndarray:
+    """(F, len(wanted), 3) points from a per-frame list, columns picked by name (use inside ``reading``).
 
-    Shared with ``poses.json``; an empty frame list gives shape (0, len(wanted), 3).
+    An empty frame list gives shape (0, len(wanted), 3).
     """
-    names = require_list(path, require_field(path, data, names_key), f'"{names_key}"')
-    missing = [n for n in wanted if n not in names]
-    if missing:
-        raise FormatError(f"{path}: \"{names_key}\" lacks {missing}; expected all of {list(wanted)}")
-    frames = require_list(path, require_field(path, data, frames_key), f'"{frames_key}"')
+    order = name_order(data, names_key, wanted)
+    names = data[names_key]
+    frames = require_list(require_field(data, frames_key), f'"{frames_key}"')
     if not frames:
         return np.zeros((0, len(wanted), 3))
     try:
         points = np.array(frames, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise FormatError(f"{path}: \"{frames_key}\" must be frames of [x, y, z] per name, got {str(frames)[:80]}") from exc
+        raise FormatError(f"\"{frames_key}\" must be frames of [x, y, z] per name, got {str(frames)[:80]}") from exc
     if points.ndim != 3 or points.shape[1:] != (len(names), 3):
-        raise FormatError(f"{path}: \"{frames_key}\" must have shape (frames, {len(names)}, 3) to match \"{names_key}\", got {points.shape}")
-    return points[:, [names.index(n) for n in wanted]]
+        raise FormatError(f"\"{frames_key}\" must have shape (frames, {len(names)}, 3) to match \"{names_key}\", got {points.shape}")
+    return points[:, order]
 
 
 def write_ground_truth(gt: GroundTruth, path: str | os.PathLike) -> Path:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import Mesh
+from ..core import Mesh, Voxels
 from ..errors import FormatError
 from .atomic import atomic_write_bytes
 from .common import reading
@@ -68,3 +68,18 @@ def _ply_bytes(mesh: Mesh) -> bytes:
     faces = np.zeros(len(mesh.faces), dtype=[("n", "u1"), ("v", "<i4", (3,))])
     faces["n"], faces["v"] = 3, mesh.faces
     return header.encode("ascii") + np.asarray(mesh.vertices, dtype="<f8").tobytes() + faces.tobytes()
+
+
+def read_mesh_voxels(path: str | os.PathLike, voxel_size: float | None, grid=None) -> tuple[Mesh, Voxels]:
+    """A mesh file as an input frame: the mesh, and its voxels at ``voxel_size`` (or on ``grid``).
+
+    An empty result (a mesh smaller than a voxel, or outside ``grid``) is an ``InputError`` naming the file.
+    """
+    from ..voxelize import voxelize_mesh
+
+    path = Path(path)
+    if voxel_size is None:
+        raise FormatError(f"{path}: a mesh input is voxelised at a voxel size: give one (--voxel-size)")
+    mesh = read_mesh(path)
+    with reading(path, "mesh"):
+        return mesh, voxelize_mesh(mesh, voxel_size, grid).require_nonempty()

@@ -24,13 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from ..core import JOINT_NAMES, Cylinder, FrameResult, Pose
+from ..core import JOINT_NAMES, Cylinder, FrameResult, Pose, _array
 from ..errors import FormatError
 from .atomic import atomic_write_text
 from .common import (
     FORMAT_VERSION,
     check_header,
     dumps,
+    name_order,
+    positive_number,
     read_json,
     reading,
     require_field,
@@ -76,33 +78,15 @@ def result_from_record(record: Any, order: Sequence[int] | None = None) -> Frame
     extras = {k: v for k, v in record.items() if k not in _CORE}
     if "joints" not in record:
         return FrameResult(index=index, status=status, error=error, extras=extras)
-    joints = _points(record["joints"], f"frame {index}: \"joints\"", (None, 3))
+    joints = _array(record["joints"], f"frame {index}: \"joints\"", (None, 3))
     if order is not None:
         joints = joints[list(order)] if len(joints) > max(order, default=-1) else joints
     coverage = record.get("coverage")
     if coverage is not None and (isinstance(coverage, bool) or not isinstance(coverage, (int, float))):
         raise FormatError(f"frame {index}: \"coverage\" must be a number, got {coverage!r:.60}")
-    cylinders = _cylinders(_list(record.get("cylinders", []), f"frame {index}: \"cylinders\""), index)
+    cylinders = _cylinders(require_list(record.get("cylinders", []), f"frame {index}: \"cylinders\""), index)
     pose = Pose(joints=joints, cylinders=cylinders, coverage=math.nan if coverage is None else float(coverage), extras=extras)
     return FrameResult(index=index, status=status, pose=pose, error=error)
-
-
-def _list(value: Any, what: str) -> list:
-    if not isinstance(value, list):
-        raise FormatError(f"{what} must be a list, got {str(value)[:60]}")
-    return value
-
-
-def _points(value: Any, what: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise FormatError(f"{what} must be numbers, got {str(value)[:60]}") from exc
-    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
-        raise FormatError(f"{what} must have shape {shape}, got {arr.shape}".replace("None", "N"))
-    if not np.all(np.isfinite(arr)):
-        raise FormatError(f"{what} must be finite numbers, got {str(value)[:60]}")
-    return arr
 
 
 def _cylinders(values: list, index: int) -> tuple[Cylinder, ...]:
@@ -113,7 +97,7 @@ def _cylinders(values: list, index: int) -> tuple[Cylinder, ...]:
             raise FormatError(f"frame {index}: cylinder must be an object with name, start, end, radius, got {str(value)[:60]}")
     if not values:
         return ()
-    ends = _points([[v["start"], v["end"]] for v in values], f"frame {index}: cylinder \"start\"/\"end\"", (None, 2, 3))
+    ends = _array([[v["start"], v["end"]] for v in values], f"frame {index}: cylinder \"start\"/\"end\"", (None, 2, 3))
     radii = [v["radius"] for v in values]
     if any(isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r < 0 for r in radii):
         raise FormatError(f"frame {index}: cylinder \"radius\" must be non-negative numbers, got {radii}"[:200])
@@ -122,9 +106,9 @@ def _cylinders(values: list, index: int) -> tuple[Cylinder, ...]:
 
 def write_poses_json(results: Sequence[FrameResult], path: str | os.PathLike, fps: float) -> Path:
     """Write ``poses.json`` atomically, one frame record a line."""
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not math.isfinite(fps) or fps <= 0:
-        raise FormatError(f"{path}: 'fps' must be a positive number, got {fps!r}")
-    data = {"format": FORMAT, "version": FORMAT_VERSION, "joint_names": list(JOINT_NAMES), "fps": float(fps)}
+    with reading(path, "poses.json"):
+        fps = positive_number(fps, "'fps'")
+    data = {"format": FORMAT, "version": FORMAT_VERSION, "joint_names": list(JOINT_NAMES), "fps": fps}
     data["frames"] = [frame_record(r) for r in results]  # already plain JSON: skip write_json's conversion
     return atomic_write_text(path, dumps(data, depth=2) + "\n")
 
@@ -134,16 +118,10 @@ def read_poses_json(path: str | os.PathLike) -> tuple[float, list[FrameResult]]:
     path = Path(path)
     data = check_header(path, read_json(path, "poses.json"), FORMAT)
     with reading(path, "poses.json"):
-        names = require_list(path, require_field(path, data, "joint_names"), '"joint_names"')
-        missing = [n for n in JOINT_NAMES if n not in names]
-        if missing:
-            raise FormatError(f"\"joint_names\" lacks {missing}; expected all of {list(JOINT_NAMES)}")
-        fps = require_field(path, data, "fps")
-        if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not math.isfinite(fps) or fps <= 0:
-            raise FormatError(f"\"fps\" must be a positive number, got {fps!r:.60}")
-        order = [names.index(n) for n in JOINT_NAMES]
-        frames = require_list(path, require_field(path, data, "frames"), '"frames"')
-        return float(fps), [result_from_record(r, order) for r in frames]
+        order = name_order(data, "joint_names", JOINT_NAMES)
+        fps = positive_number(require_field(data, "fps"), '"fps"')
+        frames = require_list(require_field(data, "frames"), '"frames"')
+        return fps, [result_from_record(r, order) for r in frames]
 
 
 def _number(value: float) -> str:

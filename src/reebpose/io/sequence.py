@@ -28,7 +28,7 @@ from .cameras import read_cameras
 from .common import FORMAT_VERSION, check_header, read_json, reading, require_field, write_json
 from .ground_truth import read_ground_truth
 from .images import read_mask, write_mask
-from .meshes import MESH_SUFFIXES, read_mesh, write_mesh
+from .meshes import MESH_SUFFIXES, read_mesh_voxels, write_mesh
 from .voxels import read_npz, write_npz
 
 FORMAT = "reebpose-sequence"
@@ -50,8 +50,8 @@ def read_sequence_info(path: str | os.PathLike) -> SequenceInfo:
     """Read ``sequence.json`` (``path`` is the file, or the sequence directory)."""
     path = _info_path(path)
     data = check_header(path, read_json(path, "sequence.json"), FORMAT)
-    require_field(path, data, "frames")
     with reading(path, "sequence.json"):
+        require_field(data, "frames")
         given = {k: data[k] for k in _INFO_FIELDS if k in data and (k == "frames" or data[k] is not None)}
         extras = {k: v for k, v in data.items() if k not in _INFO_FIELDS + ("format", "version")}
         return SequenceInfo(**given, extras=extras)
@@ -142,11 +142,7 @@ class SequenceDir:
         if self.source == "voxels":
             return FrameInput(index=i, voxels=read_npz(files[0]), source=source)
         if self.source == "meshes":
-            from ..voxelize import voxelize_mesh
-
-            mesh = read_mesh(files[0])
-            with reading(files[0], "mesh"):
-                voxels = voxelize_mesh(mesh, self.info.voxel_size, self.info.grid).require_nonempty()  # type: ignore[arg-type]
+            mesh, voxels = read_mesh_voxels(files[0], self.info.voxel_size, self.info.grid)
             return FrameInput(index=i, voxels=voxels, mesh=mesh, source=source)
         masks = tuple(read_mask(f, cam.width, cam.height, cam.name) for f, cam in zip(files, self.cameras))  # type: ignore[arg-type]
         return FrameInput(index=i, silhouettes=masks, cameras=self.cameras, source=source)
