@@ -69,7 +69,7 @@ WRITERS: dict[tuple[str, type], Callable[..., Any]] = {
     (".csv", FrameResult): write_poses_csv,
 }
 
-#: Single-frame inputs of ``reebpose estimate``, and which need ``voxel_size``.
+#: Single-frame inputs of ``reebpose estimate`` (``load_frame``); .npy and meshes need ``voxel_size``.
 FRAME_SUFFIXES = (".npz", ".npy", ".binvox", *MESH_SUFFIXES)
 
 
