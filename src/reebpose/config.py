@@ -44,7 +44,7 @@ class SurfaceParams:
     min_component_share: float = 0.0  # 0 = keep only the largest connected part (the person)
     fill_cavities: bool = True  # closed holes inside the body would add an inner surface with its own mu
     coarse_level: float = 0.25  # iso-level of the block-averaged occupancy: 0.5 erodes parts thinner than a block (a 1.5 cm hand vanished: its leaf sat 8 cm short); 0.25 keeps them, ~5 mm fatter
-    mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged, then interpolated): mu is smooth; 0.025 makes mu + Reeb 30 % faster at 2 cm voxels but fattens and closes gaps (README)
+    mesh_spacing: float = 0.02  # metres per marching-cubes cell (finer voxels are block-averaged, then interpolated): mu is smooth; 0.025 makes mu + Reeb a third faster at 2 cm voxels but fattens and closes gaps (README)
 
 
 # --- geodesic -------------------------------------------------------------
