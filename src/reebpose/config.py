@@ -51,8 +51,8 @@ class SurfaceParams:
 @dataclass(frozen=True)
 class GeodesicParams:
     base_points: int = 16  # measured (README): with clusters, mu's error vs exact is flat from 16 up (Hilaga et al. used 150); 0 = every vertex
-    cluster_size: float = 0.035  # metres; Dijkstra on 3.5 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.039 instead of 0.022 (0 = on the mesh)
-    graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured to cut the graph's metric error by 3x for 2x the cost
+    cluster_size: float = 0.035  # metres; Dijkstra on 3.5 cm vertex clusters: 3x faster than on a 2 cm mesh, max error of mu 0.042 instead of 0.022 (0 = on the mesh)
+    graph: str = "diagonals"  # "edges" or "diagonals" (edges + quad diagonals): measured: max error of mu vs exact 0.022 instead of 0.065, for 2x the cost
 
 
 # --- reeb -----------------------------------------------------------------
@@ -62,7 +62,7 @@ class ReebParams:
     root_range: float = 0.1  # the lowest range is [0, 0.1): mu is flat round the waist, so a thin first range would cut the trunk's band into front and back patches
     smooth_iterations: int = 3  # 1-ring averages of mu before cutting it into ranges: graph distances are jagged, and jagged mu cuts bands into specks
     min_region_area: float = 0.002  # m^2 (20 cm^2, ~6 vertices at 2 cm): smaller regions are specks of a band edge, absorbed by a neighbour
-    prune_mu: float = 0.06  # a tip branch rising less than this in mu above its junction is noise (2 ranges); the head rises ~0.2
+    prune_mu: float = 0.06  # a tip branch rising less than this in mu, or a loop spanning less, is noise (2 ranges); the head rises ~0.2, a hand-on-hip loop ~0.3
 
 
 # --- fit ------------------------------------------------------------------
