@@ -63,35 +63,39 @@ def check_calibration(cameras: Cameras, frames: Sequence[Sequence[np.ndarray]], 
 
 def explained_shares(voxels: Voxels, cameras: Cameras, masks: Sequence[np.ndarray]) -> np.ndarray:
     """(C,) share of each silhouette's pixels covered by the reprojection of ``voxels`` (1 for an empty mask)."""
+    points = surface_samples(voxels, cameras)
     out = []
     for cam, mask in zip(cameras, masks):
         total = int(np.count_nonzero(mask))
-        out.append(1.0 if total == 0 else np.count_nonzero(reproject(voxels, cam) & mask) / total)
+        out.append(1.0 if total == 0 else np.count_nonzero(reproject(points, cam) & mask) / total)
     return np.array(out)
 
 
-def reproject(voxels: Voxels, camera: Camera, max_samples: int = 5) -> np.ndarray:
-    """(H, W) bool: pixels whose centre sees an occupied voxel, approximately.
+def surface_samples(voxels: Voxels, cameras: Cameras, max_samples: int = 5) -> np.ndarray:
+    """(N, 3) points filling the surface voxels of ``voxels``, dense enough for every camera.
 
-    The surface voxels are sampled on a k x k x k sub-grid each, k chosen so neighbouring
-    samples land less than about one pixel apart at the nearest voxel (at most ``max_samples``).
+    Each surface voxel is sampled on a k x k x k sub-grid, k chosen so neighbouring samples
+    land less than about one pixel apart at the nearest voxel of any camera (at most ``max_samples``).
     """
     from scipy import ndimage
 
-    mask = np.zeros((camera.height, camera.width), dtype=bool)
     occ = voxels.occupancy
-    idx = np.argwhere(occ & ~ndimage.binary_erosion(occ))
-    if len(idx) == 0:
-        return mask
-    centres = voxels.origin + voxels.spacing * idx
-    depth = camera.to_camera(centres)[:, 2]
-    front = depth > 1e-9
-    if not front.any():
-        return mask
-    footprint = voxels.spacing * max(camera.K[0, 0], camera.K[1, 1]) / depth[front].min()
+    centres = voxels.origin + voxels.spacing * np.argwhere(occ & ~ndimage.binary_erosion(occ))
+    if len(centres) == 0:
+        return centres
+    footprint = 0.0
+    for cam in cameras:
+        depth = cam.to_camera(centres)[:, 2]
+        if np.any(depth > 1e-9):
+            footprint = max(footprint, voxels.spacing * max(cam.K[0, 0], cam.K[1, 1]) / depth[depth > 1e-9].min())
     k = int(min(max_samples, max(1, np.ceil(footprint / 0.8))))
     offsets = (np.indices((k, k, k)).reshape(3, -1).T + 0.5) / k - 0.5
-    points = (centres[front][:, None, :] + voxels.spacing * offsets[None]).reshape(-1, 3)
+    return (centres[:, None, :] + voxels.spacing * offsets[None]).reshape(-1, 3)
+
+
+def reproject(points: np.ndarray, camera: Camera) -> np.ndarray:
+    """(H, W) bool: the pixels that ``points`` (e.g. ``surface_samples``) project into."""
+    mask = np.zeros((camera.height, camera.width), dtype=bool)
     uv, ahead = camera.project(points)
     col = np.floor(np.clip(uv[:, 0], -2, camera.width + 2) + 0.5).astype(np.int64)
     row = np.floor(np.clip(uv[:, 1], -2, camera.height + 2) + 0.5).astype(np.int64)
