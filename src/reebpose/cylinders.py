@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
+from . import fit_kernels
 from .core import Cylinder, Voxels
 
 
@@ -116,14 +117,7 @@ class VoxelCloud:
 
     def near(self, centre: np.ndarray, reach: float) -> np.ndarray:
         """Rows of the cells whose centroid lies within ``reach`` of ``centre`` (a crop of the cell grid)."""
-        c = np.asarray(centre, float)
-        dims = np.array(self.lookup.shape)
-        lo = np.clip(np.floor((c - reach - self.lookup_origin) / self.cell).astype(int) - 1, 0, dims)
-        hi = np.clip(np.ceil((c + reach - self.lookup_origin) / self.cell).astype(int) + 2, 0, dims)
-        rows = self.lookup[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]].ravel()
-        rows = rows[rows >= 0]
-        d = self.points[rows] - c
-        return rows[np.einsum("ij,ij->i", d, d) <= reach * reach]
+        return fit_kernels.near_rows(self.lookup, self.lookup_origin, self.cell, self.points, _vec(centre), float(reach))
 
     def scores(self, start: np.ndarray, dirs: np.ndarray, length: float, radius: float,
                exclusive: bool = False, shell: float = 0.0) -> np.ndarray:
@@ -147,9 +141,10 @@ class VoxelCloud:
                shell: float = 0.0) -> Around:
         """The cells any cylinder from ``start`` can reach, ready to score many directions."""
         outer = radius * (1.5 if shell > 0 else 1.0)
-        idx = self.near(start, np.hypot(length, outer))
-        w = self.weights[idx] * (1.0 - self.explained[idx]) if exclusive else self.weights[idx]
-        return Around(self.points[idx] - np.asarray(start, float), w, self.weights[idx], length, radius, outer, shell)
+        start = _vec(start)
+        rows = self.near(start, np.hypot(length, outer))
+        p, pp, w, w_all = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
+        return Around(p, w, w_all, length, radius, outer, shell, pp)
 
     def capacity(self, length: float, radius: float) -> float:
         """Voxels a completely filled cylinder holds."""
@@ -157,42 +152,40 @@ class VoxelCloud:
 
     def explain(self, start: np.ndarray, end: np.ndarray, radius: float) -> None:
         """Mark the cells inside this cylinder as explained (for ``exclusive`` scores)."""
-        centre = (np.asarray(start) + np.asarray(end)) / 2
-        idx = self.near(centre, np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius))
-        if idx.size:
-            self.explained[idx[cylinder_mask(self.points[idx], start, end, radius)]] = 1.0
+        start, end = _vec(start), _vec(end)
+        centre = (start + end) / 2
+        axis = end - start
+        length = float(np.linalg.norm(axis))
+        reach = np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius)
+        fit_kernels.explain(self.lookup, self.lookup_origin, self.cell, self.points, self.explained, start,
+                            axis / length if length else axis, length, centre, float(reach), float(radius))
 
     def reset(self) -> None:
         self.explained[:] = 0.0
 
 
 class Around:
-    """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes."""
+    """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes.
+
+    ``p`` (M, 3) cells relative to the joint, ``w`` their weights to count, ``w_all`` all their
+    voxels (for the shell), ``pp`` (M,) their squared distances (computed if not given).
+    """
 
     def __init__(self, p: np.ndarray, w: np.ndarray, w_all: np.ndarray, length: float, radius: float,
-                 outer: float, shell: float) -> None:
+                 outer: float, shell: float, pp: np.ndarray | None = None) -> None:
         self.p, self.w, self.w_all = p, w, w_all
-        self.r = np.linalg.norm(p, axis=1)
-        self.unit = p / np.maximum(self.r, 1e-12)[:, None]
-        self.length, self.r2, self.o2, self.shell = length, radius * radius, outer * outer, shell
-        self.slack = np.cos(np.minimum(np.arctan2(outer, np.maximum(self.r - outer, 1e-9)), np.pi))
+        self.pp = np.einsum("ij,ij->i", p, p) if pp is None else pp
+        self.length, self.radius, self.outer, self.shell = float(length), float(radius), float(outer), float(shell)
+        self.r2, self.o2 = radius * radius, outer * outer
 
     def scores(self, dirs: np.ndarray) -> np.ndarray:
-        dirs = np.atleast_2d(np.asarray(dirs, dtype=float))
+        dirs = np.ascontiguousarray(np.atleast_2d(dirs), dtype=float)
         if len(self.p) == 0:
             return np.zeros(len(dirs))
-        p, w, w_all = self.p, self.w, self.w_all
-        if len(dirs) > 1:  # only cells within the cone the candidates span can be inside any of them
-            mean = dirs.mean(0)
-            mean = mean / max(np.linalg.norm(mean), 1e-12)
-            spread = float(np.arccos(np.clip(dirs @ mean, -1, 1)).max())
-            ang = np.arccos(np.clip(self.unit @ mean, -1, 1)) - spread
-            keep = (ang <= 0) | (np.cos(np.minimum(ang, np.pi)) >= self.slack) | (self.r * self.r <= self.o2)
-            p, w, w_all = p[keep], w[keep], w_all[keep]
-        t = p @ dirs.T  # (M, K)
-        d2 = np.einsum("ij,ij->i", p, p)[:, None] - t * t
-        along = (t >= 0) & (t <= self.length)
-        score = w @ (along & (d2 <= self.r2))
-        if self.shell > 0:
-            score = score - self.shell * (w_all @ (along & (d2 > self.r2) & (d2 <= self.o2)))
-        return score
+        return fit_kernels.score_dirs(self.p, self.pp, self.w, self.w_all, dirs, self.length, float(self.r2),
+                                      float(self.o2), self.shell)
+
+
+def _vec(x: np.ndarray) -> np.ndarray:
+    """A contiguous float64 copy-free view of a point (what the kernels take)."""
+    return np.ascontiguousarray(x, dtype=np.float64)

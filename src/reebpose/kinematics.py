@@ -70,16 +70,21 @@ def _perp(c: np.ndarray) -> np.ndarray:
     return u / np.sqrt(u @ u)
 
 
+def circle(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(count, 1) cosines and sines of ``count`` angles evenly round a circle (computed once per count)."""
+    if count not in _CIRCLES:
+        phi = np.arange(count) * 2 * np.pi / count
+        _CIRCLES[count] = (np.cos(phi)[:, None], np.sin(phi)[:, None])
+    return _CIRCLES[count]
+
+
 def ring_directions(centre: np.ndarray, angle: float, count: int) -> np.ndarray:
     """``count`` directions at ``angle`` radians around ``centre``, plus the centre itself first."""
     c = np.asarray(centre, dtype=float)
     c = c / np.sqrt(c @ c)
     u = _perp(c)
     w = np.array([c[1] * u[2] - c[2] * u[1], c[2] * u[0] - c[0] * u[2], c[0] * u[1] - c[1] * u[0]])
-    if count not in _CIRCLES:
-        phi = np.arange(count) * 2 * np.pi / count
-        _CIRCLES[count] = (np.cos(phi)[:, None], np.sin(phi)[:, None])
-    cos, sin = _CIRCLES[count]
+    cos, sin = circle(count)
     ring = np.cos(angle) * c + np.sin(angle) * (cos * u + sin * w)
     return np.vstack([c, ring])
 

@@ -10,11 +10,13 @@ needs far fewer scores than the grid.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
+from . import fit_kernels
 from .cylinders import VoxelCloud
-from .kinematics import cone_directions, ring_directions, unit
+from .kinematics import circle, cone_directions, unit
 
 
 @dataclass(frozen=True)
@@ -49,22 +51,23 @@ def pattern_search(cloud: VoxelCloud, score: Score, start: np.ndarray, v_t: np.n
     Returns (direction, score).
     """
     near = score.around(cloud, start, length, radius)
-    best = unit(v_t)
-    best_s = float(near.scores(best[None])[0])
-    step = first_step
-    for _ in range(max_iter):
-        cand = ring_directions(best, step, ring)[1:]
-        if limit is not None:
-            cand = cand[cand @ unit(limit[0]) >= np.cos(limit[1])]
-        s = near.scores(cand) if len(cand) else np.zeros(0)
-        if len(s) and s.max() > best_s + 1e-9:
-            k = int(np.argmax(s))
-            best, best_s = cand[k], float(s[k])
-        elif step * 0.5 >= last_step:
-            step *= 0.5
-        else:
-            break
-    return best, best_s
+    cos_steps, sin_steps, steps = _steps(float(first_step), float(last_step))
+    ring_cos, ring_sin = (np.ascontiguousarray(a[:, 0]) for a in circle(ring))
+    axis = unit(limit[0]) if limit is not None else np.zeros(3)
+    cos_limit = float(np.cos(limit[1])) if limit is not None else -2.0
+    best, best_s = fit_kernels.pattern_search(near.p, near.pp, near.w, near.w_all, unit(v_t), near.length, near.radius,
+                                              near.outer, near.shell, cos_steps, sin_steps, steps, ring_cos, ring_sin,
+                                              axis, cos_limit, limit is not None, max_iter)
+    return best, float(best_s)
+
+
+@lru_cache(maxsize=64)
+def _steps(first_step: float, last_step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ring angles a search tries (each half the last, down to ``last_step``), their cosines and sines."""
+    steps = [np.float64(first_step)]
+    while steps[-1] * 0.5 >= last_step:
+        steps.append(steps[-1] * 0.5)
+    return (np.array([np.cos(a) for a in steps]), np.array([np.sin(a) for a in steps]), np.array(steps))
 
 
 def fill(cloud: VoxelCloud, value: float, length: float, radius: float) -> float:
