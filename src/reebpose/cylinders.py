@@ -69,10 +69,10 @@ def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder]) -> np.ndarray:
         lo, hi = np.clip(lo, 0, shape), np.clip(hi, 0, shape)
         if np.any(hi <= lo):
             continue
-        axes = [voxels.origin[a] + voxels.spacing * np.arange(lo[a], hi[a]) for a in range(3)]
-        block = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-        inside = cylinder_mask(block, c.start, c.end, c.radius).reshape(hi - lo)
-        out[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] |= inside
+        axis = ends[1] - ends[0]
+        length = float(np.linalg.norm(axis))
+        fit_kernels.cover_block(out, lo.astype(np.int64), hi.astype(np.int64), voxels.origin, voxels.spacing, ends[0],
+                                axis / length if length else axis, length, float(c.radius))
     return out
 
 
@@ -106,10 +106,16 @@ class VoxelCloud:
         self.cell = k * voxels.spacing
         self.unit = voxels.spacing**3  # m^3 per voxel
         cells = np.array(np.unravel_index(used, dims)).T
-        self.lookup = np.full(dims, -1, dtype=np.int64)  # coarse cell -> row of points, -1 = empty
-        self.lookup[tuple(cells.T)] = np.arange(len(used))
+        self.shape = dims.astype(np.int64)  # the coarse cell grid; rows are sorted by flat cell index
+        self.cell_z = cells[:, 2].astype(np.int64)  # each row's z cell
+        self.colptr = np.searchsorted(used // dims[2], np.arange(dims[0] * dims[1] + 1))  # (x, y) column -> first row
         self.lookup_origin = voxels.origin + voxels.spacing * (k - 1) / 2
         self.explained = np.zeros(len(self.points))  # share of each cell already inside a fitted part
+
+    @property
+    def _grid(self) -> tuple:
+        """The cell grid as the kernels take it (``fit_kernels.near_rows``)."""
+        return self.colptr, self.cell_z, self.shape, self.lookup_origin, self.cell
 
     @property
     def total(self) -> float:
@@ -117,7 +123,7 @@ class VoxelCloud:
 
     def near(self, centre: np.ndarray, reach: float) -> np.ndarray:
         """Rows of the cells whose centroid lies within ``reach`` of ``centre`` (a crop of the cell grid)."""
-        return fit_kernels.near_rows(self.lookup, self.lookup_origin, self.cell, self.points, _vec(centre), float(reach))
+        return fit_kernels.near_rows(*self._grid, self.points, _vec(centre), float(reach))
 
     def scores(self, start: np.ndarray, dirs: np.ndarray, length: float, radius: float,
                exclusive: bool = False, shell: float = 0.0) -> np.ndarray:
@@ -143,8 +149,26 @@ class VoxelCloud:
         outer = radius * (1.5 if shell > 0 else 1.0)
         start = _vec(start)
         rows = self.near(start, np.hypot(length, outer))
-        p, pp, w, w_all = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
-        return Around(p, w, w_all, length, radius, outer, shell, pp)
+        xyz, pp, w, w_all = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
+        return Around(xyz, pp, w, w_all, length, radius, outer, shell)
+
+    def moved_scores(self, starts: np.ndarray, ends: np.ndarray, radii: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+        """(T,) voxels inside the cylinders (summed per cylinder) with all of them moved by each of ``offsets``.
+
+        Parameters
+        ----------
+        starts, ends : (C, 3) the cylinders' axis end points, metres.
+        radii : (C,) metres.
+        offsets : (T, 3) moves, metres.
+        """
+        starts, ends = np.asarray(starts, float), np.asarray(ends, float)
+        reach = float(np.linalg.norm(offsets, axis=1).max())
+        lengths = np.array([float(np.linalg.norm(b - a)) for a, b in zip(starts, ends)])
+        axes = np.array([(b - a) / max(n, 1e-12) for a, b, n in zip(starts, ends, lengths)])
+        reaches = np.array([np.hypot(n / 2, r) + reach for n, r in zip(lengths, radii)])
+        return fit_kernels.translation_scores(*self._grid, self.points, self.weights,
+                                              starts, axes.reshape(-1, 3), lengths, np.asarray(radii, float),
+                                              (starts + ends) / 2, reaches, np.ascontiguousarray(offsets, float))
 
     def capacity(self, length: float, radius: float) -> float:
         """Voxels a completely filled cylinder holds."""
@@ -157,7 +181,7 @@ class VoxelCloud:
         axis = end - start
         length = float(np.linalg.norm(axis))
         reach = np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius)
-        fit_kernels.explain(self.lookup, self.lookup_origin, self.cell, self.points, self.explained, start,
+        fit_kernels.explain(*self._grid, self.points, self.explained, start,
                             axis / length if length else axis, length, centre, float(reach), float(radius))
 
     def reset(self) -> None:
@@ -167,25 +191,22 @@ class VoxelCloud:
 class Around:
     """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes.
 
-    ``p`` (M, 3) cells relative to the joint, ``w`` their weights to count, ``w_all`` all their
-    voxels (for the shell), ``pp`` (M,) their squared distances (computed if not given).
+    ``xyz`` (3, M) the cells relative to the joint, ``pp`` (M,) their squared distances,
+    ``w`` (M,) int the voxels to count, ``w_all`` (M,) int all their voxels (for the shell).
     """
 
-    def __init__(self, p: np.ndarray, w: np.ndarray, w_all: np.ndarray, length: float, radius: float,
-                 outer: float, shell: float, pp: np.ndarray | None = None) -> None:
-        self.p, self.w, self.w_all = p, w, w_all
-        self.pp = np.einsum("ij,ij->i", p, p) if pp is None else pp
+    def __init__(self, xyz: np.ndarray, pp: np.ndarray, w: np.ndarray, w_all: np.ndarray, length: float,
+                 radius: float, outer: float, shell: float) -> None:
+        self.xyz, self.pp, self.w, self.w_all = xyz, pp, w, w_all
         self.length, self.radius, self.outer, self.shell = float(length), float(radius), float(outer), float(shell)
         self.r2, self.o2 = radius * radius, outer * outer
 
     def scores(self, dirs: np.ndarray) -> np.ndarray:
         dirs = np.ascontiguousarray(np.atleast_2d(dirs), dtype=float)
-        if len(self.p) == 0:
-            return np.zeros(len(dirs))
-        return fit_kernels.score_dirs(self.p, self.pp, self.w, self.w_all, dirs, self.length, float(self.r2),
+        return fit_kernels.score_dirs(self.xyz, self.pp, self.w, self.w_all, dirs, self.length, float(self.r2),
                                       float(self.o2), self.shell)
 
 
 def _vec(x: np.ndarray) -> np.ndarray:
-    """A contiguous float64 copy-free view of a point (what the kernels take)."""
+    """A point as the kernels take it: contiguous float64 (no copy when it already is)."""
     return np.ascontiguousarray(x, dtype=np.float64)

@@ -163,18 +163,9 @@ class Fitter:
 
 def translation_scores(cloud: VoxelCloud, state: PoseState, offsets: np.ndarray) -> np.ndarray:
     """(T,) voxels inside the 11 cylinders (summed per part) with the whole body moved by each offset."""
-    total = np.zeros(len(offsets))
-    reach = float(np.linalg.norm(offsets, axis=1).max())
-    for i in range(len(state.body.names)):
-        a, b, r = state.start(i), state.end(i), state.body.radii[i]
-        length = float(np.linalg.norm(b - a))
-        idx = cloud.near((a + b) / 2, np.hypot(length / 2, r) + reach)
-        p = cloud.points[idx][:, None, :] - offsets[None] - a  # (M, T, 3)
-        axis = (b - a) / max(length, 1e-12)
-        t = p @ axis
-        d2 = np.einsum("mtk,mtk->mt", p, p) - t * t
-        total += cloud.weights[idx] @ ((t >= 0) & (t <= length) & (d2 <= r * r))
-    return total
+    parts = range(len(state.body.names))
+    return cloud.moved_scores(np.array([state.start(i) for i in parts]), np.array([state.end(i) for i in parts]),
+                              state.body.radii, offsets)
 
 
 def refine_root(f: Fitter) -> np.ndarray:

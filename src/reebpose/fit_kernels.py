@@ -10,7 +10,7 @@ numpy's own matrix-vector product rounds differently by row (no such case on the
 
 Cells are those of ``cylinders.VoxelCloud``: ``points`` (M, 3) centroids, ``weights`` (M,)
 voxels per cell, ``explained`` (M,) 0/1, and the cell grid ``lookup`` (-1 = empty) with
-its ``origin`` and edge ``cell``.
+its ``origin`` and edge ``cell`` as column pointers (see ``near_rows``).
 """
 
 from __future__ import annotations
@@ -46,73 +46,95 @@ def _sq(x, y, z):
 
 
 @njit(cache=True, nogil=True)
-def near_rows(lookup, origin, cell, points, centre, reach):
-    """Rows of the cells whose centroid is within ``reach`` of ``centre`` (``VoxelCloud.near``), (R,) int64."""
+def near_rows(colptr, cell_m, shape, origin, cell, points, centre, reach):
+    """Rows of the cells whose centroid is within ``reach`` of ``centre`` (``VoxelCloud.near``), (R,) int64.
+
+    The rows are sorted by their cell's flat index, so the cells of one (x, y) column of the cell grid
+    are the rows ``colptr[col]:colptr[col + 1]`` in increasing z: only occupied cells of the crop
+    ``lo..hi`` around ``centre`` are visited, in the crop's C order.
+    """
     lo = np.empty(3, np.int64)
     hi = np.empty(3, np.int64)
     for a in range(3):
-        n = lookup.shape[a]
+        n = shape[a]
         lo[a] = min(max(int(math.floor((centre[a] - reach - origin[a]) / cell)) - 1, 0), n)
         hi[a] = min(max(int(math.ceil((centre[a] + reach - origin[a]) / cell)) + 2, 0), n)
-    size = max(hi[0] - lo[0], 0) * max(hi[1] - lo[1], 0) * max(hi[2] - lo[2], 0)
-    out = np.empty(size, np.int64)
+    out = np.empty(points.shape[0], np.int64)
     r2 = reach * reach
     k = 0
     for i in range(lo[0], hi[0]):
         for j in range(lo[1], hi[1]):
-            for m in range(lo[2], hi[2]):
-                row = lookup[i, j, m]
-                if row >= 0:
-                    dx, dy, dz = points[row, 0] - centre[0], points[row, 1] - centre[1], points[row, 2] - centre[2]
-                    if _sq(dx, dy, dz) <= r2:
-                        out[k] = row
-                        k += 1
+            col = i * shape[1] + j
+            for row in range(colptr[col], colptr[col + 1]):
+                m = cell_m[row]
+                if m < lo[2]:
+                    continue
+                if m >= hi[2]:
+                    break
+                dx, dy, dz = points[row, 0] - centre[0], points[row, 1] - centre[1], points[row, 2] - centre[2]
+                if _sq(dx, dy, dz) <= r2:
+                    out[k] = row
+                    k += 1
     return out[:k]
 
 
 @njit(cache=True, nogil=True)
 def gather(points, weights, explained, rows, start, exclusive):
-    """The cells ``rows`` relative to ``start``: p (R, 3), |p|^2 (R,), weights to count (R,), all weights (R,)."""
+    """The cells ``rows`` relative to ``start``: xyz (3, R), |p|^2 (R,), voxels to count (R,) and all voxels
+    (R,) as int64 (weights are whole voxel counts, ``explained`` 0 or 1)."""
     n = rows.shape[0]
-    p = np.empty((n, 3))
+    xyz = np.empty((3, n))
     pp = np.empty(n)
-    w = np.empty(n)
-    w_all = np.empty(n)
+    w = np.empty(n, np.int64)
+    w_all = np.empty(n, np.int64)
     for k in range(n):
         r = rows[k]
-        for a in range(3):
-            p[k, a] = points[r, a] - start[a]
-        pp[k] = _sq(p[k, 0], p[k, 1], p[k, 2])
-        w_all[k] = weights[r]
-        w[k] = weights[r] * (1.0 - explained[r]) if exclusive else weights[r]
-    return p, pp, w, w_all
+        x, y, z = points[r, 0] - start[0], points[r, 1] - start[1], points[r, 2] - start[2]
+        xyz[0, k], xyz[1, k], xyz[2, k] = x, y, z
+        pp[k] = _sq(x, y, z)
+        w_all[k] = int(weights[r])
+        w[k] = int(weights[r] * (1.0 - explained[r])) if exclusive else int(weights[r])
+    return xyz, pp, w, w_all
 
 
 @njit(cache=True, nogil=True)
-def score_dirs(p, pp, w, w_all, dirs, length, r2, o2, shell):
+def _count(x, y, z, pp, w, w_all, n, dx, dy, dz, length, r2, o2):
+    """(voxels inside, voxels in the ring) of the cylinder along unit (dx, dy, dz), first ``n`` cells.
+
+    Branch-free so that it runs on vector lanes; integer sums, so the order does not matter.
+    """
+    inside = 0
+    ring = 0
+    for i in range(n):
+        t = _dot(x[i], y[i], z[i], dx, dy, dz)
+        along = (t >= 0.0) & (t <= length)
+        d2 = pp[i] - t * t
+        inside += w[i] * (along & (d2 <= r2))
+        ring += w_all[i] * (along & (d2 > r2) & (d2 <= o2))
+    return inside, ring
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _value(inside, ring, shell):
+    return inside - shell * ring if shell > 0 else float(inside)
+
+
+@njit(cache=True, nogil=True)
+def score_dirs(xyz, pp, w, w_all, dirs, length, r2, o2, shell):
     """(K,) voxels inside the cylinder from the origin along each of ``dirs`` minus ``shell`` x those in the
     ring r2 < d^2 <= o2 (``cylinders.Around.scores``)."""
-    K = dirs.shape[0]
-    inside = np.zeros(K)
-    ring = np.zeros(K)
-    for i in range(p.shape[0]):
-        px, py, pz, q = p[i, 0], p[i, 1], p[i, 2], pp[i]
-        for j in range(K):
-            t = _dot(px, py, pz, dirs[j, 0], dirs[j, 1], dirs[j, 2])
-            if t >= 0 and t <= length:
-                d2 = q - t * t
-                if d2 <= r2:
-                    inside[j] += w[i]
-                elif d2 <= o2:
-                    ring[j] += w_all[i]
-    if shell > 0:
-        return inside - shell * ring
-    return inside
+    out = np.empty(dirs.shape[0])
+    n = pp.shape[0]
+    for j in range(dirs.shape[0]):
+        inside, ring = _count(xyz[0], xyz[1], xyz[2], pp, w, w_all, n, dirs[j, 0], dirs[j, 1], dirs[j, 2],
+                              length, r2, o2)
+        out[j] = _value(float(inside), float(ring), shell)
+    return out
 
 
 @njit(cache=True, nogil=True)
 def _ring(c, cos_a, sin_a, ring_cos, ring_sin, out):
-    """``kinematics.ring_directions(c, a, n)[1:]`` into ``out`` (n, 3), the same float steps."""
+    """``kinematics.ring_directions(c, a, n)[1:]`` into ``out`` (n, 3), the same float steps; returns unit c."""
     n = math.sqrt(_dot(c[0], c[1], c[2], c[0], c[1], c[2]))
     cx, cy, cz = c[0] / n, c[1] / n, c[2] / n
     if abs(cz) < 0.9:
@@ -130,60 +152,48 @@ def _ring(c, cos_a, sin_a, ring_cos, ring_sin, out):
 
 
 @njit(cache=True, nogil=True)
-def _ring_scores(p, pp, rad, w, w_all, c, cand, ok, step, length, r2, o2, outer, shell, out):
-    """Scores of the ring ``cand`` (where ``ok``) around unit ``c`` at angle ``step``.
+def _select(xyz, pp, rad, w, w_all, cx, cy, cz, step, length, outer, buf, ibuf):
+    """Copy into ``buf`` / ``ibuf`` the cells that can lie in a cylinder whose axis is ``step`` from c.
 
-    A cell inside a cylinder along d lies within outer + |p| |c - d| <= outer + |p| step of
-    the line along c, and no further than |p| step behind the origin along c: other cells are
-    skipped without changing any score (the bound has 1e-7 m of slack for rounding).
+    Such a cell lies within outer + |p| |c - d| <= outer + |p| step of the line along c and no
+    further than |p| step behind the origin along it (1e-7 m of slack for rounding); the
+    others hold no voxel of any ring direction's cylinder. Returns how many were kept.
     """
-    K = cand.shape[0]
-    inside = np.zeros(K)
-    ring = np.zeros(K)
-    for i in range(p.shape[0]):
-        px, py, pz, q = p[i, 0], p[i, 1], p[i, 2], pp[i]
-        tc = _dot(px, py, pz, c[0], c[1], c[2])
+    n = 0
+    for i in range(pp.shape[0]):
+        x, y, z, q = xyz[0, i], xyz[1, i], xyz[2, i], pp[i]
+        tc = _dot(x, y, z, cx, cy, cz)
         reach = rad[i] * step + 1e-7
-        if tc < -reach or tc > length + reach:
-            continue
         bound = outer + reach
-        if q - tc * tc > bound * bound:
-            continue
-        for j in range(K):
-            if not ok[j]:
-                continue
-            t = _dot(px, py, pz, cand[j, 0], cand[j, 1], cand[j, 2])
-            if t >= 0 and t <= length:
-                d2 = q - t * t
-                if d2 <= r2:
-                    inside[j] += w[i]
-                elif d2 <= o2:
-                    ring[j] += w_all[i]
-    for j in range(K):
-        out[j] = inside[j] - shell * ring[j] if shell > 0 else inside[j]
+        if tc >= -reach and tc <= length + reach and q - tc * tc <= bound * bound:
+            buf[0, n], buf[1, n], buf[2, n], buf[3, n] = x, y, z, q
+            ibuf[0, n], ibuf[1, n] = w[i], w_all[i]
+            n += 1
+    return n
 
 
 @njit(cache=True, nogil=True)
-def pattern_search(p, pp, w, w_all, best0, length, radius, outer, shell, cos_steps, sin_steps, steps,
+def pattern_search(xyz, pp, w, w_all, best0, length, radius, outer, shell, cos_steps, sin_steps, steps,
                    ring_cos, ring_sin, limit_axis, cos_limit, has_limit, max_iter):
     """``search.pattern_search`` on gathered cells: (best direction (3,), its score).
 
     ``steps`` (L,) the ring angles in the order they are tried (each half the last), with their
-    cosines and sines as numpy computes them.
+    cosines and sines as numpy computes them; ``limit_axis`` / ``cos_limit``: ring directions
+    with a smaller cosine to the axis are not taken (when ``has_limit``).
     """
     r2, o2 = radius * radius, outer * outer
     rad = np.sqrt(pp)
     best = best0.copy()
-    best_s = score_dirs(p, pp, w, w_all, best.reshape(1, 3), length, r2, o2, shell)[0]
+    best_s = score_dirs(xyz, pp, w, w_all, best.reshape(1, 3), length, r2, o2, shell)[0]
     K = ring_cos.shape[0]
     cand = np.empty((K, 3))
     ok = np.ones(K, np.bool_)
     s = np.empty(K)
-    c = np.empty(3)
+    buf = np.empty((4, pp.shape[0]))
+    ibuf = np.empty((2, pp.shape[0]), np.int64)
     level = 0
     for _ in range(max_iter):
         cx, cy, cz = _ring(best, cos_steps[level], sin_steps[level], ring_cos, ring_sin, cand)
-        c[0], c[1], c[2] = cx, cy, cz
         n_ok = K
         if has_limit:
             n_ok = 0
@@ -192,10 +202,14 @@ def pattern_search(p, pp, w, w_all, best0, length, radius, outer, shell, cos_ste
                 n_ok += ok[j]
         k = -1
         if n_ok:
-            _ring_scores(p, pp, rad, w, w_all, c, cand, ok, steps[level], length, r2, o2, outer, shell, s)
+            n = _select(xyz, pp, rad, w, w_all, cx, cy, cz, steps[level], length, outer, buf, ibuf)
             for j in range(K):
-                if ok[j] and (k < 0 or s[j] > s[k]):
-                    k = j
+                if ok[j]:
+                    inside, ring = _count(buf[0], buf[1], buf[2], buf[3], ibuf[0], ibuf[1], n,
+                                          cand[j, 0], cand[j, 1], cand[j, 2], length, r2, o2)
+                    s[j] = _value(float(inside), float(ring), shell)
+                    if k < 0 or s[j] > s[k]:
+                        k = j
         if k >= 0 and s[k] > best_s + 1e-9:
             best[0], best[1], best[2] = cand[k, 0], cand[k, 1], cand[k, 2]
             best_s = s[k]
@@ -207,9 +221,9 @@ def pattern_search(p, pp, w, w_all, best0, length, radius, outer, shell, cos_ste
 
 
 @njit(cache=True, nogil=True)
-def explain(lookup, origin, cell, points, explained, start, axis, length, centre, reach, radius):
+def explain(colptr, cell_m, shape, origin, cell, points, explained, start, axis, length, centre, reach, radius):
     """Set ``explained`` to 1 for the cells near ``centre`` inside the cylinder (``VoxelCloud.explain``)."""
-    rows = near_rows(lookup, origin, cell, points, centre, reach)
+    rows = near_rows(colptr, cell_m, shape, origin, cell, points, centre, reach)
     r2 = radius * radius
     for k in range(rows.shape[0]):
         r = rows[k]
@@ -225,12 +239,12 @@ def explain(lookup, origin, cell, points, explained, start, axis, length, centre
 
 
 @njit(cache=True, nogil=True)
-def translation_scores(lookup, origin, cell, points, weights, starts, axes, lengths, radii, centres, reaches, offsets):
+def translation_scores(colptr, cell_m, shape, origin, cell, points, weights, starts, axes, lengths, radii, centres, reaches, offsets):
     """(T,) voxels inside all the cylinders (summed per part) with the whole body moved by each offset."""
     T = offsets.shape[0]
     total = np.zeros(T)
     for i in range(starts.shape[0]):
-        rows = near_rows(lookup, origin, cell, points, centres[i], reaches[i])
+        rows = near_rows(colptr, cell_m, shape, origin, cell, points, centres[i], reaches[i])
         a, ax, length, r2 = starts[i], axes[i], lengths[i], radii[i] * radii[i]
         for k in range(T):
             s = 0.0
@@ -247,7 +261,7 @@ def translation_scores(lookup, origin, cell, points, weights, starts, axes, leng
 
 
 @njit(cache=True, nogil=True)
-def cover_block(occupancy, out, lo, hi, origin, spacing, start, axis, length, radius):
+def cover_block(out, lo, hi, origin, spacing, start, axis, length, radius):
     """Mark ``out`` where a grid cell of the block lo..hi has its centre inside the cylinder (``covered_grid``)."""
     r2 = radius * radius
     for i in range(lo[0], hi[0]):
