@@ -61,18 +61,31 @@ def near_rows(colptr, cell_m, shape, origin, cell, points, centre, reach):
         hi[a] = min(max(int(math.ceil((centre[a] + reach - origin[a]) / cell)) + 2, 0), n)
     out = np.empty(points.shape[0], np.int64)
     r2 = reach * reach
+    half = 0.5 * cell + 1e-6  # a centroid lies within half a cell (+ rounding slack) of its cell's centre
     k = 0
     for i in range(lo[0], hi[0]):
+        gx = max(abs(centre[0] - (origin[0] + cell * i)) - half, 0.0)
         for j in range(lo[1], hi[1]):
+            gy = max(abs(centre[1] - (origin[1] + cell * j)) - half, 0.0)
+            room = r2 - gx * gx - gy * gy
+            if room < 0:  # no centroid of this column is within reach
+                continue
+            dz = math.sqrt(room) + half
+            z0 = max(lo[2], int(math.floor((centre[2] - dz - origin[2]) / cell)))
+            z1 = min(hi[2], int(math.ceil((centre[2] + dz - origin[2]) / cell)) + 1)
             col = i * shape[1] + j
-            for row in range(colptr[col], colptr[col + 1]):
-                m = cell_m[row]
-                if m < lo[2]:
-                    continue
-                if m >= hi[2]:
+            a, b = colptr[col], colptr[col + 1]
+            while a < b:  # the first row of the column at z >= z0 (rows go up in z)
+                mid = (a + b) // 2
+                if cell_m[mid] < z0:
+                    a = mid + 1
+                else:
+                    b = mid
+            for row in range(a, colptr[col + 1]):
+                if cell_m[row] >= z1:
                     break
-                dx, dy, dz = points[row, 0] - centre[0], points[row, 1] - centre[1], points[row, 2] - centre[2]
-                if _sq(dx, dy, dz) <= r2:
+                dx, dy, dz2 = points[row, 0] - centre[0], points[row, 1] - centre[1], points[row, 2] - centre[2]
+                if _sq(dx, dy, dz2) <= r2:
                     out[k] = row
                     k += 1
     return out[:k]
@@ -160,15 +173,15 @@ def _select(xyz, pp, rad, w, w_all, cx, cy, cz, step, length, outer, buf, ibuf):
     others hold no voxel of any ring direction's cylinder. Returns how many were kept.
     """
     n = 0
-    for i in range(pp.shape[0]):
+    for i in range(pp.shape[0]):  # branch-free: every cell is written, only the kept ones advance n
         x, y, z, q = xyz[0, i], xyz[1, i], xyz[2, i], pp[i]
         tc = _dot(x, y, z, cx, cy, cz)
         reach = rad[i] * step + 1e-7
         bound = outer + reach
-        if tc >= -reach and tc <= length + reach and q - tc * tc <= bound * bound:
-            buf[0, n], buf[1, n], buf[2, n], buf[3, n] = x, y, z, q
-            ibuf[0, n], ibuf[1, n] = w[i], w_all[i]
-            n += 1
+        keep = (tc >= -reach) & (tc <= length + reach) & (q - tc * tc <= bound * bound)
+        buf[0, n], buf[1, n], buf[2, n], buf[3, n] = x, y, z, q
+        ibuf[0, n], ibuf[1, n] = w[i], w_all[i]
+        n += keep
     return n
 
 
@@ -240,22 +253,24 @@ def explain(colptr, cell_m, shape, origin, cell, points, explained, start, axis,
 
 @njit(cache=True, nogil=True)
 def translation_scores(colptr, cell_m, shape, origin, cell, points, weights, starts, axes, lengths, radii, centres, reaches, offsets):
-    """(T,) voxels inside all the cylinders (summed per part) with the whole body moved by each offset."""
+    """(T,) voxels inside all the cylinders (summed per part) with the whole body moved by each offset
+    (``weights`` whole voxel counts)."""
     T = offsets.shape[0]
     total = np.zeros(T)
     for i in range(starts.shape[0]):
         rows = near_rows(colptr, cell_m, shape, origin, cell, points, centres[i], reaches[i])
         a, ax, length, r2 = starts[i], axes[i], lengths[i], radii[i] * radii[i]
+        n = rows.shape[0]
+        x, y, z, wt = np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64)
+        for m in range(n):
+            x[m], y[m], z[m], wt[m] = points[rows[m], 0], points[rows[m], 1], points[rows[m], 2], int(weights[rows[m]])
         for k in range(T):
-            s = 0.0
-            for m in range(rows.shape[0]):
-                r = rows[m]
-                px = (points[r, 0] - offsets[k, 0]) - a[0]
-                py = (points[r, 1] - offsets[k, 1]) - a[1]
-                pz = (points[r, 2] - offsets[k, 2]) - a[2]
+            ox, oy, oz = offsets[k, 0], offsets[k, 1], offsets[k, 2]
+            s = 0
+            for m in range(n):
+                px, py, pz = (x[m] - ox) - a[0], (y[m] - oy) - a[1], (z[m] - oz) - a[2]
                 t = _dot(px, py, pz, ax[0], ax[1], ax[2])
-                if t >= 0 and t <= length and _sq(px, py, pz) - t * t <= r2:
-                    s += weights[r]
+                s += wt[m] * ((t >= 0) & (t <= length) & (_sq(px, py, pz) - t * t <= r2))
             total[k] += s
     return total
 

@@ -111,9 +111,16 @@ class PoseState:
     @property
     def chest_frame(self) -> np.ndarray:
         d = self.dirs[1]
+        key = (self.R.tobytes(), d.tobytes())  # R and dirs change in place: remember the last frame by value
+        cached = getattr(self, "_chest", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
         if np.any(np.isnan(d)):
             return self.R
-        return rotation_between(self.R[:, 2], d) @ self.R
+        frame = rotation_between(self.R[:, 2], d) @ self.R
+        frame.setflags(write=False)
+        self._chest = (key, frame)
+        return frame
 
     def start(self, i: int) -> np.ndarray:
         """(3,) the near joint of part ``i`` (needs its parents fitted)."""

@@ -26,32 +26,49 @@ class WorkGraph:
         self.original: list[int] = list(range(len(self.pos)))  # which input node a node copies
         self.root = int(graph.root)
         self.leaves = tuple(int(n) for n in graph.leaves)
+        self._lengths: dict[tuple[int, int], float] = {}  # edge lengths as computed (node positions never move)
+        self._cache: dict[str, np.ndarray] = {}  # positions / edge list until the graph changes
 
     @property
     def n_nodes(self) -> int:
         return len(self.pos)
 
     def positions(self) -> np.ndarray:
-        return np.array(self.pos).reshape(-1, 3)
+        if "pos" not in self._cache:
+            self._cache["pos"] = np.array(self.pos).reshape(-1, 3)
+        return self._cache["pos"].copy()
 
     def edge_list(self) -> np.ndarray:
-        return np.array([(a, b) for a in range(self.n_nodes) for b in self.adj[a] if a < b], dtype=int).reshape(-1, 2)
+        if "edges" not in self._cache:
+            edges = [(a, b) for a in range(self.n_nodes) for b in self.adj[a] if a < b]
+            self._cache["edges"] = np.array(edges, dtype=int).reshape(-1, 2)
+        return self._cache["edges"].copy()
+
+    def length(self, n: int, m: int) -> float:
+        """|pos[m] - pos[n]|, computed once per edge."""
+        key = (n, m)
+        if key not in self._lengths:
+            self._lengths[key] = float(np.linalg.norm(self.pos[m] - self.pos[n]))
+        return self._lengths[key]
 
     def add_node(self, point: np.ndarray, copy_of: int | None = None) -> int:
         self.pos.append(np.asarray(point, dtype=float).copy())
         self.adj.append(set())
         self.flag.append(False)
         self.original.append(self.original[copy_of] if copy_of is not None else -1)
+        self._cache.clear()
         return self.n_nodes - 1
 
     def connect(self, a: int, b: int) -> None:
         if a != b:
             self.adj[a].add(b)
             self.adj[b].add(a)
+            self._cache.pop("edges", None)
 
     def disconnect(self, a: int, b: int) -> None:
         self.adj[a].discard(b)
         self.adj[b].discard(a)
+        self._cache.pop("edges", None)
 
     def insert_on_edge(self, a: int, b: int, point: np.ndarray) -> int:
         """Split edge (a, b) at ``point``; a node there inherits a flag only if both ends carry it."""
@@ -114,7 +131,7 @@ class WorkGraph:
             if d > dist[n]:
                 continue
             for m in self.adj[n]:
-                nd = d + float(np.linalg.norm(self.pos[m] - self.pos[n]))
+                nd = d + self.length(n, m)
                 if nd < dist[m]:
                     dist[m] = nd
                     heapq.heappush(heap, (nd, m))
@@ -148,7 +165,7 @@ class WorkGraph:
             if d > dist.get(n, np.inf):
                 continue
             for m in self.adj[n]:
-                nd = d + float(np.linalg.norm(self.pos[m] - self.pos[n]))
+                nd = d + self.length(n, m)
                 if nd < dist.get(m, np.inf):
                     dist[m], prev[m] = nd, n
                     heapq.heappush(heap, (nd, m))
