@@ -111,6 +111,7 @@ class VoxelCloud:
         self.colptr = np.searchsorted(used // dims[2], np.arange(dims[0] * dims[1] + 1))  # (x, y) column -> first row
         self.lookup_origin = voxels.origin + voxels.spacing * (k - 1) / 2
         self.explained = np.zeros(len(self.points))  # share of each cell already inside a fitted part
+        self._arounds: dict[tuple, Around] = {}  # neighbourhoods gathered since ``explained`` last changed
 
     @property
     def _grid(self) -> tuple:
@@ -145,12 +146,20 @@ class VoxelCloud:
 
     def around(self, start: np.ndarray, length: float, radius: float, exclusive: bool = False,
                shell: float = 0.0) -> Around:
-        """The cells any cylinder from ``start`` can reach, ready to score many directions."""
-        outer = radius * (1.5 if shell > 0 else 1.0)
+        """The cells any cylinder from ``start`` can reach, ready to score many directions.
+
+        Gathered once per (start, length, radius, exclusive, shell) until ``explain`` or ``reset``
+        change what is explained (a part's candidates and its searches share one).
+        """
         start = _vec(start)
-        rows = self.near(start, np.hypot(length, outer))
-        xyz, pp, w, w_all = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
-        return Around(xyz, pp, w, w_all, length, radius, outer, shell)
+        key = (start.tobytes(), float(length), float(radius), bool(exclusive), float(shell))
+        near = self._arounds.get(key)
+        if near is None:
+            outer = radius * (1.5 if shell > 0 else 1.0)
+            rows = self.near(start, np.hypot(length, outer))
+            xyz, pp, w, w_all = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
+            near = self._arounds[key] = Around(xyz, pp, w, w_all, length, radius, outer, shell)
+        return near
 
     def moved_scores(self, starts: np.ndarray, ends: np.ndarray, radii: np.ndarray, offsets: np.ndarray) -> np.ndarray:
         """(T,) voxels inside the cylinders (summed per cylinder) with all of them moved by each of ``offsets``.
@@ -181,10 +190,12 @@ class VoxelCloud:
         axis = end - start
         length = float(np.linalg.norm(axis))
         reach = np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius)
+        self._arounds.clear()
         fit_kernels.explain(*self._grid, self.points, self.explained, start,
                             axis / length if length else axis, length, centre, float(reach), float(radius))
 
     def reset(self) -> None:
+        self._arounds.clear()
         self.explained[:] = 0.0
 
 

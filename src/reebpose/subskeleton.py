@@ -72,9 +72,9 @@ class WorkGraph:
 
     def insert_on_edge(self, a: int, b: int, point: np.ndarray) -> int:
         """Split edge (a, b) at ``point``; a node there inherits a flag only if both ends carry it."""
-        if np.allclose(point, self.pos[a]):
+        if _allclose(point, self.pos[a]):
             return a
-        if np.allclose(point, self.pos[b]):
+        if _allclose(point, self.pos[b]):
             return b
         n = self.add_node(point)
         self.disconnect(a, b)
@@ -203,3 +203,8 @@ class WorkGraph:
         for n in own:
             self.flag[n] = True
         return own
+
+
+def _allclose(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.allclose(a, b)`` for finite points (its very test, |a - b| <= 1e-8 + 1e-5 |b|, without its overhead)."""
+    return bool(np.all(np.abs(np.subtract(a, b)) <= 1e-8 + 1e-5 * np.abs(b)))
