@@ -97,11 +97,9 @@ class VoxelCloud:
         k = max(1, int(round(cell / voxels.spacing)))
         idx = voxels.indices
         dims = np.array(voxels.shape) // k + 1
-        key = np.ravel_multi_index((idx // k).T, dims)
-        counts = np.bincount(key, minlength=int(np.prod(dims)))
-        used = np.flatnonzero(counts)
-        sums = np.stack([np.bincount(key, weights=idx[:, a], minlength=len(counts))[used] for a in range(3)], 1)
-        self.weights = counts[used].astype(float)  # (M,) voxels per cell
+        used, counts, sums = fit_kernels.pool(np.asarray(idx, np.int64), k, dims.astype(np.int64))
+        sums = sums.astype(float)
+        self.weights = counts.astype(float)  # (M,) voxels per cell
         self.points = voxels.origin + voxels.spacing * sums / self.weights[:, None]  # (M, 3) cell centroids
         self.cell = k * voxels.spacing
         self.unit = voxels.spacing**3  # m^3 per voxel
@@ -160,6 +158,17 @@ class VoxelCloud:
             xyz, pp, w, w_all = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
             near = self._arounds[key] = Around(xyz, pp, w, w_all, length, radius, outer, shell)
         return near
+
+    def best_scores(self, starts: np.ndarray, dirs: np.ndarray, lengths: np.ndarray, radii: np.ndarray,
+                    exclusive: bool = False, shell: float = 0.0) -> np.ndarray:
+        """(S,) for each of ``starts`` (S, 3) the best score over ``dirs`` (K, 3) of the cylinder
+        ``lengths[s]``, ``radii[s]``: ``scores(starts[s], dirs, ...).max()`` in one call."""
+        radii = np.asarray(radii, float)
+        outers = radii * (1.5 if shell > 0 else 1.0)
+        reaches = np.array([np.hypot(n, o) for n, o in zip(lengths, outers)])
+        return fit_kernels.best_scores(*self._grid, self.points, self.weights, self.explained,
+                                       np.ascontiguousarray(starts, float), np.ascontiguousarray(dirs, float),
+                                       np.asarray(lengths, float), radii, outers, reaches, bool(exclusive), float(shell))
 
     def moved_scores(self, starts: np.ndarray, ends: np.ndarray, radii: np.ndarray, offsets: np.ndarray) -> np.ndarray:
         """(T,) voxels inside the cylinders (summed per cylinder) with all of them moved by each of ``offsets``.

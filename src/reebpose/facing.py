@@ -115,12 +115,14 @@ def lateral_from_limbs(cloud: VoxelCloud, state: PoseState, exclusive: bool = Tr
     u, w = _perp_basis(up)
     dirs = np.vstack([ring_directions(up, a, 8)[1:] for a in np.radians([35, 70, 110, 145])] + [up[None], -up[None]])
     phi = np.arange(steps) * np.pi / steps
-    total = np.zeros(steps)
+    limbs = (3, 5, 7, 9)
+    starts = np.empty((steps, len(limbs), 3))
     for k, ang in enumerate(phi):
         trial = state.copy()
         trial.set_root_rotation(frame_from(up, np.cos(ang) * u + np.sin(ang) * w))
-        for i in (3, 5, 7, 9):
-            s = cloud.scores(trial.start(i), dirs, b.lengths[i], b.radii[i], exclusive=exclusive, shell=0.5)
-            total[k] += s.max()
+        starts[k] = [trial.start(i) for i in limbs]
+    best = cloud.best_scores(starts.reshape(-1, 3), dirs, np.tile(b.lengths[list(limbs)], steps),
+                             np.tile(b.radii[list(limbs)], steps), exclusive=exclusive, shell=0.5)
+    total = best.reshape(steps, len(limbs)).sum(1)  # whole (half) voxel counts: exact in any order
     k = int(np.argmax(total))
     return unit(np.cos(phi[k]) * u + np.sin(phi[k]) * w)

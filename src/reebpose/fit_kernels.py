@@ -46,6 +46,35 @@ def _sq(x, y, z):
 
 
 @njit(cache=True, nogil=True)
+def pool(idx, k, dims):
+    """Voxel indices (N, 3) pooled into cells of k^3 voxels on a grid ``dims``: the occupied cells' flat
+    indices (M,) in increasing order, their voxel counts (M,) and the sums of their voxel indices (M, 3)."""
+    n_cells = dims[0] * dims[1] * dims[2]
+    row = np.zeros(n_cells, np.int64)
+    for v in range(idx.shape[0]):
+        row[(idx[v, 0] // k * dims[1] + idx[v, 1] // k) * dims[2] + idx[v, 2] // k] = 1
+    m = 0
+    for c in range(n_cells):  # rows in increasing flat index
+        if row[c]:
+            row[c] = m
+            m += 1
+        else:
+            row[c] = -1
+    used = np.empty(m, np.int64)
+    for c in range(n_cells):
+        if row[c] >= 0:
+            used[row[c]] = c
+    counts = np.zeros(m, np.int64)
+    sums = np.zeros((m, 3), np.int64)
+    for v in range(idx.shape[0]):
+        r = row[(idx[v, 0] // k * dims[1] + idx[v, 1] // k) * dims[2] + idx[v, 2] // k]
+        counts[r] += 1
+        for a in range(3):
+            sums[r, a] += idx[v, a]
+    return used, counts, sums
+
+
+@njit(cache=True, nogil=True)
 def near_rows(colptr, cell_m, shape, origin, cell, points, centre, reach):
     """Rows of the cells whose centroid is within ``reach`` of ``centre`` (``VoxelCloud.near``), (R,) int64.
 
@@ -142,6 +171,20 @@ def score_dirs(xyz, pp, w, w_all, dirs, length, r2, o2, shell):
         inside, ring = _count(xyz[0], xyz[1], xyz[2], pp, w, w_all, n, dirs[j, 0], dirs[j, 1], dirs[j, 2],
                               length, r2, o2)
         out[j] = _value(float(inside), float(ring), shell)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def best_scores(colptr, cell_m, shape, origin, cell, points, weights, explained, starts, dirs, lengths, radii,
+                outers, reaches, exclusive, shell):
+    """(S,) for each fixed joint ``starts[s]``: the best of ``dirs``' scores (``score_dirs``) of the cylinder
+    lengths[s], radii[s] (ring out to outers[s]) on the cells within reaches[s]."""
+    out = np.empty(starts.shape[0])
+    for i in range(starts.shape[0]):
+        rows = near_rows(colptr, cell_m, shape, origin, cell, points, starts[i], reaches[i])
+        xyz, pp, w, w_all = gather(points, weights, explained, rows, starts[i], exclusive)
+        s = score_dirs(xyz, pp, w, w_all, dirs, lengths[i], radii[i] * radii[i], outers[i] * outers[i], shell)
+        out[i] = s.max()
     return out
 
 

@@ -10,6 +10,7 @@ every body part ends up with its own independent path.
 from __future__ import annotations
 
 import heapq
+import math
 
 import numpy as np
 
@@ -96,9 +97,10 @@ class WorkGraph:
         C = np.einsum("ij,ij->i", a, a) - radius * radius
         disc = B * B - 4 * A * C
         out = []
-        for k in np.flatnonzero((disc >= 0) & (A > 0)):
-            root = np.sqrt(disc[k])
-            for t in {(-B[k] - root) / (2 * A[k]), (-B[k] + root) / (2 * A[k])}:
+        hit = np.flatnonzero((disc >= 0) & (A > 0))
+        for k, a_k, b_k, disc_k in zip(hit.tolist(), A[hit].tolist(), B[hit].tolist(), disc[hit].tolist()):
+            root = math.sqrt(disc_k)  # Python floats: the same IEEE steps (and set order) as numpy scalars, faster
+            for t in {(-b_k - root) / (2 * a_k), (-b_k + root) / (2 * a_k)}:
                 if 0 <= t <= 1:
                     out.append((P[edges[k, 0]] + t * d[k], int(edges[k, 0]), int(edges[k, 1])))
         return out
