@@ -155,8 +155,8 @@ class VoxelCloud:
         if near is None:
             outer = radius * (1.5 if shell > 0 else 1.0)
             rows = self.near(start, np.hypot(length, outer))
-            xyz, pp, w, w_all = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
-            near = self._arounds[key] = Around(xyz, pp, w, w_all, length, radius, outer, shell)
+            cells, counts = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
+            near = self._arounds[key] = Around(cells, counts, length, radius, outer, shell)
         return near
 
     def best_scores(self, starts: np.ndarray, dirs: np.ndarray, lengths: np.ndarray, radii: np.ndarray,
@@ -211,20 +211,20 @@ class VoxelCloud:
 class Around:
     """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes.
 
-    ``xyz`` (3, M) the cells relative to the joint, ``pp`` (M,) their squared distances,
-    ``w`` (M,) int the voxels to count, ``w_all`` (M,) int all their voxels (for the shell).
+    ``cells`` (5, M) rows x, y, z relative to the joint, squared distance, distance; ``counts``
+    (2, M) int rows the voxels to count, all the voxels (for the shell).
     """
 
-    def __init__(self, xyz: np.ndarray, pp: np.ndarray, w: np.ndarray, w_all: np.ndarray, length: float,
-                 radius: float, outer: float, shell: float) -> None:
-        self.xyz, self.pp, self.w, self.w_all = xyz, pp, w, w_all
+    def __init__(self, cells: np.ndarray, counts: np.ndarray, length: float, radius: float, outer: float,
+                 shell: float) -> None:
+        self.cells, self.counts = cells, counts
         self.length, self.radius, self.outer, self.shell = float(length), float(radius), float(outer), float(shell)
         self.r2, self.o2 = radius * radius, outer * outer
 
     def scores(self, dirs: np.ndarray) -> np.ndarray:
         dirs = np.ascontiguousarray(np.atleast_2d(dirs), dtype=float)
-        return fit_kernels.score_dirs(self.xyz, self.pp, self.w, self.w_all, dirs, self.length, float(self.r2),
-                                      float(self.o2), self.shell)
+        return fit_kernels.score_dirs(self.cells, self.counts, dirs, self.length, float(self.r2), float(self.o2),
+                                      self.shell)
 
 
 def _vec(x: np.ndarray) -> np.ndarray:

@@ -122,21 +122,19 @@ def near_rows(colptr, cell_m, shape, origin, cell, points, centre, reach):
 
 @njit(cache=True, nogil=True)
 def gather(points, weights, explained, rows, start, exclusive):
-    """The cells ``rows`` relative to ``start``: xyz (3, R), |p|^2 (R,), voxels to count (R,) and all voxels
-    (R,) as int64 (weights are whole voxel counts, ``explained`` 0 or 1)."""
+    """The cells ``rows`` relative to ``start``: ``cells`` (5, R) rows x, y, z, |p|^2, |p| and ``counts``
+    (2, R) int64 rows voxels to count, all voxels (weights are whole voxel counts, ``explained`` 0 or 1)."""
     n = rows.shape[0]
-    xyz = np.empty((3, n))
-    pp = np.empty(n)
-    w = np.empty(n, np.int64)
-    w_all = np.empty(n, np.int64)
+    cells = np.empty((5, n))
+    counts = np.empty((2, n), np.int64)
     for k in range(n):
         r = rows[k]
         x, y, z = points[r, 0] - start[0], points[r, 1] - start[1], points[r, 2] - start[2]
-        xyz[0, k], xyz[1, k], xyz[2, k] = x, y, z
-        pp[k] = _sq(x, y, z)
-        w_all[k] = int(weights[r])
-        w[k] = int(weights[r] * (1.0 - explained[r])) if exclusive else int(weights[r])
-    return xyz, pp, w, w_all
+        q = _sq(x, y, z)
+        cells[0, k], cells[1, k], cells[2, k], cells[3, k], cells[4, k] = x, y, z, q, math.sqrt(q)
+        counts[0, k] = int(weights[r] * (1.0 - explained[r])) if exclusive else int(weights[r])
+        counts[1, k] = int(weights[r])
+    return cells, counts
 
 
 @njit(cache=True, nogil=True)
@@ -162,14 +160,14 @@ def _value(inside, ring, shell):
 
 
 @njit(cache=True, nogil=True)
-def score_dirs(xyz, pp, w, w_all, dirs, length, r2, o2, shell):
+def score_dirs(cells, counts, dirs, length, r2, o2, shell):
     """(K,) voxels inside the cylinder from the origin along each of ``dirs`` minus ``shell`` x those in the
-    ring r2 < d^2 <= o2 (``cylinders.Around.scores``)."""
+    ring r2 < d^2 <= o2 (``cylinders.Around.scores``), on gathered ``cells`` / ``counts``."""
     out = np.empty(dirs.shape[0])
-    n = pp.shape[0]
+    n = cells.shape[1]
     for j in range(dirs.shape[0]):
-        inside, ring = _count(xyz[0], xyz[1], xyz[2], pp, w, w_all, n, dirs[j, 0], dirs[j, 1], dirs[j, 2],
-                              length, r2, o2)
+        inside, ring = _count(cells[0], cells[1], cells[2], cells[3], counts[0], counts[1], n,
+                              dirs[j, 0], dirs[j, 1], dirs[j, 2], length, r2, o2)
         out[j] = _value(float(inside), float(ring), shell)
     return out
 
@@ -182,9 +180,8 @@ def best_scores(colptr, cell_m, shape, origin, cell, points, weights, explained,
     out = np.empty(starts.shape[0])
     for i in range(starts.shape[0]):
         rows = near_rows(colptr, cell_m, shape, origin, cell, points, starts[i], reaches[i])
-        xyz, pp, w, w_all = gather(points, weights, explained, rows, starts[i], exclusive)
-        s = score_dirs(xyz, pp, w, w_all, dirs, lengths[i], radii[i] * radii[i], outers[i] * outers[i], shell)
-        out[i] = s.max()
+        cells, counts = gather(points, weights, explained, rows, starts[i], exclusive)
+        out[i] = score_dirs(cells, counts, dirs, lengths[i], radii[i] * radii[i], outers[i] * outers[i], shell).max()
     return out
 
 
@@ -208,45 +205,50 @@ def _ring(c, cos_a, sin_a, ring_cos, ring_sin, out):
 
 
 @njit(cache=True, nogil=True)
-def _select(xyz, pp, rad, w, w_all, cx, cy, cz, step, length, outer, buf, ibuf):
-    """Copy into ``buf`` / ``ibuf`` the cells that can lie in a cylinder whose axis is ``step`` from c.
+def _select(cells, counts, n_cells, cx, cy, cz, step, length, outer, out, out_counts):
+    """Copy into ``out`` / ``out_counts`` the first ``n_cells`` cells that can lie in a cylinder whose axis
+    is within ``step`` of unit c; returns how many.
 
     Such a cell lies within outer + |p| |c - d| <= outer + |p| step of the line along c and no
     further than |p| step behind the origin along it (1e-7 m of slack for rounding); the
-    others hold no voxel of any ring direction's cylinder. Returns how many were kept.
+    others hold no voxel of any ring direction's cylinder. Branch-free: every cell is written,
+    only the kept ones advance the count.
     """
     n = 0
-    for i in range(pp.shape[0]):  # branch-free: every cell is written, only the kept ones advance n
-        x, y, z, q = xyz[0, i], xyz[1, i], xyz[2, i], pp[i]
+    for i in range(n_cells):
+        x, y, z, q, r = cells[0, i], cells[1, i], cells[2, i], cells[3, i], cells[4, i]
         tc = _dot(x, y, z, cx, cy, cz)
-        reach = rad[i] * step + 1e-7
+        reach = r * step + 1e-7
         bound = outer + reach
         keep = (tc >= -reach) & (tc <= length + reach) & (q - tc * tc <= bound * bound)
-        buf[0, n], buf[1, n], buf[2, n], buf[3, n] = x, y, z, q
-        ibuf[0, n], ibuf[1, n] = w[i], w_all[i]
+        out[0, n], out[1, n], out[2, n], out[3, n], out[4, n] = x, y, z, q, r
+        out_counts[0, n], out_counts[1, n] = counts[0, i], counts[1, i]
         n += keep
     return n
 
 
 @njit(cache=True, nogil=True)
-def pattern_search(xyz, pp, w, w_all, best0, length, radius, outer, shell, cos_steps, sin_steps, steps,
+def pattern_search(cells, counts, best0, length, radius, outer, shell, cos_steps, sin_steps, steps,
                    ring_cos, ring_sin, limit_axis, cos_limit, has_limit, max_iter):
     """``search.pattern_search`` on gathered cells: (best direction (3,), its score).
 
     ``steps`` (L,) the ring angles in the order they are tried (each half the last), with their
     cosines and sines as numpy computes them; ``limit_axis`` / ``cos_limit``: ring directions
-    with a smaller cosine to the axis are not taken (when ``has_limit``).
+    with a smaller cosine to the axis are not taken (when ``has_limit``). Each ring is scored on
+    the cells ``_select`` keeps for it; when the step halves around the same centre, they are
+    picked from the last ring's.
     """
     r2, o2 = radius * radius, outer * outer
-    rad = np.sqrt(pp)
+    M = cells.shape[1]
     best = best0.copy()
-    best_s = score_dirs(xyz, pp, w, w_all, best.reshape(1, 3), length, r2, o2, shell)[0]
+    best_s = score_dirs(cells, counts, best.reshape(1, 3), length, r2, o2, shell)[0]
     K = ring_cos.shape[0]
     cand = np.empty((K, 3))
     ok = np.ones(K, np.bool_)
     s = np.empty(K)
-    buf = np.empty((4, pp.shape[0]))
-    ibuf = np.empty((2, pp.shape[0]), np.int64)
+    pick, spare = np.empty((5, M)), np.empty((5, M))
+    pick_counts, spare_counts = np.empty((2, M), np.int64), np.empty((2, M), np.int64)
+    n = -1  # cells in the pick, made around the current best (-1: none)
     level = 0
     for _ in range(max_iter):
         cx, cy, cz = _ring(best, cos_steps[level], sin_steps[level], ring_cos, ring_sin, cand)
@@ -258,10 +260,14 @@ def pattern_search(xyz, pp, w, w_all, best0, length, radius, outer, shell, cos_s
                 n_ok += ok[j]
         k = -1
         if n_ok:
-            n = _select(xyz, pp, rad, w, w_all, cx, cy, cz, steps[level], length, outer, buf, ibuf)
+            if n < 0:
+                n = _select(cells, counts, M, cx, cy, cz, steps[level], length, outer, pick, pick_counts)
+            else:  # the same centre, a smaller step: the last pick holds every cell this ring can reach
+                n = _select(pick, pick_counts, n, cx, cy, cz, steps[level], length, outer, spare, spare_counts)
+                pick, spare, pick_counts, spare_counts = spare, pick, spare_counts, pick_counts
             for j in range(K):
                 if ok[j]:
-                    inside, ring = _count(buf[0], buf[1], buf[2], buf[3], ibuf[0], ibuf[1], n,
+                    inside, ring = _count(pick[0], pick[1], pick[2], pick[3], pick_counts[0], pick_counts[1], n,
                                           cand[j, 0], cand[j, 1], cand[j, 2], length, r2, o2)
                     s[j] = _value(float(inside), float(ring), shell)
                     if k < 0 or s[j] > s[k]:
@@ -269,6 +275,7 @@ def pattern_search(xyz, pp, w, w_all, best0, length, radius, outer, shell, cos_s
         if k >= 0 and s[k] > best_s + 1e-9:
             best[0], best[1], best[2] = cand[k, 0], cand[k, 1], cand[k, 2]
             best_s = s[k]
+            n = -1
         elif level + 1 < steps.shape[0]:
             level += 1
         else:
