@@ -212,3 +212,32 @@ def test_chest_frame_follows_in_place_edits():
     state.dirs[1] = unit(np.array([0.0, 0.5, 1.0]))
     np.testing.assert_allclose(state.chest_frame, rotation_between([0, 0, 1.0], state.dirs[1]))
     assert state.chest_frame[:, 2] @ state.dirs[1] == pytest.approx(1.0)
+
+
+def test_graph_kernels_match_the_numpy_sphere_and_nearest_point():
+    rng = np.random.default_rng(3)
+    P = rng.normal(size=(30, 3))
+    edges = np.array(sorted({tuple(sorted(e)) for e in rng.integers(0, 30, (50, 2)) if e[0] != e[1]}))
+    for _ in range(20):
+        centre, radius = rng.normal(size=3), rng.uniform(0.2, 2.0)
+        a, d = P[edges[:, 0]] - centre, P[edges[:, 1]] - P[edges[:, 0]]
+        A, B = np.einsum("ij,ij->i", d, d), 2 * np.einsum("ij,ij->i", a, d)
+        C = np.einsum("ij,ij->i", a, a) - radius * radius
+        disc = B * B - 4 * A * C
+        want = np.flatnonzero((disc >= 0) & (A > 0))
+        hit, A2, B2, D2 = fit_kernels.sphere_crossings(P, edges, centre, radius * radius)
+        np.testing.assert_array_equal(hit, want)
+        np.testing.assert_array_equal(A2, A[want])
+        np.testing.assert_array_equal(B2, B[want])
+        np.testing.assert_array_equal(D2, disc[want])
+        point = rng.normal(size=3)
+        a = P[edges[:, 0]]
+        t = np.clip(np.einsum("ij,ij->i", point - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12), 0, 1)
+        q = a + t[:, None] * d
+        k = int(np.argmin(np.linalg.norm(q - point, axis=1)))
+        k2, q2 = fit_kernels.nearest_edge(P, edges, point)
+        assert k2 == k
+        np.testing.assert_array_equal(q2, q[k])
+    # known answer: the unit sphere about the origin crosses the edge (0,0,0)-(0,0,2) at t = 1/2
+    hit, A, B, disc = fit_kernels.sphere_crossings(np.array([[0, 0, 0], [0, 0, 2.0]]), np.array([[0, 1]]), np.zeros(3), 1.0)
+    assert hit.tolist() == [0] and (-B[0] + np.sqrt(disc[0])) / (2 * A[0]) == 0.5

@@ -49,28 +49,31 @@ def _sq(x, y, z):
 def pool(idx, k, dims):
     """Voxel indices (N, 3) pooled into cells of k^3 voxels on a grid ``dims``: the occupied cells' flat
     indices (M,) in increasing order, their voxel counts (M,) and the sums of their voxel indices (M, 3)."""
-    n_cells = dims[0] * dims[1] * dims[2]
-    row = np.zeros(n_cells, np.int64)
-    for v in range(idx.shape[0]):
-        row[(idx[v, 0] // k * dims[1] + idx[v, 1] // k) * dims[2] + idx[v, 2] // k] = 1
+    n = idx.shape[0]
+    size = max(dims[0], dims[1], dims[2]) * k
+    cell_of = np.empty(size, np.int64)  # voxel index -> cell index (a table: // by a variable is slow)
+    for i in range(size):
+        cell_of[i] = i // k
+    key = np.empty(n, np.int64)
+    row = np.zeros(dims[0] * dims[1] * dims[2], np.int64)
+    for v in range(n):
+        key[v] = (cell_of[idx[v, 0]] * dims[1] + cell_of[idx[v, 1]]) * dims[2] + cell_of[idx[v, 2]]
+        row[key[v]] = 1
     m = 0
-    for c in range(n_cells):  # rows in increasing flat index
+    for c in range(row.shape[0]):  # rows in increasing flat index
         if row[c]:
             row[c] = m
             m += 1
-        else:
-            row[c] = -1
     used = np.empty(m, np.int64)
-    for c in range(n_cells):
-        if row[c] >= 0:
-            used[row[c]] = c
     counts = np.zeros(m, np.int64)
     sums = np.zeros((m, 3), np.int64)
-    for v in range(idx.shape[0]):
-        r = row[(idx[v, 0] // k * dims[1] + idx[v, 1] // k) * dims[2] + idx[v, 2] // k]
+    for v in range(n):
+        r = row[key[v]]
+        used[r] = key[v]
         counts[r] += 1
-        for a in range(3):
-            sums[r, a] += idx[v, a]
+        sums[r, 0] += idx[v, 0]
+        sums[r, 1] += idx[v, 1]
+        sums[r, 2] += idx[v, 2]
     return used, counts, sums
 
 
@@ -281,6 +284,50 @@ def pattern_search(cells, counts, best0, length, radius, outer, shell, cos_steps
         else:
             break
     return best, best_s
+
+
+@njit(cache=True, nogil=True)
+def sphere_crossings(P, edges, centre, r2):
+    """The edges (a, b) whose line crosses the sphere |x - centre|^2 = r2: their rows (H,) and the quadratic's
+    A, B and discriminant (H,) as ``WorkGraph.sphere_intersections`` computes them with numpy."""
+    n = edges.shape[0]
+    hit = np.empty(n, np.int64)
+    A_out, B_out, D_out = np.empty(n), np.empty(n), np.empty(n)
+    h = 0
+    for k in range(n):
+        p, q = edges[k, 0], edges[k, 1]
+        ax, ay, az = P[p, 0] - centre[0], P[p, 1] - centre[1], P[p, 2] - centre[2]
+        dx, dy, dz = P[q, 0] - P[p, 0], P[q, 1] - P[p, 1], P[q, 2] - P[p, 2]
+        A = _sq(dx, dy, dz)
+        B = 2 * ((ax * dx + az * dz) + ay * dy)  # einsum's order, as in _sq
+        C = _sq(ax, ay, az) - r2
+        disc = B * B - 4 * A * C
+        if disc >= 0 and A > 0:
+            hit[h], A_out[h], B_out[h], D_out[h] = k, A, B, disc
+            h += 1
+    return hit[:h], A_out[:h], B_out[:h], D_out[:h]
+
+
+@njit(cache=True, nogil=True)
+def nearest_edge(P, edges, point):
+    """The edge closest to ``point`` and the closest point on it, as ``WorkGraph.nearest_on_graph``
+    computes them with numpy (its sums' orders; the first of equal distances)."""
+    best, best_d = -1, np.inf
+    q = np.empty(3)
+    for k in range(edges.shape[0]):
+        p, e = edges[k, 0], edges[k, 1]
+        ax, ay, az = P[p, 0], P[p, 1], P[p, 2]
+        dx, dy, dz = P[e, 0] - ax, P[e, 1] - ay, P[e, 2] - az
+        vx, vy, vz = point[0] - ax, point[1] - ay, point[2] - az
+        t = ((vx * dx + vz * dz) + vy * dy) / max(_sq(dx, dy, dz), 1e-12)
+        t = min(max(t, 0.0), 1.0)
+        qx, qy, qz = ax + t * dx, ay + t * dy, az + t * dz
+        ex, ey, ez = qx - point[0], qy - point[1], qz - point[2]
+        dist = math.sqrt((ex * ex + ey * ey) + ez * ez)  # np.linalg.norm(axis=1)'s order
+        if dist < best_d:
+            best, best_d = k, dist
+            q[0], q[1], q[2] = qx, qy, qz
+    return best, q
 
 
 @njit(cache=True, nogil=True)

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from . import fit_kernels
 from .core import ReebGraph
 
 
@@ -35,15 +36,23 @@ class WorkGraph:
         return len(self.pos)
 
     def positions(self) -> np.ndarray:
-        if "pos" not in self._cache:
-            self._cache["pos"] = np.array(self.pos).reshape(-1, 3)
-        return self._cache["pos"].copy()
+        return self._positions().copy()
 
     def edge_list(self) -> np.ndarray:
+        return self._edges().copy()
+
+    def _positions(self) -> np.ndarray:
+        """(n_nodes, 3), kept until a node is added (read only: ``positions`` hands out copies)."""
+        if "pos" not in self._cache:
+            self._cache["pos"] = np.array(self.pos).reshape(-1, 3)
+        return self._cache["pos"]
+
+    def _edges(self) -> np.ndarray:
+        """(E, 2) the edges a < b in node order, kept until the graph changes."""
         if "edges" not in self._cache:
             edges = [(a, b) for a in range(self.n_nodes) for b in self.adj[a] if a < b]
             self._cache["edges"] = np.array(edges, dtype=int).reshape(-1, 2)
-        return self._cache["edges"].copy()
+        return self._cache["edges"]
 
     def length(self, n: int, m: int) -> float:
         """|pos[m] - pos[n]|, computed once per edge."""
@@ -86,37 +95,30 @@ class WorkGraph:
 
     def sphere_intersections(self, centre: np.ndarray, radius: float) -> list[tuple[np.ndarray, int, int]]:
         """Points where the sphere |x - centre| = radius crosses an edge: (point, a, b) per crossing."""
-        edges = self.edge_list()
+        edges = self._edges()
         if edges.size == 0:
             return []
-        P = self.positions()
-        a, d = P[edges[:, 0]] - centre, P[edges[:, 1]] - P[edges[:, 0]]
-        # |a + t d|^2 = r^2  ->  (d.d) t^2 + 2 (a.d) t + (a.a - r^2) = 0
-        A = np.einsum("ij,ij->i", d, d)
-        B = 2 * np.einsum("ij,ij->i", a, d)
-        C = np.einsum("ij,ij->i", a, a) - radius * radius
-        disc = B * B - 4 * A * C
+        P = self._positions()
+        # |a + t d|^2 = r^2  ->  (d.d) t^2 + 2 (a.d) t + (a.a - r^2) = 0, a = P[e0] - centre, d = P[e1] - P[e0]
+        hit, A, B, disc = fit_kernels.sphere_crossings(P, edges, np.ascontiguousarray(centre, float), radius * radius)
         out = []
-        hit = np.flatnonzero((disc >= 0) & (A > 0))
-        for k, a_k, b_k, disc_k in zip(hit.tolist(), A[hit].tolist(), B[hit].tolist(), disc[hit].tolist()):
+        for k, a_k, b_k, disc_k in zip(hit.tolist(), A.tolist(), B.tolist(), disc.tolist()):
             root = math.sqrt(disc_k)  # Python floats: the same IEEE steps (and set order) as numpy scalars, faster
             for t in {(-b_k - root) / (2 * a_k), (-b_k + root) / (2 * a_k)}:
                 if 0 <= t <= 1:
-                    out.append((P[edges[k, 0]] + t * d[k], int(edges[k, 0]), int(edges[k, 1])))
+                    p0 = P[edges[k, 0]]
+                    out.append((p0 + t * (P[edges[k, 1]] - p0), int(edges[k, 0]), int(edges[k, 1])))
         return out
 
     def nearest_on_graph(self, point: np.ndarray) -> tuple[np.ndarray, int, int]:
         """The closest point of any edge to ``point``: (closest point, a, b)."""
-        edges = self.edge_list()
-        P = self.positions()
+        edges = self._edges()
+        P = self._positions()
         if edges.size == 0:
             k = int(np.argmin(np.linalg.norm(P - point, axis=1)))
-            return P[k], k, k
-        a, d = P[edges[:, 0]], P[edges[:, 1]] - P[edges[:, 0]]
-        t = np.clip(np.einsum("ij,ij->i", point - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12), 0, 1)
-        q = a + t[:, None] * d
-        k = int(np.argmin(np.linalg.norm(q - point, axis=1)))
-        return q[k], int(edges[k, 0]), int(edges[k, 1])
+            return P[k].copy(), k, k
+        k, q = fit_kernels.nearest_edge(P, edges, np.ascontiguousarray(point, float))
+        return q, int(edges[k, 0]), int(edges[k, 1])
 
     def attach(self, point: np.ndarray) -> int:
         """The node at the graph point closest to ``point`` (inserted on its edge when needed)."""
