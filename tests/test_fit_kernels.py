@@ -5,7 +5,7 @@ import pytest
 
 from reebpose import fit_kernels
 from reebpose.core import Cylinder, Voxels
-from reebpose.cylinders import VoxelCloud, covered_grid, cylinder_mask
+from reebpose.cylinders import VoxelCloud, coverage, covered_grid, cylinder_mask
 from reebpose.kinematics import PoseState, cone_directions, ring_directions, rotation_between, unit
 from reebpose.search import Score, pattern_search
 from reebpose.subskeleton import WorkGraph
@@ -185,6 +185,8 @@ def test_covered_grid_matches_cylinder_mask_on_every_cell():
     for c in cyls:
         want |= cylinder_mask(grid_points, c.start, c.end, c.radius)
     np.testing.assert_array_equal(covered_grid(vox, cyls).ravel(), want)
+    np.testing.assert_array_equal(covered_grid(vox, cyls, occupied_only=True).ravel(), want & vox.occupancy.ravel())
+    assert coverage(vox, cyls) == np.count_nonzero(want & vox.occupancy.ravel()) / vox.count
 
 
 def test_workgraph_caches_follow_the_graph_edits():

@@ -55,8 +55,9 @@ def covered_mask(points: np.ndarray, cylinders: Sequence[Cylinder], tree: cKDTre
     return inside
 
 
-def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder]) -> np.ndarray:
-    """(X, Y, Z) bool: grid cells whose centre is inside at least one cylinder.
+def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder], occupied_only: bool = False) -> np.ndarray:
+    """(X, Y, Z) bool: grid cells whose centre is inside at least one cylinder (only occupied cells
+    when ``occupied_only``).
 
     Each cylinder only visits the block of the grid around its bounding box.
     """
@@ -71,7 +72,7 @@ def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder]) -> np.ndarray:
             continue
         axis = ends[1] - ends[0]
         length = float(np.linalg.norm(axis))
-        fit_kernels.cover_block(out, lo.astype(np.int64), hi.astype(np.int64), voxels.origin, voxels.spacing, ends[0],
+        fit_kernels.cover_block(out, voxels.occupancy if occupied_only else None, lo.astype(np.int64), hi.astype(np.int64), voxels.origin, voxels.spacing, ends[0],
                                 axis / length if length else axis, length, float(c.radius))
     return out
 
@@ -80,7 +81,7 @@ def coverage(voxels: Voxels, cylinders: Sequence[Cylinder]) -> float:
     """Paper eq. 11: E_f = V_f / V, the share of voxels inside at least one cylinder (nan if no voxels)."""
     if voxels.count == 0:
         return float("nan")
-    return float(np.count_nonzero(covered_grid(voxels, cylinders) & voxels.occupancy) / voxels.count)
+    return float(np.count_nonzero(covered_grid(voxels, cylinders, occupied_only=True)) / voxels.count)
 
 
 class VoxelCloud:
@@ -186,7 +187,7 @@ class VoxelCloud:
         reaches = np.array([np.hypot(n / 2, r) + reach for n, r in zip(lengths, radii)])
         return fit_kernels.translation_scores(*self._grid, self.points, self.weights,
                                               starts, axes.reshape(-1, 3), lengths, np.asarray(radii, float),
-                                              (starts + ends) / 2, reaches, np.ascontiguousarray(offsets, float))
+                                              (starts + ends) / 2, reaches, np.ascontiguousarray(offsets, float), reach)
 
     def capacity(self, length: float, radius: float) -> float:
         """Voxels a completely filled cylinder holds."""

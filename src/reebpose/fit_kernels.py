@@ -349,18 +349,30 @@ def explain(colptr, cell_m, shape, origin, cell, points, explained, start, axis,
 
 
 @njit(cache=True, nogil=True)
-def translation_scores(colptr, cell_m, shape, origin, cell, points, weights, starts, axes, lengths, radii, centres, reaches, offsets):
+def translation_scores(colptr, cell_m, shape, origin, cell, points, weights, starts, axes, lengths, radii, centres,
+                       reaches, offsets, move):
     """(T,) voxels inside all the cylinders (summed per part) with the whole body moved by each offset
-    (``weights`` whole voxel counts)."""
+    (``weights`` whole voxel counts; ``move`` >= every offset's length).
+
+    A move by at most ``move`` changes a cell's distance along and from an axis by at most that, so
+    cells further than that (+ 1e-7 m) outside a cylinder unmoved are never inside it and are skipped.
+    """
     T = offsets.shape[0]
     total = np.zeros(T)
+    slack = move + 1e-7
     for i in range(starts.shape[0]):
         rows = near_rows(colptr, cell_m, shape, origin, cell, points, centres[i], reaches[i])
         a, ax, length, r2 = starts[i], axes[i], lengths[i], radii[i] * radii[i]
-        n = rows.shape[0]
-        x, y, z, wt = np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64)
-        for m in range(n):
-            x[m], y[m], z[m], wt[m] = points[rows[m], 0], points[rows[m], 1], points[rows[m], 2], int(weights[rows[m]])
+        far = radii[i] + slack
+        n = 0
+        x, y, z, wt = np.empty(rows.shape[0]), np.empty(rows.shape[0]), np.empty(rows.shape[0]), np.empty(rows.shape[0], np.int64)
+        for m in range(rows.shape[0]):
+            r = rows[m]
+            px, py, pz = points[r, 0] - a[0], points[r, 1] - a[1], points[r, 2] - a[2]
+            t = _dot(px, py, pz, ax[0], ax[1], ax[2])
+            keep = (t >= -slack) & (t <= length + slack) & (_sq(px, py, pz) - t * t <= far * far)
+            x[n], y[n], z[n], wt[n] = points[r, 0], points[r, 1], points[r, 2], int(weights[r])
+            n += keep
         for k in range(T):
             ox, oy, oz = offsets[k, 0], offsets[k, 1], offsets[k, 2]
             s = 0
@@ -373,15 +385,16 @@ def translation_scores(colptr, cell_m, shape, origin, cell, points, weights, sta
 
 
 @njit(cache=True, nogil=True)
-def cover_block(out, lo, hi, origin, spacing, start, axis, length, radius):
-    """Mark ``out`` where a grid cell of the block lo..hi has its centre inside the cylinder (``covered_grid``)."""
+def cover_block(out, occupancy, lo, hi, origin, spacing, start, axis, length, radius):
+    """Mark ``out`` where a grid cell of the block lo..hi has its centre inside the cylinder (``covered_grid``);
+    only where ``occupancy`` is set, when it is given (not None)."""
     r2 = radius * radius
     for i in range(lo[0], hi[0]):
         px = (origin[0] + spacing * i) - start[0]
         for j in range(lo[1], hi[1]):
             py = (origin[1] + spacing * j) - start[1]
             for m in range(lo[2], hi[2]):
-                if out[i, j, m]:
+                if out[i, j, m] or (occupancy is not None and not occupancy[i, j, m]):
                     continue
                 pz = (origin[2] + spacing * m) - start[2]
                 q = _sq(px, py, pz)
