@@ -226,12 +226,13 @@ def test_graph_kernels_match_the_numpy_sphere_and_nearest_point():
         A, B = np.einsum("ij,ij->i", d, d), 2 * np.einsum("ij,ij->i", a, d)
         C = np.einsum("ij,ij->i", a, a) - radius * radius
         disc = B * B - 4 * A * C
-        want = np.flatnonzero((disc >= 0) & (A > 0))
-        hit, A2, B2, D2 = fit_kernels.sphere_crossings(P, edges, centre, radius * radius)
-        np.testing.assert_array_equal(hit, want)
-        np.testing.assert_array_equal(A2, A[want])
-        np.testing.assert_array_equal(B2, B[want])
-        np.testing.assert_array_equal(D2, disc[want])
+        ok = np.flatnonzero((disc >= 0) & (A > 0))
+        root = np.sqrt(disc[ok])
+        t = np.stack([(-B[ok] - root) / (2 * A[ok]), (-B[ok] + root) / (2 * A[ok])], 1)
+        between = ((t >= 0) & (t <= 1)).any(1)
+        hit, roots = fit_kernels.sphere_crossings(P, edges, centre, radius * radius)
+        np.testing.assert_array_equal(hit, ok[between])
+        np.testing.assert_array_equal(roots, t[between])
         point = rng.normal(size=3)
         a = P[edges[:, 0]]
         t = np.clip(np.einsum("ij,ij->i", point - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12), 0, 1)
@@ -241,5 +242,5 @@ def test_graph_kernels_match_the_numpy_sphere_and_nearest_point():
         assert k2 == k
         np.testing.assert_array_equal(q2, q[k])
     # known answer: the unit sphere about the origin crosses the edge (0,0,0)-(0,0,2) at t = 1/2
-    hit, A, B, disc = fit_kernels.sphere_crossings(np.array([[0, 0, 0], [0, 0, 2.0]]), np.array([[0, 1]]), np.zeros(3), 1.0)
-    assert hit.tolist() == [0] and (-B[0] + np.sqrt(disc[0])) / (2 * A[0]) == 0.5
+    hit, roots = fit_kernels.sphere_crossings(np.array([[0, 0, 0], [0, 0, 2.0]]), np.array([[0, 1]]), np.zeros(3), 1.0)
+    assert hit.tolist() == [0] and roots.tolist() == [[-0.5, 0.5]]

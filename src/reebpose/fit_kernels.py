@@ -288,11 +288,11 @@ def pattern_search(cells, counts, best0, length, radius, outer, shell, cos_steps
 
 @njit(cache=True, nogil=True)
 def sphere_crossings(P, edges, centre, r2):
-    """The edges (a, b) whose line crosses the sphere |x - centre|^2 = r2: their rows (H,) and the quadratic's
-    A, B and discriminant (H,) as ``WorkGraph.sphere_intersections`` computes them with numpy."""
+    """The edges (a, b) that cross the sphere |x - centre|^2 = r2 between their ends: their rows (H,) and the
+    two roots t (H, 2) of the quadratic in t, as ``WorkGraph.sphere_intersections`` computes them with numpy."""
     n = edges.shape[0]
     hit = np.empty(n, np.int64)
-    A_out, B_out, D_out = np.empty(n), np.empty(n), np.empty(n)
+    roots = np.empty((n, 2))
     h = 0
     for k in range(n):
         p, q = edges[k, 0], edges[k, 1]
@@ -303,9 +303,12 @@ def sphere_crossings(P, edges, centre, r2):
         C = _sq(ax, ay, az) - r2
         disc = B * B - 4 * A * C
         if disc >= 0 and A > 0:
-            hit[h], A_out[h], B_out[h], D_out[h] = k, A, B, disc
-            h += 1
-    return hit[:h], A_out[:h], B_out[:h], D_out[:h]
+            root = math.sqrt(disc)
+            t1, t2 = (-B - root) / (2 * A), (-B + root) / (2 * A)
+            if (0 <= t1 <= 1) or (0 <= t2 <= 1):
+                hit[h], roots[h, 0], roots[h, 1] = k, t1, t2
+                h += 1
+    return hit[:h], roots[:h]
 
 
 @njit(cache=True, nogil=True)

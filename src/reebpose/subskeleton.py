@@ -100,11 +100,10 @@ class WorkGraph:
             return []
         P = self._positions()
         # |a + t d|^2 = r^2  ->  (d.d) t^2 + 2 (a.d) t + (a.a - r^2) = 0, a = P[e0] - centre, d = P[e1] - P[e0]
-        hit, A, B, disc = fit_kernels.sphere_crossings(P, edges, np.ascontiguousarray(centre, float), radius * radius)
+        hit, roots = fit_kernels.sphere_crossings(P, edges, np.ascontiguousarray(centre, float), radius * radius)
         out = []
-        for k, a_k, b_k, disc_k in zip(hit.tolist(), A.tolist(), B.tolist(), disc.tolist()):
-            root = math.sqrt(disc_k)  # Python floats: the same IEEE steps (and set order) as numpy scalars, faster
-            for t in {(-b_k - root) / (2 * a_k), (-b_k + root) / (2 * a_k)}:
+        for k, (t1, t2) in zip(hit.tolist(), roots.tolist()):
+            for t in {t1, t2}:  # a set, as the roots always were: a double root counts once, in set order
                 if 0 <= t <= 1:
                     p0 = P[edges[k, 0]]
                     out.append((p0 + t * (P[edges[k, 1]] - p0), int(edges[k, 0]), int(edges[k, 1])))
@@ -162,17 +161,19 @@ class WorkGraph:
     def shortest_path(self, src: int, dst: int) -> list[int]:
         """Nodes of the shortest (Euclidean edge length) path src .. dst, [] if unreachable (eqs. 5-7)."""
         dist, prev, heap = {src: 0.0}, {}, [(0.0, src)]
+        lengths, adj, pop, push = self._lengths, self.adj, heapq.heappop, heapq.heappush  # (local names: a hot loop)
         while heap:
-            d, n = heapq.heappop(heap)
+            d, n = pop(heap)
             if n == dst:
                 break
-            if d > dist.get(n, np.inf):
+            if d > dist.get(n, math.inf):
                 continue
-            for m in self.adj[n]:
-                nd = d + self.length(n, m)
-                if nd < dist.get(m, np.inf):
+            for m in adj[n]:
+                w = lengths.get((n, m))
+                nd = d + (self.length(n, m) if w is None else w)
+                if nd < dist.get(m, math.inf):
                     dist[m], prev[m] = nd, n
-                    heapq.heappush(heap, (nd, m))
+                    push(heap, (nd, m))
         if dst not in dist:
             return []
         path = [dst]
