@@ -244,3 +244,42 @@ def test_graph_kernels_match_the_numpy_sphere_and_nearest_point():
     # known answer: the unit sphere about the origin crosses the edge (0,0,0)-(0,0,2) at t = 1/2
     hit, roots = fit_kernels.sphere_crossings(np.array([[0, 0, 0], [0, 0, 2.0]]), np.array([[0, 1]]), np.zeros(3), 1.0)
     assert hit.tolist() == [0] and roots.tolist() == [[-0.5, 0.5]]
+
+
+def _python_shortest_path(wg, src, dst):
+    """main's Dijkstra of ``WorkGraph.shortest_path`` (heapq, dicts)."""
+    import heapq
+
+    dist, prev, heap = {src: 0.0}, {}, [(0.0, src)]
+    while heap:
+        d, n = heapq.heappop(heap)
+        if n == dst:
+            break
+        if d > dist.get(n, np.inf):
+            continue
+        for m in wg.adj[n]:
+            nd = d + float(np.linalg.norm(wg.pos[m] - wg.pos[n]))
+            if nd < dist.get(m, np.inf):
+                dist[m], prev[m] = nd, n
+                heapq.heappush(heap, (nd, m))
+    if dst not in dist:
+        return []
+    path = [dst]
+    while path[-1] != src:
+        path.append(prev[path[-1]])
+    return path[::-1]
+
+
+def test_shortest_path_kernel_is_the_heapq_dijkstra():
+    from reebpose.core import ReebGraph
+
+    rng = np.random.default_rng(4)
+    pos = np.round(rng.uniform(0, 1, (40, 3)), 1)  # a coarse lattice: many paths of equal length, ties to break alike
+    edges = np.array(sorted({tuple(sorted(e)) for e in rng.integers(0, 40, (70, 2)) if e[0] != e[1]}))
+    wg = WorkGraph(ReebGraph(pos, np.zeros(40), np.zeros((40, 2)), np.ones(40), edges, root=0, leaves=()))
+    for a in range(40):
+        for b in range(0, 40, 3):
+            assert wg.shortest_path(a, b) == _python_shortest_path(wg, a, b)
+    line = WorkGraph(ReebGraph(np.array([[0, 0, 0], [1.0, 0, 0], [2.0, 0, 0], [5.0, 5, 5]]), np.zeros(4), np.zeros((4, 2)),
+                               np.ones(4), np.array([[0, 1], [1, 2]]), root=0, leaves=(2,)))
+    assert line.shortest_path(0, 2) == [0, 1, 2] and line.shortest_path(0, 3) == [] and line.shortest_path(1, 1) == [1]

@@ -333,6 +333,84 @@ def nearest_edge(P, edges, point):
     return best, q
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _before(d1, n1, d2, n2):
+    return d1 < d2 or (d1 == d2 and n1 < n2)
+
+
+@njit(cache=True, nogil=True)
+def shortest_path(P, edges, src, dst):
+    """Nodes of the shortest path src .. dst over ``edges`` (E, 2) with Euclidean lengths (as
+    ``np.linalg.norm`` computes them), empty if unreachable: ``WorkGraph.shortest_path``'s Dijkstra,
+    whose heap pops (distance, node) in lexicographic order, so any heap pops them alike."""
+    N = P.shape[0]
+    deg = np.zeros(N + 1, np.int64)
+    for k in range(edges.shape[0]):
+        deg[edges[k, 0] + 1] += 1
+        deg[edges[k, 1] + 1] += 1
+    for i in range(N):
+        deg[i + 1] += deg[i]
+    nbr = np.empty(deg[N], np.int64)
+    fill = deg[:N].copy()
+    for k in range(edges.shape[0]):
+        a, b = edges[k, 0], edges[k, 1]
+        nbr[fill[a]] = b
+        fill[a] += 1
+        nbr[fill[b]] = a
+        fill[b] += 1
+    dist = np.full(N, np.inf)
+    prev = np.full(N, -1, np.int64)
+    hd = np.empty(deg[N] + 1)
+    hn = np.empty(deg[N] + 1, np.int64)
+    dist[src], hd[0], hn[0], size = 0.0, 0.0, src, 1
+    while size:
+        d, n = hd[0], hn[0]
+        size -= 1
+        hd[0], hn[0] = hd[size], hn[size]
+        i = 0
+        while True:  # sift down
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and _before(hd[c + 1], hn[c + 1], hd[c], hn[c]):
+                c += 1
+            if not _before(hd[c], hn[c], hd[i], hn[i]):
+                break
+            hd[i], hn[i], hd[c], hn[c] = hd[c], hn[c], hd[i], hn[i]
+            i = c
+        if n == dst:
+            break
+        if d > dist[n]:
+            continue
+        for e in range(deg[n], deg[n + 1]):
+            m = nbr[e]
+            x, y, z = P[m, 0] - P[n, 0], P[m, 1] - P[n, 1], P[m, 2] - P[n, 2]
+            nd = d + math.sqrt(_dot(x, y, z, x, y, z))
+            if nd < dist[m]:
+                dist[m], prev[m] = nd, n
+                i = size  # push, sift up
+                hd[i], hn[i] = nd, m
+                size += 1
+                while i > 0:
+                    up = (i - 1) // 2
+                    if not _before(hd[i], hn[i], hd[up], hn[up]):
+                        break
+                    hd[i], hn[i], hd[up], hn[up] = hd[up], hn[up], hd[i], hn[i]
+                    i = up
+    if dist[dst] == np.inf:
+        return np.empty(0, np.int64)
+    count, n = 1, dst
+    while n != src:
+        n = prev[n]
+        count += 1
+    path = np.empty(count, np.int64)
+    n = dst
+    for i in range(count - 1, -1, -1):
+        path[i] = n
+        n = prev[n]
+    return path
+
+
 @njit(cache=True, nogil=True)
 def explain(colptr, cell_m, shape, origin, cell, points, explained, start, axis, length, centre, reach, radius):
     """Set ``explained`` to 1 for the cells near ``centre`` inside the cylinder (``VoxelCloud.explain``)."""

@@ -10,7 +10,6 @@ every body part ends up with its own independent path.
 from __future__ import annotations
 
 import heapq
-import math
 
 import numpy as np
 
@@ -159,27 +158,12 @@ class WorkGraph:
         return seen
 
     def shortest_path(self, src: int, dst: int) -> list[int]:
-        """Nodes of the shortest (Euclidean edge length) path src .. dst, [] if unreachable (eqs. 5-7)."""
-        dist, prev, heap = {src: 0.0}, {}, [(0.0, src)]
-        lengths, adj, pop, push = self._lengths, self.adj, heapq.heappop, heapq.heappush  # (local names: a hot loop)
-        while heap:
-            d, n = pop(heap)
-            if n == dst:
-                break
-            if d > dist.get(n, math.inf):
-                continue
-            for m in adj[n]:
-                w = lengths.get((n, m))
-                nd = d + (self.length(n, m) if w is None else w)
-                if nd < dist.get(m, math.inf):
-                    dist[m], prev[m] = nd, n
-                    push(heap, (nd, m))
-        if dst not in dist:
-            return []
-        path = [dst]
-        while path[-1] != src:
-            path.append(prev[path[-1]])
-        return path[::-1]
+        """Nodes of the shortest (Euclidean edge length) path src .. dst, [] if unreachable (eqs. 5-7).
+
+        Dijkstra (``fit_kernels.shortest_path``): the nearest unsettled node first, ties to the
+        lower node number.
+        """
+        return fit_kernels.shortest_path(self._positions(), self._edges(), int(src), int(dst)).tolist()
 
     def claim_path(self, path: list[int]) -> list[int]:
         """The paper's steps 1-6: duplicate nodes already flagged T, rewire, flag the path T.
