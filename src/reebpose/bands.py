@@ -17,6 +17,7 @@ import numpy as np
 
 from .core import Mesh
 from .halfedges import interior_edges, vertex_faces
+from .mesh_kernels import cut_pieces, same_range_pairs
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,30 +51,13 @@ def cut_bands(mesh: Mesh, mu: np.ndarray, bounds: np.ndarray) -> Bands:
     """Cut ``mesh`` into pieces by the ranges [bounds[l], bounds[l + 1]) of ``mu`` (V,) in [0, 1]."""
     levels = len(bounds) - 1
     vlevel = np.clip(np.searchsorted(bounds, mu, side="right") - 1, 0, levels - 1)
-    f0, f1, f2 = mesh.faces.T
-    fmin = np.minimum(np.minimum(mu[f0], mu[f1]), mu[f2])  # columns, not .min(axis=1): 3x faster on (F, 3)
-    fmax = np.maximum(np.maximum(mu[f0], mu[f1]), mu[f2])
-    flo = np.minimum(np.minimum(vlevel[f0], vlevel[f1]), vlevel[f2])
-    fhi = np.maximum(np.maximum(vlevel[f0], vlevel[f1]), vlevel[f2])
-    counts = fhi - flo + 1
-    start = np.r_[0, np.cumsum(counts)[:-1]]
-    face = np.repeat(np.arange(len(mesh.faces)), counts)
-    level = flo[face] + np.arange(len(face)) - start[face]
-    if len(face) == len(mesh.faces):  # no face crosses a range boundary
-        lo_mu, hi_mu, share = fmin, fmax, np.ones(len(face))
-    else:
-        lo_mu = np.maximum(fmin[face], bounds[level])
-        hi_mu = np.minimum(fmax[face], bounds[level + 1])
-        span = np.maximum(fmax - fmin, 1e-12)[face]
-        share = np.where(counts[face] == 1, 1.0, np.clip(hi_mu - lo_mu, 0.0, None) / span)
-    centroid = face_centroids(mesh)[face]
+    start, flo, level, face, share, lo_mu, hi_mu = cut_pieces(mesh.faces, mu, vlevel, bounds)
     first = np.flatnonzero(face[1:] == face[:-1])
-    step = np.stack([first, first + 1], axis=1)
     vertex_face = vertex_faces(mesh)
-    vertex_piece = start[vertex_face] + vlevel - flo[vertex_face]
-    return Bands(level=level, face=face, area=mesh.face_areas[face] * share, centroid=centroid,
-                 mu=(lo_mu + hi_mu) / 2, top=hi_mu, bottom=lo_mu, same=_same_range_pairs(mesh, vlevel, start, flo),
-                 step=step, vertex_piece=vertex_piece)
+    a, b, f, g = interior_edges(mesh)
+    return Bands(level=level, face=face, area=mesh.face_areas[face] * share, centroid=face_centroids(mesh)[face],
+                 mu=(lo_mu + hi_mu) / 2, top=hi_mu, bottom=lo_mu, same=same_range_pairs(vlevel, start, flo, a, b, f, g),
+                 step=np.stack([first, first + 1], axis=1), vertex_piece=start[vertex_face] + vlevel - flo[vertex_face])
 
 
 def face_centroids(mesh: Mesh) -> np.ndarray:
@@ -85,18 +69,3 @@ def face_centroids(mesh: Mesh) -> np.ndarray:
         cached = (v[f[:, 0]] + v[f[:, 1]] + v[f[:, 2]]) / 3.0
         mesh.__dict__["_face_centroids"] = cached
     return cached
-
-
-def _same_range_pairs(mesh: Mesh, vlevel: np.ndarray, start: np.ndarray, flo: np.ndarray) -> np.ndarray:
-    """(S, 2) pieces (f, l) and (g, l) for every edge shared by faces f, g and every range l the edge passes."""
-    a, b, f, g = interior_edges(mesh)
-    la, lb = vlevel[a], vlevel[b]
-    elo = np.minimum(la, lb)
-    ecount = np.abs(la - lb) + 1
-    if len(ecount) and ecount.max() == 1:
-        lvl, ef, eg = elo, f, g
-    else:
-        edge = np.repeat(np.arange(len(a)), ecount)
-        lvl = elo[edge] + np.arange(len(edge)) - np.r_[0, np.cumsum(ecount)[:-1]][edge]
-        ef, eg = f[edge], g[edge]
-    return np.stack([start[ef] + lvl - flo[ef], start[eg] + lvl - flo[eg]], axis=1)

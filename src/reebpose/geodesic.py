@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import dijkstra
 
 from .config import GeodesicParams
 from .core import Mesh
 from .errors import InputError
-from .halfedges import half_edges, mesh_twins
+from .halfedges import mesh_half_edges, mesh_twins
+from .mesh_kernels import component_labels, farthest_point_dijkstra, length_graph, spread_to_vertices
 
 #: The graphs ``GeodesicParams.graph`` may name.
 GRAPHS: tuple[str, ...] = ("edges", "diagonals")
@@ -80,28 +81,21 @@ def cluster_graph(mesh: Mesh, size: float, kind: str = "diagonals") -> tuple[np.
     cell = np.floor((v - v.min(axis=0)) / size).astype(np.int64)
     dims = cell.max(axis=0) + 1
     cell_id = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-    src, dst = mesh.faces.ravel(), mesh.faces[:, [1, 2, 0]].ravel()
+    src, dst, _ = mesh_half_edges(mesh)
     same = cell_id[src] == cell_id[dst]
-    n = len(v)
-    inside = csr_matrix((np.ones(int(same.sum()), dtype=np.int8), (src[same], dst[same])), shape=(n, n))
-    count, label = connected_components(inside, directed=False)
+    count, label = component_labels(len(v), src[same], dst[same])
     w = mesh.vertex_areas
     areas = np.bincount(label, weights=w, minlength=count)
     points = np.stack([np.bincount(label, weights=w * v[:, k], minlength=count) for k in range(3)], axis=1)
     points /= np.maximum(areas, 1e-300)[:, None]
     a, b = _graph_pairs(mesh, kind)
-    return label, points, areas, _length_graph(points, label[a], label[b], count)
+    return label, points, areas, _length_graph(points, a, b, label)
 
 
 def _interpolate(mesh: Mesh, label: np.ndarray, points: np.ndarray, values: np.ndarray, size: float) -> np.ndarray:
     """(V,) cluster values spread back to the vertices: inverse-square-distance mean over the clusters of each 1-ring."""
-    src, dst, _ = half_edges(mesh.faces)
-    vertex = np.concatenate([np.arange(len(label)), src])
-    cluster = np.concatenate([label, label[dst]])
-    gap = mesh.vertices[vertex] - points[cluster]
-    w = 1.0 / (np.einsum("ij,ij->i", gap, gap) + (0.25 * size) ** 2)  # inverse squared distance, softened
-    n = len(label)
-    return np.bincount(vertex, w * values[cluster], n) / np.bincount(vertex, w, n)
+    src, dst, _ = mesh_half_edges(mesh)
+    return spread_to_vertices(mesh.vertices, src, dst, label, points, values, (0.25 * size) ** 2)
 
 
 def normalise(mu: np.ndarray) -> np.ndarray:
@@ -117,14 +111,14 @@ def geodesic_graph(mesh: Mesh, kind: str = "diagonals") -> csr_matrix:
     segment joining the two vertices opposite it (the diagonal of the two triangles' quad).
     """
     src, dst = _graph_pairs(mesh, kind)
-    return _length_graph(mesh.vertices, src, dst, len(mesh.vertices))
+    return _length_graph(mesh.vertices, src, dst, np.arange(len(mesh.vertices)))
 
 
 def _graph_pairs(mesh: Mesh, kind: str) -> tuple[np.ndarray, np.ndarray]:
     """The directed vertex pairs of the graph ``kind`` (each pair once per direction on a closed mesh)."""
     if kind not in GRAPHS:
         raise InputError(f"geodesic graph must be one of {list(GRAPHS)}, got {kind!r}")
-    src, dst, opposite = half_edges(mesh.faces)
+    src, dst, opposite = mesh_half_edges(mesh)
     if kind == "diagonals":
         twin = mesh_twins(mesh)
         ok = twin >= 0
@@ -132,13 +126,10 @@ def _graph_pairs(mesh: Mesh, kind: str) -> tuple[np.ndarray, np.ndarray]:
     return src, dst
 
 
-def _length_graph(points: np.ndarray, src: np.ndarray, dst: np.ndarray, n: int) -> csr_matrix:
-    """(n, n) graph of Euclidean lengths between ``points``; a pair given many times is one arc."""
-    keep = src != dst
-    graph = csr_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])), shape=(n, n))  # sums duplicates
-    rows = np.repeat(np.arange(n), np.diff(graph.indptr))
-    graph.data = np.maximum(np.linalg.norm(points[rows] - points[graph.indices], axis=1), 1e-12)
-    return graph
+def _length_graph(points: np.ndarray, src: np.ndarray, dst: np.ndarray, node: np.ndarray) -> csr_matrix:
+    """(n, n) graph of Euclidean lengths between ``points`` (n, 3) joined by pairs node[src] - node[dst]; each arc once."""
+    indptr, indices, lengths = length_graph(points, src, dst, node)
+    return csr_matrix((lengths, indices, indptr), shape=(len(points),) * 2)
 
 
 def farthest_point_distances(graph: csr_matrix, count: int, start: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -153,16 +144,8 @@ def farthest_point_distances(graph: csr_matrix, count: int, start: int = 0) -> t
     k = min(int(count), n)
     if k == n:
         return np.arange(n), dijkstra(graph, directed=True)
-    bases = np.empty(k, dtype=np.int64)
-    dist = np.empty((k, n))
-    nearest = np.full(n, np.inf)
-    current = start
-    for i in range(k):
-        bases[i] = current
-        dist[i] = dijkstra(graph, directed=True, indices=current)
-        np.minimum(nearest, dist[i], out=nearest)
-        current = int(np.argmax(nearest))
-    return bases, dist
+    return farthest_point_dijkstra(graph.indptr.astype(np.int64), graph.indices.astype(np.int64),
+                                   graph.data.astype(np.float64), k, int(start))
 
 
 def voronoi_areas(dist: np.ndarray, vertex_areas: np.ndarray) -> np.ndarray:

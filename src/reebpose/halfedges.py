@@ -9,18 +9,29 @@ from __future__ import annotations
 import numpy as np
 
 from .core import Mesh
+from .mesh_kernels import half_edge_twins
 
 
 def half_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(3F,) start, end and opposite vertex of every half-edge."""
-    return faces.ravel(), faces[:, [1, 2, 0]].ravel(), faces[:, [2, 0, 1]].ravel()
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    return faces.ravel(), np.roll(faces, -1, axis=1).ravel(), np.roll(faces, -2, axis=1).ravel()
+
+
+def mesh_half_edges(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`half_edges` of a mesh, computed once per mesh (several mesh steps walk them)."""
+    cached = mesh.__dict__.get("_half_edges")  # Mesh is frozen; its cached properties live in __dict__ too
+    if cached is None:
+        cached = half_edges(mesh.faces)
+        mesh.__dict__["_half_edges"] = cached
+    return cached
 
 
 def mesh_twins(mesh: Mesh) -> np.ndarray:
     """:func:`twins` of a mesh's half-edges, computed once per mesh (both mesh steps need them)."""
     cached = mesh.__dict__.get("_half_edge_twins")  # Mesh is frozen; its cached properties live in __dict__ too
     if cached is None:
-        src, dst, _ = half_edges(mesh.faces)
+        src, dst, _ = mesh_half_edges(mesh)
         cached = twins(src, dst, len(mesh.vertices))
         mesh.__dict__["_half_edge_twins"] = cached
     return cached
@@ -30,7 +41,7 @@ def interior_edges(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     """Each interior edge once: its two end vertices and its two faces ((E,) each), computed once per mesh."""
     cached = mesh.__dict__.get("_interior_edges")
     if cached is None:
-        src, dst, _ = half_edges(mesh.faces)
+        src, dst, _ = mesh_half_edges(mesh)
         twin = mesh_twins(mesh)
         h = np.flatnonzero(twin > np.arange(len(twin)))
         cached = (src[h], dst[h], h // 3, twin[h] // 3)
@@ -54,14 +65,4 @@ def twins(src: np.ndarray, dst: np.ndarray, n: int) -> np.ndarray:
     An edge shared by more than two faces (marching cubes pinches two parts that
     touch along one voxel edge) gets no twin: the surface is not joined across it.
     """
-    undirected = np.minimum(src, dst) * n + np.maximum(src, dst)
-    order = np.argsort(undirected)
-    keys = undirected[order]
-    starts = np.r_[True, keys[1:] != keys[:-1]]
-    sizes = np.diff(np.r_[np.flatnonzero(starts), len(keys)])
-    first = np.flatnonzero(starts)[sizes == 2]
-    a, b = order[first], order[first + 1]
-    opposite = src[a] == dst[b]
-    out = np.full(len(src), -1, dtype=np.int64)
-    out[a[opposite]], out[b[opposite]] = b[opposite], a[opposite]
-    return out
+    return half_edge_twins(np.ascontiguousarray(src, dtype=np.int64), np.ascontiguousarray(dst, dtype=np.int64), int(n))

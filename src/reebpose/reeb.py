@@ -54,6 +54,8 @@ from .bands import Bands, cut_bands, level_bounds
 from .config import ReebParams
 from .core import Mesh, ReebGraph
 from .errors import InputError
+from .halfedges import mesh_half_edges
+from .mesh_kernels import component_labels, group_extremes
 
 
 def reeb_graph(mesh: Mesh, mu: np.ndarray, params: ReebParams = ReebParams()) -> ReebGraph:
@@ -76,8 +78,7 @@ def reeb_graph(mesh: Mesh, mu: np.ndarray, params: ReebParams = ReebParams()) ->
     bands = cut_bands(mesh, _normalise(smooth(mu, src, dst, params.smooth_iterations)), bounds)
     a, b = np.concatenate([bands.same, bands.step]).T
     area = bands.area + 1e-12  # a piece cut on a level line has no area but must still weigh something
-    same = coo_matrix((np.ones(len(bands.same), dtype=np.int8), tuple(bands.same.T)), shape=(len(area),) * 2)
-    region = connected_components(same, directed=False)[1]
+    region = component_labels(len(area), bands.same[:, 0], bands.same[:, 1])[1]
     region = _absorb_specks(region, a, b, area, params.min_region_area)
     node, merged = _prune(region, bands, a, b, area, params.prune_mu)
     return _assemble(bands, bounds, area, node, a, b, params, merged)
@@ -99,8 +100,7 @@ def _normalise(values: np.ndarray) -> np.ndarray:
 
 def _mesh_edges(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """Each undirected mesh edge once (as the half-edge going from the smaller index)."""
-    src = mesh.faces.ravel()
-    dst = mesh.faces[:, [1, 2, 0]].ravel()
+    src, dst, _ = mesh_half_edges(mesh)
     one = src < dst
     return src[one], dst[one]
 
@@ -162,10 +162,7 @@ def _prune(region, bands: Bands, a, b, areas, prune_mu: float) -> tuple[np.ndarr
     """
     count = int(region.max()) + 1
     node_mu = _region_means(region, bands.mu, areas, count)
-    top = np.full(count, -np.inf)
-    np.maximum.at(top, region, bands.top)
-    bottom = np.full(count, np.inf)
-    np.minimum.at(bottom, region, bands.bottom)
+    bottom, top = group_extremes(region, bands.bottom, bands.top, count)
     adj = [set() for _ in range(count)]
     for p, q in _node_graph(region, a, b):
         adj[p].add(int(q))
@@ -259,10 +256,8 @@ def _assemble(bands: Bands, bounds: np.ndarray, area: np.ndarray, node, a, b, pa
     node_area = np.bincount(node, weights=area, minlength=count)
     positions = np.stack([_region_means(node, bands.centroid[:, k], area, count) for k in range(3)], axis=1)
     node_mu = _region_means(node, bands.mu, area, count)
-    lo = np.full(count, params.levels)
-    hi = np.zeros(count, dtype=np.int64)
-    np.minimum.at(lo, node, bands.level)
-    np.maximum.at(hi, node, bands.level)
+    level = bands.level.astype(float)
+    lo, hi = (x.astype(np.int64) for x in group_extremes(node, level, level, count))
     edges = _node_graph(node, a, b)
     adj = [[] for _ in range(count)]
     for p, q in edges:
