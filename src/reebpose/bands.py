@@ -17,7 +17,7 @@ import numpy as np
 
 from .core import Mesh
 from .halfedges import interior_edges, vertex_faces
-from .mesh_kernels import cut_pieces, same_range_pairs
+from .mesh_kernels import cut_pieces, same_range_pairs, triangle_centroids
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,8 +64,6 @@ def face_centroids(mesh: Mesh) -> np.ndarray:
     """(F, 3) triangle centroids, metres, computed once per mesh."""
     cached = mesh.__dict__.get("_face_centroids")  # Mesh is frozen; its cached properties live in __dict__ too
     if cached is None:
-        v = mesh.vertices
-        f = mesh.faces
-        cached = (v[f[:, 0]] + v[f[:, 1]] + v[f[:, 2]]) / 3.0
+        cached = triangle_centroids(mesh.vertices, mesh.faces)
         mesh.__dict__["_face_centroids"] = cached
     return cached

@@ -267,10 +267,9 @@ class Mesh:
     @cached_property
     def face_areas(self) -> np.ndarray:
         """(F,) triangle areas in square metres."""
-        v, f = self.vertices, self.faces
-        a, b = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
-        cross = np.cross(a, b)  # on (F, 3) pairs, not on an (F, 3, 3) gather: half the time
-        return 0.5 * np.sqrt(np.einsum("ij,ij->i", cross, cross))
+        from .mesh_kernels import triangle_areas  # compiled: the mesh steps have a per-frame time budget
+
+        return triangle_areas(self.vertices, self.faces)
 
     @cached_property
     def vertex_areas(self) -> np.ndarray:

@@ -27,7 +27,7 @@ from .config import GeodesicParams
 from .core import Mesh
 from .errors import InputError
 from .halfedges import mesh_half_edges, mesh_twins
-from .mesh_kernels import component_labels, farthest_point_dijkstra, length_graph, spread_to_vertices
+from .mesh_kernels import farthest_point_dijkstra, length_graph, patch_labels, spread_to_vertices
 
 #: The graphs ``GeodesicParams.graph`` may name.
 GRAPHS: tuple[str, ...] = ("edges", "diagonals")
@@ -82,8 +82,7 @@ def cluster_graph(mesh: Mesh, size: float, kind: str = "diagonals") -> tuple[np.
     dims = cell.max(axis=0) + 1
     cell_id = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
     src, dst, _ = mesh_half_edges(mesh)
-    same = cell_id[src] == cell_id[dst]
-    count, label = component_labels(len(v), src[same], dst[same])
+    count, label = patch_labels(cell_id, src, dst)
     w = mesh.vertex_areas
     areas = np.bincount(label, weights=w, minlength=count)
     points = np.stack([np.bincount(label, weights=w * v[:, k], minlength=count) for k in range(3)], axis=1)

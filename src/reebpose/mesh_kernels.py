@@ -37,6 +37,8 @@ def half_edge_twins(src: np.ndarray, dst: np.ndarray, n: int) -> np.ndarray:
     out = np.full(len(src), -1, dtype=np.int64)
     for h in range(len(src)):
         s, d = src[h], dst[h]
+        if s > d:
+            continue  # its twin, if any, is found from the other side
         same, back, twin = 0, 0, -1
         for k in range(start[s], start[s + 1]):
             if dst[order[k]] == d:
@@ -46,7 +48,7 @@ def half_edge_twins(src: np.ndarray, dst: np.ndarray, n: int) -> np.ndarray:
                 back += 1
                 twin = order[k]
         if same == 1 and back == 1:
-            out[h] = twin
+            out[h], out[twin] = twin, h
     return out
 
 
@@ -56,6 +58,20 @@ def _root(parent: np.ndarray, v: int) -> int:
         parent[v] = parent[parent[v]]
         v = parent[v]
     return v
+
+
+@njit(cache=True, nogil=True)
+def _number(parent: np.ndarray) -> tuple[int, np.ndarray]:
+    """Label the union-find trees in order of their smallest node."""
+    label = np.full(len(parent), -1, dtype=np.int64)
+    count = 0
+    for v in range(len(parent)):
+        r = _root(parent, v)
+        if label[r] < 0:
+            label[r] = count
+            count += 1
+        label[v] = label[r]
+    return count, label
 
 
 @njit(cache=True, nogil=True)
@@ -69,15 +85,42 @@ def component_labels(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndar
         ra, rb = _root(parent, a[e]), _root(parent, b[e])
         if ra != rb:
             parent[max(ra, rb)] = min(ra, rb)
-    label = np.full(n, -1, dtype=np.int64)
-    count = 0
-    for v in range(n):
-        r = _root(parent, v)
-        if label[r] < 0:
-            label[r] = count
-            count += 1
-        label[v] = label[r]
-    return count, label
+    return _number(parent)
+
+
+@njit(cache=True, nogil=True)
+def patch_labels(key: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
+    """As :func:`component_labels` on the nodes of ``key`` (n,), with only the edges a-b inside one key."""
+    parent = np.arange(len(key))
+    for e in range(len(a)):
+        if key[a[e]] == key[b[e]]:
+            ra, rb = _root(parent, a[e]), _root(parent, b[e])
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+    return _number(parent)
+
+
+@njit(cache=True, nogil=True)
+def triangle_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F,) the area of each triangle, m^2 (half the norm of the cross product of two sides)."""
+    out = np.empty(len(faces))
+    for f in range(len(faces)):
+        i, j, k = faces[f, 0], faces[f, 1], faces[f, 2]
+        a0, a1, a2 = vertices[j, 0] - vertices[i, 0], vertices[j, 1] - vertices[i, 1], vertices[j, 2] - vertices[i, 2]
+        b0, b1, b2 = vertices[k, 0] - vertices[i, 0], vertices[k, 1] - vertices[i, 1], vertices[k, 2] - vertices[i, 2]
+        c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+        out[f] = 0.5 * np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def triangle_centroids(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F, 3) the centroid of each triangle, metres."""
+    out = np.empty((len(faces), 3))
+    for f in range(len(faces)):
+        for c in range(3):
+            out[f, c] = (vertices[faces[f, 0], c] + vertices[faces[f, 1], c] + vertices[faces[f, 2], c]) / 3.0
+    return out
 
 
 @njit(cache=True, nogil=True)

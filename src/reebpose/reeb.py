@@ -79,9 +79,9 @@ def reeb_graph(mesh: Mesh, mu: np.ndarray, params: ReebParams = ReebParams()) ->
     a, b = np.concatenate([bands.same, bands.step]).T
     area = bands.area + 1e-12  # a piece cut on a level line has no area but must still weigh something
     region = component_labels(len(area), bands.same[:, 0], bands.same[:, 1])[1]
-    region = _absorb_specks(region, a, b, area, params.min_region_area)
-    node, merged = _prune(region, bands, a, b, area, params.prune_mu)
-    return _assemble(bands, bounds, area, node, a, b, params, merged)
+    region, links = _absorb_specks(region, _region_links(region, a, b), area, params.min_region_area)
+    node_of, merged = _prune(region, links, bands, area, params.prune_mu)
+    return _assemble(bands, bounds, area, node_of[region], _relink(links, node_of)[:, :2], params, merged)
 
 
 def _check_mu(mesh: Mesh, mu: np.ndarray) -> np.ndarray:
@@ -105,19 +105,21 @@ def _mesh_edges(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     return src[one], dst[one]
 
 
-def _absorb_specks(region: np.ndarray, a: np.ndarray, b: np.ndarray, areas: np.ndarray, min_area: float) -> np.ndarray:
-    """Merge each region smaller than ``min_area`` (m^2) into the neighbour it shares most mesh edges with."""
+def _absorb_specks(region: np.ndarray, links: np.ndarray, areas: np.ndarray, min_area: float) -> tuple[np.ndarray, np.ndarray]:
+    """Merge each region smaller than ``min_area`` (m^2) into the neighbour it shares most mesh edges with.
+
+    ``links`` are the regions' :func:`_region_links`; returns the new (P,) region label and its links.
+    """
     for _ in range(8):  # a speck inside a speck needs a second pass; a few passes always suffice
         count = int(region.max()) + 1
         area = np.bincount(region, weights=areas, minlength=count)
-        ra, rb = region[a], region[b]
-        cross = ra != rb
-        pairs = np.concatenate([np.stack([ra[cross], rb[cross]], 1), np.stack([rb[cross], ra[cross]], 1)])
-        pairs = pairs[area[pairs[:, 0]] < min_area]
-        if len(pairs) == 0:
+        lo, hi, shared = links.T
+        small, other, shared = np.r_[lo, hi], np.r_[hi, lo], np.r_[shared, shared]
+        keep = area[small] < min_area
+        if not keep.any():
             break
-        key, shared = np.unique(pairs[:, 0] * count + pairs[:, 1], return_counts=True)
-        small, other = key // count, key % count
+        by_key = np.argsort(small[keep] * count + other[keep], kind="stable")
+        small, other, shared = small[keep][by_key], other[keep][by_key], shared[keep][by_key]
         # prefer the neighbour sharing most edges, then the larger one
         order = np.lexsort((area[other], shared, small))
         target = np.arange(count)
@@ -125,8 +127,31 @@ def _absorb_specks(region: np.ndarray, a: np.ndarray, b: np.ndarray, areas: np.n
         # two specks pointing at each other: let the smaller index win, so no cycle is left
         swap = target[target] == np.arange(count)
         target[swap & (target > np.arange(count))] = np.flatnonzero(swap & (target > np.arange(count)))
-        region = np.unique(_find_roots(target)[region], return_inverse=True)[1]
-    return region
+        new_id = np.unique(_find_roots(target), return_inverse=True)[1]
+        region, links = new_id[region], _relink(links, new_id)
+    return region, links
+
+
+def _region_links(label: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(E, 3) each pair of labels joined by piece pairs a-b once: smaller, larger, how many pairs join them."""
+    la, lb = label[a], label[b]
+    cross = la != lb
+    return _count_links(np.minimum(la[cross], lb[cross]), np.maximum(la[cross], lb[cross]), None, int(label.max()) + 1)
+
+
+def _relink(links: np.ndarray, new_id: np.ndarray) -> np.ndarray:
+    """The links after relabelling by ``new_id`` (old label -> new): merged labels' links add up."""
+    la, lb = new_id[links[:, 0]], new_id[links[:, 1]]
+    cross = la != lb
+    return _count_links(np.minimum(la[cross], lb[cross]), np.maximum(la[cross], lb[cross]), links[cross, 2],
+                        int(new_id.max()) + 1)
+
+
+def _count_links(lo: np.ndarray, hi: np.ndarray, weight: np.ndarray | None, count: int) -> np.ndarray:
+    """(E, 3) unique (lo, hi) in rising order with their summed weight (1 each when None)."""
+    key, inverse = np.unique(lo * count + hi, return_inverse=True)
+    total = np.bincount(inverse, weights=weight, minlength=len(key)).astype(np.int64)
+    return np.stack([key // count, key % count, total], axis=1).astype(np.int64)
 
 
 def smooth(values: np.ndarray, a: np.ndarray, b: np.ndarray, iterations: int) -> np.ndarray:
@@ -139,22 +164,13 @@ def smooth(values: np.ndarray, a: np.ndarray, b: np.ndarray, iterations: int) ->
     return values
 
 
-def _node_graph(label: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(E, 2) unique label pairs joined by a mesh edge, smaller first."""
-    la, lb = label[a], label[b]
-    cross = la != lb
-    lo, hi = np.minimum(la[cross], lb[cross]), np.maximum(la[cross], lb[cross])
-    key = np.unique(lo * (int(label.max()) + 1) + hi)
-    return np.stack(np.divmod(key, int(label.max()) + 1), axis=1).astype(np.int64)
-
-
 def _region_means(label: np.ndarray, values: np.ndarray, weights: np.ndarray, count: int) -> np.ndarray:
     total = np.bincount(label, weights=weights, minlength=count)
     return np.bincount(label, weights=weights * values, minlength=count) / np.maximum(total, 1e-300)
 
 
-def _prune(region, bands: Bands, a, b, areas, prune_mu: float) -> tuple[np.ndarray, dict]:
-    """Merge noise loops and noise tip branches; returns the (P,) node label and what was merged.
+def _prune(region, links, bands: Bands, areas, prune_mu: float) -> tuple[np.ndarray, dict]:
+    """Merge noise loops and noise tip branches; returns the node of each region and what was merged.
 
     A loop whose nodes' mu spans less than ``prune_mu`` is a cutting artefact at a saddle
     (two pieces of one range meeting two of the next): its nodes become one. A real loop
@@ -164,7 +180,7 @@ def _prune(region, bands: Bands, a, b, areas, prune_mu: float) -> tuple[np.ndarr
     node_mu = _region_means(region, bands.mu, areas, count)
     bottom, top = group_extremes(region, bands.bottom, bands.top, count)
     adj = [set() for _ in range(count)]
-    for p, q in _node_graph(region, a, b):
+    for p, q in links[:, :2]:
         adj[p].add(int(q))
         adj[q].add(int(p))
     parent = np.arange(count)
@@ -179,7 +195,7 @@ def _prune(region, bands: Bands, a, b, areas, prune_mu: float) -> tuple[np.ndarr
     alive = np.flatnonzero(parent == np.arange(count))
     new_id = np.full(count, -1)
     new_id[alive] = np.arange(len(alive))
-    return new_id[_find_roots(parent)][region], merged
+    return new_id[_find_roots(parent)], merged
 
 
 def _merge(adj: list[set], parent: np.ndarray, extent: tuple[np.ndarray, np.ndarray], nodes: set, into: int) -> None:
@@ -249,16 +265,15 @@ def _branch(adj, leaf: int, node_mu) -> tuple[list[int], int | None]:
     return chain, (cur if len(adj[cur]) >= 3 else None)
 
 
-def _assemble(bands: Bands, bounds: np.ndarray, area: np.ndarray, node, a, b, params: ReebParams,
+def _assemble(bands: Bands, bounds: np.ndarray, area: np.ndarray, node, edges, params: ReebParams,
               merged: dict) -> ReebGraph:
-    """The ReebGraph of the final (P,) node label of each piece."""
+    """The ReebGraph of the final (P,) node label of each piece and the (E, 2) node pairs that touch."""
     count = int(node.max()) + 1
     node_area = np.bincount(node, weights=area, minlength=count)
     positions = np.stack([_region_means(node, bands.centroid[:, k], area, count) for k in range(3)], axis=1)
     node_mu = _region_means(node, bands.mu, area, count)
     level = bands.level.astype(float)
     lo, hi = (x.astype(np.int64) for x in group_extremes(node, level, level, count))
-    edges = _node_graph(node, a, b)
     adj = [[] for _ in range(count)]
     for p, q in edges:
         adj[p].append(int(q))
