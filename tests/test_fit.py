@@ -175,3 +175,39 @@ def test_hard_frames_are_told_from_the_true_joints():
     for k, name in enumerate(names):
         expected = {t for t in tags if t == name}
         assert {t for t, m in tags.items() if m[k]} == expected, (name, {t: m[k] for t, m in tags.items()})
+
+
+def _upside_down(state):
+    """The same figure turned 180 degrees about a horizontal axis through its root (a handstand)."""
+    flip = np.diag([1.0, -1.0, -1.0])
+    s = state.copy()
+    s.set_root_rotation(flip @ state.R)
+    s.dirs = state.dirs @ flip.T
+    return s
+
+
+def test_improved_fit_finds_a_handstand_only_with_the_upside_down_hypothesis():
+    state = _upside_down(posed_state(default_body(1.75), "t_pose"))
+    vox, graph, truth = figure_voxels(state, spacing=0.02), figure_graph(state), state.joints()
+    up = np.array([0, 0, 1.0])
+    pose = fit_pose(graph, vox, state.body, FitParams(), up=up)
+    err = np.linalg.norm(pose.joints - truth, axis=1)
+    assert err.mean() < 0.03, err.round(3)
+    assert pose.extras.get("upside_down") is True
+    upright_only = fit_pose(graph, vox, state.body, FitParams(upside_down=False), up=up)
+    assert np.linalg.norm(upright_only.joints - truth, axis=1).mean() > 0.3  # the chest sent down the legs' way
+
+
+def test_a_torso_turned_the_wrong_way_is_turned_back_by_the_feet(monkeypatch):
+    import reebpose.fit_improved as fi
+
+    state = posed_state(default_body(1.75), "standing", facing_deg=30.0)
+    vox, graph, truth = figure_voxels(state, spacing=0.02), figure_graph(state), state.joints()
+    forward = state.R[:, 1]
+    monkeypatch.setattr(fi, "lateral_from_limbs", lambda cloud, st: forward)  # the facing search 90 degrees off
+    pose = fit_pose(graph, vox, state.body, FitParams())
+    err = np.linalg.norm(pose.joints - truth, axis=1)
+    assert pose.extras.get("turned_by_feet") is True
+    assert err.mean() < 0.03, err.round(3)
+    off = fit_pose(graph, vox, state.body, FitParams(facing_refit_deg=90.0))  # never refit: the turn stays wrong
+    assert np.linalg.norm(off.joints - truth, axis=1).mean() > err.mean() + 0.02

@@ -22,8 +22,8 @@ import numpy as np
 from .body import BodyModel
 from .config import FitParams
 from .core import ReebGraph
-from .cylinders import VoxelCloud
-from .facing import facing_is_swapped, lateral_from_girdles, lateral_from_limbs
+from .cylinders import VoxelCloud, cylinder_mask
+from .facing import facing_is_swapped, forward_cue, lateral_from_girdles, lateral_from_limbs
 from .fit_paper import candidates, place_end
 from .kinematics import PoseState, frame_from, unit
 from .search import Score, fill, pattern_search
@@ -96,11 +96,14 @@ class Fitter:
             self.ends[i] = n_e
         self.cloud.explain(self.state.start(i), self.state.end(i), self.body.radii[i])
 
-    def torso(self, up: np.ndarray | None) -> None:
+    def torso(self, up: np.ndarray | None, upside_down: bool = False, lateral: np.ndarray | None = None) -> None:
+        """Chest, pelvis and the facing; ``upside_down`` (with ``up``): the chest hypothesis pointing down;
+        ``lateral``: the person's right, when known (else searched)."""
         root = self.wg.root
         chest = self.options(1, root, score=Score())
-        if up is not None:  # a "chest" pointing down from the waist is the legs (and the phantom between them)
-            chest = [o for o in chest if o[1] @ up > np.cos(np.radians(self.params.chest_max_tilt_deg))]
+        if up is not None:  # a "chest" pointing down from the waist is usually the legs (and the phantom between them)
+            sign = -1.0 if upside_down else 1.0
+            chest = [o for o in chest if sign * (o[1] @ up) > np.cos(np.radians(self.params.chest_max_tilt_deg))]
         if up is not None and self.params.up_prior > 0:  # a weak prior: people are mostly upright
             d, sc = self.search(1, up, score=Score())  # and a candidate for when no branch goes up
             chest.append((sc, d, None))
@@ -110,12 +113,12 @@ class Fitter:
         pelvis = self.options(0, root, score=Score(), away_from=c, limit=(-c, np.radians(60)))
         self.state.dirs[0] = pelvis[0][1] if pelvis else -c
         self.cloud.explain(self.state.start(0), self.state.end(0), self.body.radii[0])
-        if self.params.facing == "limbs":  # on 2x coarser cells: 8x fewer to score, the turn is still found
+        if lateral is None and self.params.facing == "limbs":  # on 2x coarser cells: 8x fewer to score, the turn is still found
             coarse = VoxelCloud(self.cloud.voxels, 2 * self.cloud.cell)
             for i in (0, 1):
                 coarse.explain(self.state.start(i), self.state.end(i), self.body.radii[i])
             lateral = lateral_from_limbs(coarse, self.state)
-        else:
+        elif lateral is None:
             lateral = lateral_from_girdles(self.cloud, self.state)
         self.state.set_root_rotation(frame_from(-self.state.dirs[0], lateral))
 
@@ -243,12 +246,56 @@ def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray) -> Fitter:
     return g
 
 
+def overlap(cloud: VoxelCloud, state: PoseState) -> float:
+    """Intersection over union of the fitted cylinders and the voxels (cells; the cylinders' volumes summed)."""
+    inside = np.zeros(len(cloud.points), bool)
+    volume = 0.0
+    for c in state.cylinders():
+        idx = cloud.near((c.start + c.end) / 2, np.hypot(c.length / 2, c.radius))
+        inside[idx[cylinder_mask(cloud.points[idx], c.start, c.end, c.radius)]] = True
+        volume += np.pi * c.radius ** 2 * c.length
+    hit = float(cloud.weights[inside].sum())
+    return hit / max(cloud.total + volume / cloud.voxels.spacing ** 3 - hit, 1e-9)
+
+
 def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
                       up: np.ndarray | None = None) -> tuple[PoseState, dict]:
-    """The improved whole fit; returns the state and what happened."""
+    """The improved whole fit; returns the state and what happened.
+
+    With ``up`` known the chest is first taken pointing up; with ``params.upside_down`` the fit is
+    also done with the chest pointing down (a cartwheel, a handstand) and the one whose cylinders
+    overlap the voxels better (``overlap``) is kept.
+    """
+    u = None if up is None else unit(up)
+    state, info = fit_once(graph, cloud, body, params, u)
+    if u is not None and params.upside_down:
+        flipped, other = fit_once(graph, cloud, body, params, u, upside_down=True)
+        if overlap(cloud, flipped) > overlap(cloud, state):
+            state, info = flipped, {**other, "upside_down": True}
+    lateral = cue_lateral(cloud, state)
+    if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
+        turned, other = fit_once(graph, cloud, body, params, u, info.get("upside_down", False), lateral)
+        if params.facing_refit == "always" or overlap(cloud, turned) > overlap(cloud, state):
+            state, info = turned, {**other, "upside_down": info.get("upside_down", False), "turned_by_feet": True}
+    return state, info
+
+
+def cue_lateral(cloud: VoxelCloud, state: PoseState) -> np.ndarray | None:
+    """(3,) the person's right from the feet and knees (``facing.forward_cue``), or None when they say nothing."""
+    up = unit(state.end(1) - state.root)
+    fwd = forward_cue(cloud, state)
+    fwd = fwd - (fwd @ up) * up
+    if np.linalg.norm(fwd) < 1e-6:
+        return None
+    return unit(np.cross(fwd, up))
+
+
+def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
+             up: np.ndarray | None, upside_down: bool = False, lateral: np.ndarray | None = None) -> tuple[PoseState, dict]:
+    """One whole fit from the graph: torso, limbs, root refinement, facing."""
     cloud.reset()
     f = Fitter(graph, cloud, body, params)
-    f.torso(None if up is None else unit(up))
+    f.torso(up, upside_down, lateral)
     for chain in CHAINS:
         f.limb(chain)
     move = np.zeros(3)
