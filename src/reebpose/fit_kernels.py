@@ -435,16 +435,22 @@ def translation_scores(colptr, cell_m, shape, origin, cell, points, weights, sta
     """(T,) voxels inside all the cylinders (summed per part) with the whole body moved by each offset
     (``weights`` whole voxel counts; ``move`` >= every offset's length).
 
-    A move by at most ``move`` changes a cell's distance along and from an axis by at most that, so
-    cells further than that (+ 1e-7 m) outside a cylinder unmoved are never inside it and are skipped.
+    A move changes a cell's distance along an axis by at most the moves' largest component along it, and
+    its distance from the axis by at most their largest across it: cells further than that (+ 1e-7 m)
+    outside a cylinder unmoved are never inside it and are skipped.
     """
     T = offsets.shape[0]
     total = np.zeros(T)
-    slack = move + 1e-7
     for i in range(starts.shape[0]):
         rows = near_rows(colptr, cell_m, shape, origin, cell, points, centres[i], reaches[i])
         a, ax, length, r2 = starts[i], axes[i], lengths[i], radii[i] * radii[i]
-        far = radii[i] + slack
+        along, across = 0.0, 0.0
+        for k in range(T):
+            o = _dot(offsets[k, 0], offsets[k, 1], offsets[k, 2], ax[0], ax[1], ax[2])
+            along = max(along, abs(o))
+            across = max(across, math.sqrt(max(_sq(offsets[k, 0], offsets[k, 1], offsets[k, 2]) - o * o, 0.0)))
+        slack = min(along, move) + 1e-7
+        far = radii[i] + min(across, move) + 1e-7
         n = 0
         x, y, z, wt = np.empty(rows.shape[0]), np.empty(rows.shape[0]), np.empty(rows.shape[0]), np.empty(rows.shape[0], np.int64)
         for m in range(rows.shape[0]):
