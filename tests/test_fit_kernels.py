@@ -283,3 +283,23 @@ def test_shortest_path_kernel_is_the_heapq_dijkstra():
     line = WorkGraph(ReebGraph(np.array([[0, 0, 0], [1.0, 0, 0], [2.0, 0, 0], [5.0, 5, 5]]), np.zeros(4), np.zeros((4, 2)),
                                np.ones(4), np.array([[0, 1], [1, 2]]), root=0, leaves=(2,)))
     assert line.shortest_path(0, 2) == [0, 1, 2] and line.shortest_path(0, 3) == [] and line.shortest_path(1, 1) == [1]
+
+
+def test_joint_memo_follows_in_place_edits_and_hands_out_copies():
+    from reebpose.body import default_body
+
+    body = default_body()
+    state = PoseState(body, np.zeros(3))
+    state.dirs[1:] = [0, 0, 1.0]
+    elbow = state.end(3)
+    np.testing.assert_allclose(elbow, state.end(1) + state.chest_frame @ (body.shoulder_offset * [-1, 1, 1])
+                               + body.lengths[3] * np.array([0, 0, 1.0]))
+    elbow[:] = 99.0  # a caller's copy
+    assert state.end(3)[0] != 99.0
+    state.dirs[3] = [1.0, 0, 0]  # in place
+    np.testing.assert_allclose(state.end(3), state.start(3) + body.lengths[3] * np.array([1.0, 0, 0]))
+    state.root = state.root + [0, 0, 1.0]
+    assert state.start(7)[2] == pytest.approx(1.0 + body.hip_offset[2])
+    fresh = PoseState(body, state.root, state.R)
+    fresh.dirs = state.dirs.copy()
+    np.testing.assert_array_equal(fresh.joints(), state.joints())

@@ -122,11 +122,24 @@ class PoseState:
         self._chest = (key, frame)
         return frame
 
+    def _joints_memo(self) -> dict:
+        """Joints already computed for the current root, R and dirs (which change in place: compared by value)."""
+        key = (self.root.tobytes(), self.R.tobytes(), self.dirs.tobytes())
+        if getattr(self, "_memo_key", None) != key:
+            self._memo_key, self._memo = key, {}
+        return self._memo
+
     def start(self, i: int) -> np.ndarray:
         """(3,) the near joint of part ``i`` (needs its parents fitted)."""
-        b = self.body
         if i in (0, 1):
             return self.root
+        memo = self._joints_memo()
+        if i not in memo:
+            memo[i] = self._start(i)
+        return memo[i].copy()
+
+    def _start(self, i: int) -> np.ndarray:
+        b = self.body
         if i == 2:
             return self.end(1)
         if i in (3, 5):
@@ -138,7 +151,10 @@ class PoseState:
         return self.end(i - 1)
 
     def end(self, i: int) -> np.ndarray:
-        return self.start(i) + self.body.lengths[i] * self.dirs[i]
+        memo = self._joints_memo()
+        if -1 - i not in memo:  # ends under negative keys
+            memo[-1 - i] = self.start(i) + self.body.lengths[i] * self.dirs[i]
+        return memo[-1 - i].copy()
 
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order."""
