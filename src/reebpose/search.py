@@ -52,13 +52,19 @@ def pattern_search(cloud: VoxelCloud, score: Score, start: np.ndarray, v_t: np.n
     """
     near = score.around(cloud, start, length, radius)
     cos_steps, sin_steps, steps = _steps(float(first_step), float(last_step))
-    ring_cos, ring_sin = (np.ascontiguousarray(a[:, 0]) for a in circle(ring))
+    ring_cos, ring_sin = _circle(ring)
     axis = unit(limit[0]) if limit is not None else np.zeros(3)
     cos_limit = float(np.cos(limit[1])) if limit is not None else -2.0
     best, best_s = fit_kernels.pattern_search(near.cells, near.counts, unit(v_t), near.length, near.radius, near.outer,
                                               near.shell, cos_steps, sin_steps, steps, ring_cos, ring_sin, axis,
                                               cos_limit, limit is not None, max_iter)
     return best, float(best_s)
+
+
+@lru_cache(maxsize=8)
+def _circle(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """``kinematics.circle`` as two contiguous (count,) arrays."""
+    return tuple(np.ascontiguousarray(a[:, 0]) for a in circle(count))
 
 
 @lru_cache(maxsize=64)
