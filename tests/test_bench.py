@@ -111,3 +111,24 @@ def test_every_focused_suite_is_reachable_from_reebpose_bench(capsys):
             cli.main(["bench", "--suite", suite, "--", "--help"])
         assert exit_info.value.code == 0
         assert module in capsys.readouterr().out
+
+
+def test_fit_bench_pools_sequences_and_tables_hard_frames():
+    from reebpose.bench_fit import markdown, pooled
+
+    rng = np.random.default_rng(0)
+    truth = rng.normal(0, 0.3, (4, 15, 3))
+    truth[:, :, 2] += 1.0
+    truth[:, 1] = truth[:, 0] + [0, 0, 0.5]  # upright spines
+    raw = lambda off: {"joints": truth + [off, 0, 0], "coverage": np.array([0.9, 0.7, 0.85, 0.95]),  # noqa: E731
+                       "cpu": np.array([0.01, 0.02, 0.03, 0.04]), "status": ["ok"] * 4}
+    report = {"methods": ["a", "b"], "sequences": {
+        "s1": {"label": "one", "_raw": {"truth": truth, "up": np.array([0, 0, 1.0]), "a": raw(0.02), "b": raw(0.2)}},
+        "s2": {"label": "two", "_raw": {"truth": truth, "up": np.array([0, 0, 1.0]), "a": raw(0.04), "b": raw(0.2)}}}}
+    a = pooled(report, "a")
+    assert a["frames"] == 8 and abs(a["mpjpe_mm"] - 30.0) < 1e-9 and a["pck100"] == 1.0
+    assert pooled(report, "b")["pck100"] == 0.0 and abs(pooled(report, "a", ["s2"])["mpjpe_mm"] - 40.0) < 1e-9
+    assert a["frames_cov_below_0_8"] == 2 and a["coverage_min"] == 0.7 and abs(a["fit_ms_median"] - 25.0) < 1e-9
+    text = markdown(report, "reebpose bench --suite fit -- x")
+    assert "| a | 8 | 30.0 |" in text and "| one | 20 mm / 100% | 200 mm / 0% |" in text
+    assert "| none of these |" in text and "| upside down | 0 | - | - |" in text
