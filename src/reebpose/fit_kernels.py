@@ -411,6 +411,16 @@ def shortest_path(P, edges, src, dst):
     return path
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _in_cylinder(px, py, pz, axis, length, r2):
+    """``cylinders.cylinder_mask``'s test of p (relative to the start) for a unit ``axis`` (a ball when length is 0)."""
+    q = _sq(px, py, pz)
+    if length == 0:
+        return q <= r2
+    t = _dot(px, py, pz, axis[0], axis[1], axis[2])
+    return t >= 0 and t <= length and q - t * t <= r2
+
+
 @njit(cache=True, nogil=True)
 def explain(colptr, cell_m, shape, origin, cell, points, explained, start, axis, length, centre, reach, radius):
     """Set ``explained`` to 1 for the cells near ``centre`` inside the cylinder (``VoxelCloud.explain``)."""
@@ -419,13 +429,7 @@ def explain(colptr, cell_m, shape, origin, cell, points, explained, start, axis,
     for k in range(rows.shape[0]):
         r = rows[k]
         px, py, pz = points[r, 0] - start[0], points[r, 1] - start[1], points[r, 2] - start[2]
-        q = _sq(px, py, pz)
-        if length == 0:
-            inside = q <= r2
-        else:
-            t = _dot(px, py, pz, axis[0], axis[1], axis[2])
-            inside = t >= 0 and t <= length and q - t * t <= r2
-        if inside:
+        if _in_cylinder(px, py, pz, axis, length, r2):
             explained[r] = 1.0
 
 
@@ -484,11 +488,5 @@ def cover_block(out, occupancy, lo, hi, origin, spacing, start, axis, length, ra
                 if out[i, j, m] or (occupancy is not None and not occupancy[i, j, m]):
                     continue
                 pz = (origin[2] + spacing * m) - start[2]
-                q = _sq(px, py, pz)
-                if length == 0:
-                    inside = q <= r2
-                else:
-                    t = _dot(px, py, pz, axis[0], axis[1], axis[2])
-                    inside = t >= 0 and t <= length and q - t * t <= r2
-                if inside:
+                if _in_cylinder(px, py, pz, axis, length, r2):
                     out[i, j, m] = True
