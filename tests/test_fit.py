@@ -190,7 +190,8 @@ def test_improved_fit_finds_a_handstand_only_with_the_upside_down_hypothesis():
     state = _upside_down(posed_state(default_body(1.75), "t_pose"))
     vox, graph, truth = figure_voxels(state, spacing=0.02), figure_graph(state), state.joints()
     up = np.array([0, 0, 1.0])
-    pose = fit_pose(graph, vox, state.body, FitParams(), up=up)
+    # the capsule figure fills its cylinders far better than a body does: try the flip whatever the overlap
+    pose = fit_pose(graph, vox, state.body, FitParams(upside_down_below=1.0), up=up)
     err = np.linalg.norm(pose.joints - truth, axis=1)
     assert err.mean() < 0.03, err.round(3)
     assert pose.extras.get("upside_down") is True

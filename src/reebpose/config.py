@@ -121,6 +121,7 @@ class FitParams:
     up_prior: float = 0.0  # improved, with `up`: chest candidates x (1 + this x cos(angle to up)) + an up candidate; 0.15 measured worse on clean data (MPJPE 98.0 -> 100.9 mm, 6 CMU seqs, fit branch), so off
     chest_max_tilt_deg: float = 90.0  # improved, up known: chest candidates further than this from up are dropped (4 cameras: 417 -> 74 mm on 5 CMU frames, clean unchanged)
     upside_down: bool = True  # improved, with `up`: also fit with the chest pointing down, keep the better overlap (cartwheels, handstands)
+    upside_down_below: float = 0.45  # ... tried only when the upright fit's IoU with the voxels is below this (measured at 1 cm, 8 cameras: right fits 0.45-0.65, upside-down frames fitted upright 0.35-0.40; 1 = always)
     facing_refit_deg: float = 45.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's
     facing_refit: str = "better"  # improved: keep that refit "always" or when its overlap is "better"
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)

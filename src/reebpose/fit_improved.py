@@ -253,15 +253,17 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
                       up: np.ndarray | None = None) -> tuple[PoseState, dict]:
     """The improved whole fit; returns the state and what happened.
 
-    With ``up`` known the chest is first taken pointing up; with ``params.upside_down`` the fit is
-    also done with the chest pointing down (a cartwheel, a handstand) and the one whose cylinders
-    overlap the voxels better (``overlap``) is kept.
+    With ``up`` known the chest is first taken pointing up; with ``params.upside_down``, when that
+    fit's cylinders overlap the voxels less than ``params.upside_down_below`` (``overlap``), the fit
+    is also done with the chest pointing down (a cartwheel, a handstand) and the better one kept.
+    When the feet say the person faces elsewhere than the fitted torso (more than
+    ``params.facing_refit_deg``), the fit is done again turned to the feet's facing, kept if better.
     """
     u = None if up is None else unit(up)
     state, info = fit_once(graph, cloud, body, params, u)
-    if u is not None and params.upside_down:
+    if u is not None and params.upside_down and (first := overlap(cloud, state)) < params.upside_down_below:
         flipped, other = fit_once(graph, cloud, body, params, u, upside_down=True)
-        if overlap(cloud, flipped) > overlap(cloud, state):
+        if overlap(cloud, flipped) > first:
             state, info = flipped, {**other, "upside_down": True}
     lateral = cue_lateral(cloud, state)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
