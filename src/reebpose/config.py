@@ -113,16 +113,16 @@ class FitParams:
     shell_weight: float = 0.5  # improved: minus this x voxels in the ring r..1.5r (an axis buried in the torso has a full ring)
     first_step_deg: float = 20.0  # improved: the pattern search's first ring; wide, so a far-off v_t still converges
     last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
-    candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
+    candidates: int = 4  # improved: sphere intersections kept per part, for backtracking (3 -> 4 with the two below, measured: dev set 84 CMU frames 111.4 -> 103.6 mm, the sample routine 82.4 -> 62.8 mm)
     min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
     facing: str = "limbs"  # improved: "limbs" (the turn from which shoulders and hips grow the best limbs) or "girdles"
-    head_cone_deg: float = 60.0  # improved: the head's axis within this angle of the chest's (measured: a head folded back down the chest)
+    head_cone_deg: float = 40.0  # improved: the head's axis within this angle of the chest's (a neck bends, it does not fold; 60 -> 40 alone: the sample 82.4 -> 70.1 mm, CMU dev 111.4 -> 112.4)
     limb_prior: bool = True  # improved: also try each limb hanging down (the new Reeb graphs prune arm branches lying on the body)
     up_prior: float = 0.0  # improved, with `up`: chest candidates x (1 + this x cos(angle to up)) + an up candidate; 0.15 measured worse on clean data (MPJPE 98.0 -> 100.9 mm, 6 CMU seqs, fit branch), so off
     chest_max_tilt_deg: float = 90.0  # improved, up known: chest candidates further than this from up are dropped (4 cameras: 417 -> 74 mm on 5 CMU frames, clean unchanged)
     upside_down: bool = True  # improved, with `up`: also fit with the chest pointing down, keep the better overlap (cartwheels, handstands)
     upside_down_below: float = 0.45  # ... tried only when the upright fit's IoU with the voxels is below this (measured at 1 cm, 8 cameras: right fits 0.45-0.65, upside-down frames fitted upright 0.35-0.40; 1 = always)
-    facing_refit_deg: float = 45.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's
+    facing_refit_deg: float = 30.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's (45 -> 30 alone: CMU dev 111.4 -> 109.1 mm, the sample 82.4 -> 79.2)
     facing_refit: str = "better"  # improved: keep that refit "always" or when its overlap is "better"
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
     root_search_down: float = 0.25  # m searched down the spine (measured: the root 8-21 cm above the hips on figures, 14 cm on CMU arms-up frames)
