@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .config import BodyParams, FitParams
 from .core import JOINT_INDEX
 from .errors import FormatError, InputError
 
@@ -220,29 +221,19 @@ def graph_height(graph) -> float:
     return float(np.median(d) / GRAPH_HEIGHT_RATIO) if d else float("nan")
 
 
-#: Length scales tried on the height estimate; the one whose fitted cylinders best overlap the voxels wins
-#: (the graph's height is off by -5..+7% with the pose: the same anny body 1.56 m arms up, 1.76 m T-pose).
-#: Measured (improved fit, 10 frames each): 6 CMU seqs 137.5 -> 90.9 mm (LENGTH_BIAS 1.03; 1.05: 113.2), the sample
-#: 100.5 -> 112.9 mm (1.05: 105.0); mixed per sequence: see the commits. Costs ~25 fits more per sequence.
-BODY_SCALES: tuple[float, ...] = (0.94, 0.97, 1.0, 1.03, 1.06)
-#: The winner's lengths are then made this much longer: the fit does better a little larger than the overlap's pick.
-LENGTH_BIAS = 1.03
-
-
 def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
-                  scales: Sequence[float] = BODY_SCALES, max_frames: int = 6,
-                  radius_quantile: float = 0.9) -> BodyModel:
+                  params: BodyParams = BodyParams(), fit_params: FitParams = FitParams()) -> BodyModel:
     """One person's sizes from a sequence: height from the voxels, then a scale the fit prefers.
 
     Parameters
     ----------
     voxels : the frames' ``core.Voxels``.
-    graphs : their Reeb graphs; when given, each body scale of ``scales`` is fitted (improved
-        method) on up to ``max_frames`` evenly spread frames and the scale whose cylinders best
-        overlap the voxels (median intersection-over-union) wins.
+    graphs : their Reeb graphs; when given, each length scale of ``params.scales`` is fitted
+        (``fit_params``) on up to ``params.fit_frames`` evenly spread frames and the scale whose
+        cylinders best overlap the voxels (median intersection-over-union) wins.
     up : world up, optional.
-    radius_quantile : each part's radius holds this share of the voxels nearest its axis
-        (medians over the fitted frames; lengths keep the proportions of the height).
+    params : ``config.BodyParams``; each part's radius holds ``params.radius_quantile`` of the voxels
+        nearest its axis (medians over the fitted frames; lengths keep the proportions of the height).
 
     Returns
     -------
@@ -257,18 +248,18 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     base = default_body(float(np.clip(np.median(heights), 0.6, 2.5)))
     if graphs is None:
         return base
-    from .config import FitParams
     from .cylinders import covered_grid
     from .fit import fit_pose
 
-    pick = np.unique(np.linspace(0, len(voxels) - 1, min(max_frames, len(voxels))).astype(int))
+    scales = [float(x) for x in params.scales.split(",")]
+    pick = np.unique(np.linspace(0, len(voxels) - 1, min(params.fit_frames, len(voxels))).astype(int))
     best, best_iou, best_poses = base, -1.0, []
     for s in scales:  # lengths only: thicker cylinders always overlap more (the IoU grew with the radii on every sequence)
         body = BodyModel(base.lengths * s, base.radii, base.shoulder_offset * s, base.hip_offset * s)
         ious, poses = [], []
         for k in pick:
             try:
-                pose = fit_pose(graphs[k], voxels[k], body, FitParams(), up)
+                pose = fit_pose(graphs[k], voxels[k], body, fit_params, up)
             except Exception:  # noqa: BLE001 - a frame the fit cannot do says nothing about the size
                 continue
             inside = covered_grid(voxels[k], pose.cylinders)
@@ -278,10 +269,10 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
             best, best_iou, best_poses = body, float(np.median(ious)), poses
     if not best_poses:
         return best
-    radii = np.median([part_radii(voxels[k], pose.cylinders, radius_quantile) for k, pose in best_poses], axis=0)
+    radii = np.median([part_radii(voxels[k], pose.cylinders, params.radius_quantile) for k, pose in best_poses], axis=0)
     radii = np.where(np.isfinite(radii), radii, best.radii)
     radii = np.minimum(radii, radii[list(MIRROR)])  # one person, two equal sides: the slimmer side's
-    k = LENGTH_BIAS if len(scales) > 1 else 1.0
+    k = params.length_bias if len(scales) > 1 else 1.0
     return BodyModel(best.lengths * k, np.clip(radii, 0.8 * best.radii, 1.4 * best.radii), best.shoulder_offset * k, best.hip_offset * k)
 
 

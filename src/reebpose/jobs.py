@@ -21,9 +21,6 @@ from .pipeline import PipelineParams, Stages, result_of, run_stages, skeleton_st
 from .sequence import FrameStore, RunSummary, run_sequence
 from .sequence.task import open_sequence, run_frame
 
-#: How many frames, spread over the sequence, the body size is estimated from.
-BODY_SAMPLE_FRAMES = 9
-
 
 @dataclass(frozen=True)
 class EstimateTask:
@@ -60,7 +57,7 @@ def sequence_body(source: str, body_file: str | None, params: PipelineParams,
     if body_file:
         return read_body(body_file)
     seq = open_sequence(source, frame_source)
-    picks = np.unique(np.linspace(0, max(seq.info.frames - 1, 0), BODY_SAMPLE_FRAMES).round().astype(int))
+    picks = np.unique(np.linspace(0, max(seq.info.frames - 1, 0), params.body.sample_frames).round().astype(int))
     return body_from_frames((seq.frame(int(i)) for i in picks), params, seq.info.grid, seq.info.up_vector)
 
 
@@ -76,7 +73,7 @@ def body_from_frames(frames: Iterable[FrameInput], params: PipelineParams, grid=
         graphs.append(stages.graph)
     if not voxels:
         raise InputError("no frame could be read to measure the person's size from; give --body BODY.json")
-    return estimate_body(voxels, graphs, up)
+    return estimate_body(voxels, graphs, up, params.body, params.fit)
 
 
 def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineParams = PipelineParams(),

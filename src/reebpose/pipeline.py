@@ -14,7 +14,7 @@ import numpy as np
 
 from . import fit, geodesic, health, hull, reeb, surface
 from .body import BodyModel
-from .config import FitParams, GeodesicParams, HealthParams, HullParams, ReebParams, SurfaceParams
+from .config import BodyParams, FitParams, GeodesicParams, HealthParams, HullParams, ReebParams, SurfaceParams
 from .core import FrameInput, FrameResult, Grid, Mesh, Pose, ReebGraph, Voxels
 from .errors import InputError, ReebposeError
 
@@ -29,6 +29,7 @@ class PipelineParams:
     reeb: ReebParams = field(default_factory=ReebParams)
     fit: FitParams = field(default_factory=FitParams)
     health: HealthParams = field(default_factory=HealthParams)
+    body: BodyParams = field(default_factory=BodyParams)
 
 
 @dataclass

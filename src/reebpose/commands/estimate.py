@@ -6,7 +6,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..config import BvhParams, FitParams, GeodesicParams, HealthParams, HullParams, ReebParams, SurfaceParams
+from ..config import (
+    BodyParams,
+    BvhParams,
+    FitParams,
+    GeodesicParams,
+    HealthParams,
+    HullParams,
+    ReebParams,
+    SurfaceParams,
+)
 from . import add_params, params_from
 from .sequence_flags import add_sequence_arguments, sequence_options
 
@@ -44,6 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         add_params(parser, cls)
     add_params(parser, FitParams, skip=("method",))
     add_params(parser, BvhParams, prefix="bvh_")
+    add_params(parser, BodyParams, prefix="body_")
 
 
 def pipeline_params(args: argparse.Namespace):
@@ -51,7 +61,8 @@ def pipeline_params(args: argparse.Namespace):
 
     return PipelineParams(hull=params_from(args, HullParams), surface=params_from(args, SurfaceParams),
                           geodesic=params_from(args, GeodesicParams), reeb=params_from(args, ReebParams),
-                          fit=params_from(args, FitParams, method=args.method), health=params_from(args, HealthParams))
+                          fit=params_from(args, FitParams, method=args.method), health=params_from(args, HealthParams),
+                          body=params_from(args, BodyParams))
 
 
 def run(args: argparse.Namespace) -> int:
