@@ -13,6 +13,7 @@ import multiprocessing
 import os
 import pickle
 import signal
+import time
 from collections import Counter, deque
 from collections.abc import Iterable, Iterator
 from multiprocessing.connection import wait
@@ -42,7 +43,7 @@ def _worker_loop(conn, task: FrameTask, source: str) -> None:
 
 
 _READY = "ready"
-_START_TIMEOUT = 120.0  # seconds for a new worker to import the task's modules (the pipeline may import torch)
+_START_TIMEOUT = 900.0  # seconds a live worker may take to import the task's modules (torch, numba kernels compiling on a loaded machine); a worker that dies is seen at once
 
 
 class _Worker:
@@ -62,9 +63,15 @@ class _Worker:
 
     def wait_ready(self) -> None:
         """Block until the worker has started and unpickled its task; raise when it could not."""
+        deadline = time.monotonic() + _START_TIMEOUT
         try:
-            if self.conn.poll(_START_TIMEOUT) and self.conn.recv() == _READY:
-                return
+            while time.monotonic() < deadline:
+                if self.conn.poll(1.0):
+                    if self.conn.recv() == _READY:
+                        return
+                    break
+                if not self.process.is_alive():
+                    break
         except (EOFError, OSError):
             pass
         how = self.death() if not self.process.is_alive() else f"gave no sign of life in {_START_TIMEOUT:.0f} s"
