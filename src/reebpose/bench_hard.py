@@ -25,17 +25,17 @@ from .pipeline import PipelineParams
 #: condition -> (degradation, hull params used to carve it)
 CONDITIONS: dict[str, tuple[DegradeParams, HullParams]] = {
     "clean": (DegradeParams(), HullParams()),
-    "clean, despeckled": (DegradeParams(), HullParams(speck_area=20)),
+    "clean, always repaired": (DegradeParams(), HullParams(noise_evidence=0)),
     "4 cameras": (DegradeParams(cameras=4), HullParams()),
     "noise 5%": (DegradeParams(noise=0.05), HullParams()),
-    "noise 5%, despeckled": (DegradeParams(noise=0.05), HullParams(speck_area=20)),
+    "noise 5%, strict hull": (DegradeParams(noise=0.05), HullParams(close_radius=0)),
     "calibration 1 deg / 1 cm": (DegradeParams(perturb_deg=1.0, perturb_cm=1.0, perturb_camera=2), HullParams()),
     "clutter ball": (DegradeParams(clutter=True), HullParams()),
     "second person": (DegradeParams(second_person=True), HullParams()),
 }
 
 #: targets of issue 8: condition -> highest MPJPE ratio to clean
-TARGETS = {"4 cameras": 1.5, "noise 5%": 1.2, "noise 5%, despeckled": 1.2}
+TARGETS = {"4 cameras": 1.5, "noise 5%": 1.2}
 
 
 def run(clip: str = "cmu_05_06", frames: int = 10, conditions: tuple[str, ...] | None = None,

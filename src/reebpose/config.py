@@ -14,7 +14,10 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class HullParams:
     min_cameras: int = 0  # a voxel is kept when seen inside by all cameras but this many (0 = strict visual hull)
-    speck_area: int = 0  # pixels: silhouette specks and enclosed holes this small are removed / filled before carving (0 = off; 20 covers 5 px holes)
+    speck_area: int = 0  # pixels: silhouette specks and enclosed holes this small are removed / filled before carving (0 = off; a 5 px hole of `degrade --noise` is 21 px)
+    close_radius: int = 3  # pixels: a noisy silhouette is closed with a disc this size before carving; 3 bridges 5 px holes (0 = off; measured at 5% noise: MPJPE x2.3 -> x1.05 of clean)
+    hole_share: float = 0.0  # a noisy silhouette's enclosed holes up to this share of its area are filled too (0 = off; measured: no gain on top of the closing at 5% noise)
+    noise_evidence: int = 10  # a silhouette is noisy (repaired) with this many specks + small holes (repair.noise_evidence): clean renders <= 7, 0.5% noise >= 42 (0 = repair every one)
     crop: bool = True  # return only the grid block around the hull (+1 empty voxel): same voxels, 20 MB less per 1 cm frame
 
 

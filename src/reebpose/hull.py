@@ -36,6 +36,7 @@ from . import hull_kernels as kernels
 from .config import HullParams
 from .core import Camera, Cameras, Grid, Voxels
 from .errors import FormatError
+from .repair import noise_evidence, repair_silhouette
 
 _TOP_CELLS = 10  # the coarsest level has about this many cells along the grid's longest axis
 
@@ -55,7 +56,7 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
     -------
     Voxels on ``grid``'s lattice, the same voxels as ``carve_naive``.
     """
-    masks = [despeckle(m, params.speck_area) for m in check_silhouettes(cameras, silhouettes)]
+    masks = prepare_silhouettes(cameras, silhouettes, params)
     boxes, tables = zip(*(kernels.silhouette_table(mask) for mask in masks))
     crops = [mask[b[0] : b[1], b[2] : b[3]].ravel() for mask, b in zip(masks, boxes)]
     starts, crop_starts = (np.cumsum([0] + [a.size for a in arrays[:-1]]) for arrays in (tables, crops))
@@ -79,7 +80,7 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
 
 def carve_naive(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, params: HullParams = HullParams()) -> Voxels:
     """The reference hull: project every voxel centre into every camera (slow; for tests and small grids)."""
-    masks = [despeckle(m, params.speck_area) for m in check_silhouettes(cameras, silhouettes)]
+    masks = prepare_silhouettes(cameras, silhouettes, params)
     cells = np.indices(grid.shape).reshape(3, -1).T
     points = grid.origin + grid.spacing * cells
     outs = np.zeros(len(points), dtype=np.int64)
@@ -125,6 +126,17 @@ def check_silhouettes(cameras: Cameras, silhouettes: Sequence[np.ndarray]) -> li
                 f"a (H, W) = ({cam.height}, {cam.width}) mask is expected"
             )
         out.append(mask if mask.dtype == np.bool_ else mask != 0)
+    return out
+
+
+def prepare_silhouettes(cameras: Cameras, silhouettes: Sequence[np.ndarray], params: HullParams) -> list[np.ndarray]:
+    """The masks the hull carves with: checked (``check_silhouettes``), despeckled, and repaired
+    (``repair.repair_silhouette``) where a mask shows noise (``repair.noise_evidence``)."""
+    out = []
+    for mask in check_silhouettes(cameras, silhouettes):
+        clean = despeckle(mask, params.speck_area)
+        noisy = params.noise_evidence == 0 or noise_evidence(mask, params.noise_evidence) >= params.noise_evidence
+        out.append(repair_silhouette(clean, params.close_radius, params.hole_share) if noisy else clean)
     return out
 
 
