@@ -135,7 +135,7 @@ def prepare_silhouettes(cameras: Cameras, silhouettes: Sequence[np.ndarray], par
     out = []
     for mask in check_silhouettes(cameras, silhouettes):
         clean = despeckle(mask, params.speck_area)
-        noisy = params.noise_evidence == 0 or noise_evidence(mask, params.noise_evidence) >= params.noise_evidence
+        noisy = (params.close_radius > 0 or params.hole_share > 0) and (params.noise_evidence == 0 or noise_evidence(mask, params.noise_evidence) >= params.noise_evidence)
         out.append(repair_silhouette(clean, params.close_radius, params.hole_share) if noisy else clean)
     return out
 

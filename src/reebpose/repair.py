@@ -78,9 +78,13 @@ def noise_evidence(mask: np.ndarray, enough: int | None = None) -> int:
     specks alone reach ``enough`` the holes are not counted (the costly part).
     """
     m = np.asarray(mask, dtype=bool)
-    p = np.pad(m, 1)
-    neighbours = p[:-2, 1:-1] | p[2:, 1:-1] | p[1:-1, :-2] | p[1:-1, 2:] | p[:-2, :-2] | p[2:, 2:] | p[:-2, 2:] | p[2:, :-2]
-    specks = int(np.count_nonzero(m & ~neighbours))
+    flat = np.pad(m, 1).ravel()
+    width = m.shape[1] + 2
+    on = np.flatnonzero(flat)  # no pixel of the pad is on, so every neighbour index is valid
+    lonely = np.ones(len(on), dtype=bool)
+    for step in (1, width - 1, width, width + 1):
+        lonely &= ~flat[on - step] & ~flat[on + step]
+    specks = int(np.count_nonzero(lonely))
     if (enough is not None and specks >= enough) or not m.any():
         return specks
     from scipy import ndimage
