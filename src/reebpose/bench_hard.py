@@ -29,13 +29,14 @@ CONDITIONS: dict[str, tuple[DegradeParams, HullParams]] = {
     "4 cameras": (DegradeParams(cameras=4), HullParams()),
     "noise 5%": (DegradeParams(noise=0.05), HullParams()),
     "noise 5%, strict hull": (DegradeParams(noise=0.05), HullParams(close_radius=0)),
+    "4 cameras + noise 5%": (DegradeParams(cameras=4, noise=0.05), HullParams()),
     "calibration 1 deg / 1 cm": (DegradeParams(perturb_deg=1.0, perturb_cm=1.0, perturb_camera=2), HullParams()),
     "clutter ball": (DegradeParams(clutter=True), HullParams()),
     "second person": (DegradeParams(second_person=True), HullParams()),
 }
 
 #: targets of issue 8: condition -> highest MPJPE ratio to clean
-TARGETS = {"4 cameras": 1.5, "noise 5%": 1.2}
+TARGETS = {"4 cameras": 1.5, "noise 5%": 1.2}  # (4 cameras + noise: no target; the repair's fattening shows most there)
 
 
 def run(clip: str = "cmu_05_06", frames: int = 10, conditions: tuple[str, ...] | None = None,
@@ -113,8 +114,12 @@ def format_row(row: dict) -> str:
     h = row["health"]
     target = "" if row.get("target") is None else f" (target <= {row['target']})"
     return (f"{row['condition']:<26} {row['mpjpe_mm']:7.1f} mm  x{row['ratio']:<6}{target:<16} E_f {row['coverage']:.3f}"
-            f"  failed {row['failed']}  vol x{h['volume_ratio']}  people {h['person_sized_parts']}"
+            f"  failed {row['failed']}  vol x{_round(h['volume_ratio'])}  people {h['person_sized_parts']}"
             f"  worst camera {_top(h['worst_cameras'])}  suspect {','.join(h['suspects']) or '-'}")
+
+
+def _round(value) -> str:
+    return "-" if value is None else f"{value:.2f}"
 
 
 def _top(counts: dict) -> str:
