@@ -9,6 +9,11 @@ A centre that projects outside an image, or lies behind a camera, counts as
 outside that camera's silhouette: the person is assumed fully in view of every
 camera, so a studio whose cameras crop the person carves the cropped parts away.
 
+Before carving, a silhouette that shows noise (``repair.noise_evidence``: isolated specks
+and small enclosed holes, at least ``HullParams.noise_evidence`` of them) is repaired
+(``repair.repair_silhouette``: closed with a disc of ``close_radius`` pixels): one camera's
+hole would carve a tunnel through the whole hull. Clean masks are carved as they come.
+
 ``carve`` gives exactly the voxels of ``carve_naive`` (which projects every voxel
 centre), but fast: an octree of cells is carved coarse to fine. A cell's voxel
 centres project into a pixel box bounded analytically (tight per-axis bounds for

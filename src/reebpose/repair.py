@@ -78,23 +78,24 @@ def noise_evidence(mask: np.ndarray, enough: int | None = None) -> int:
     specks alone reach ``enough`` the holes are not counted (the costly part).
     """
     m = np.asarray(mask, dtype=bool)
-    flat = np.pad(m, 1).ravel()
-    width = m.shape[1] + 2
+    rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
+    if len(rows) == 0:
+        return 0
+    box = np.pad(m[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1], 1)  # every pixel on, and every enclosed hole
+    flat, width = box.ravel(), box.shape[1]
     on = np.flatnonzero(flat)  # no pixel of the pad is on, so every neighbour index is valid
     lonely = np.ones(len(on), dtype=bool)
     for step in (1, width - 1, width, width + 1):
         lonely &= ~flat[on - step] & ~flat[on + step]
     specks = int(np.count_nonzero(lonely))
-    if (enough is not None and specks >= enough) or not m.any():
+    if enough is not None and specks >= enough:
         return specks
     from scipy import ndimage
 
-    rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
-    box = np.pad(m[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1], 1)  # enclosed holes lie inside the box
     labels, n = ndimage.label(~box)
     sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
     sizes[labels[0, 0] - 1] = 0  # the background around the person
-    return specks + int(np.count_nonzero((sizes >= 3) & (sizes <= 0.005 * np.count_nonzero(m))))
+    return specks + int(np.count_nonzero((sizes >= 3) & (sizes <= 0.005 * len(on))))
 
 
 def repair_silhouette(mask: np.ndarray, close_radius: int = 0, hole_share: float = 0.0) -> np.ndarray:
