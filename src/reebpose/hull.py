@@ -140,9 +140,15 @@ def prepare_silhouettes(cameras: Cameras, silhouettes: Sequence[np.ndarray], par
     out = []
     for mask in check_silhouettes(cameras, silhouettes):
         clean = despeckle(mask, params.speck_area)
-        noisy = (params.close_radius > 0 or params.hole_share > 0) and (params.noise_evidence == 0 or noise_evidence(mask, params.noise_evidence) >= params.noise_evidence)
-        out.append(repair_silhouette(clean, params.close_radius, params.hole_share) if noisy else clean)
+        out.append(repair_silhouette(clean, params.close_radius, params.hole_share) if _repairs(mask, params) else clean)
     return out
+
+
+def _repairs(mask: np.ndarray, params: HullParams) -> bool:
+    """Whether ``mask`` is repaired: a repair is set and the mask shows noise (or every mask is repaired)."""
+    if params.close_radius <= 0 and params.hole_share <= 0:
+        return False
+    return params.noise_evidence == 0 or noise_evidence(mask, params.noise_evidence) >= params.noise_evidence
 
 
 def despeckle(mask: np.ndarray, max_area: int) -> np.ndarray:
