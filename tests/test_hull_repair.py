@@ -140,3 +140,18 @@ def test_default_carving_repairs_only_noisy_silhouettes(scene):
     assert min(noise_evidence(m) for m in noisy) >= default.noise_evidence
     forced = HullParams(noise_evidence=0, crop=False)
     assert np.array_equal(carve(rig, noisy, grid, default).occupancy, carve(rig, noisy, grid, forced).occupancy)
+
+
+def test_hull_agreement_of_a_sequence_with_itself_and_with_its_noisy_copy(tmp_path):
+    from reebpose.bench_hard import hull_agreement
+    from reebpose.config import DegradeParams
+    from reebpose.synth.degraded import degrade_sequence
+    from reebpose.synth.sequence import sample_dir
+    from test_degrade import _two_frames
+
+    clean = _two_frames(sample_dir(), tmp_path / "clean")
+    assert hull_agreement(clean, clean, HullParams()) == {"kept": 1.0, "volume": 1.0}
+    noisy = degrade_sequence(clean, tmp_path / "noisy", DegradeParams(noise=0.05))
+    strict, repaired = hull_agreement(noisy, clean, HullParams(close_radius=0)), hull_agreement(noisy, clean, HullParams())
+    assert strict["kept"] < 0.8 and strict["volume"] - strict["kept"] < 0.001  # holes carve; specks add next to nothing
+    assert repaired["kept"] > 0.97 and 1.0 < repaired["volume"] < 1.1

@@ -35,41 +35,61 @@ CONDITIONS: dict[str, tuple[DegradeParams, HullParams]] = {
     "second person": (DegradeParams(second_person=True), HullParams()),
 }
 
+#: more conditions for ``--hull`` only (no fit): the repair at other noise levels and hole sizes
+HULL_CONDITIONS = {**CONDITIONS,
+                   "noise 1%": (DegradeParams(noise=0.01), HullParams()),
+                   "noise 1%, strict hull": (DegradeParams(noise=0.01), HullParams(close_radius=0)),
+                   "noise 10%": (DegradeParams(noise=0.10), HullParams()),
+                   "noise 10%, strict hull": (DegradeParams(noise=0.10), HullParams(close_radius=0)),
+                   "noise 5% 9 px holes": (DegradeParams(noise=0.05, hole_radius=4), HullParams()),
+                   "noise 5% 9 px holes, close 5": (DegradeParams(noise=0.05, hole_radius=4), HullParams(close_radius=5))}
+
 #: targets of issue 8: condition -> highest MPJPE ratio to clean
 TARGETS = {"4 cameras": 1.5, "noise 5%": 1.2}  # (4 cameras + noise: no target; the repair's fattening shows most there)
 
 
 def run(clip: str = "cmu_05_06", frames: int = 10, conditions: tuple[str, ...] | None = None,
-        method: str = "improved", log: Callable[[str], None] = print) -> dict:
+        method: str = "improved", log: Callable[[str], None] = print, hull_only: bool = False) -> dict:
     """Measure every condition; returns ``{"clip", "frames", "body_height_m", "rows": [...]}``.
 
     Each row: condition, mpjpe_mm, ratio (to clean), coverage (median E_f), failed frames,
-    seconds per frame, and a summary of the frames' health records.
+    seconds per frame, and a summary of the frames' health records; with ``hull_only`` no fit,
+    only ``hull_agreement``'s figures per condition (``{"clip", "frames", "hull": [...]}``).
     """
     from .jobs import sequence_body
-    from .synth.body import cache_dir
-    from .synth.degraded import degrade_sequence
     from .synth.sequence import cached_sequence
 
     clean = cached_sequence(clip, slice(0, frames))
+    if hull_only:
+        return {"clip": clip, "frames": frames, "hull": [
+            dict(condition=name, **hull_agreement(_degraded(clean, name), clean, HULL_CONDITIONS[name][1]))
+            for name in conditions or tuple(HULL_CONDITIONS)]}
     params = PipelineParams()
     params = replace(params, fit=replace(params.fit, method=method))
     body = sequence_body(str(clean), None, params, "silhouettes")
     rows, base = [], None
     for name in conditions or tuple(CONDITIONS):
-        degradation, hull = CONDITIONS[name]
-        seq = clean
-        if degradation != DegradeParams():
-            seq = cache_dir() / "hard" / f"{clean.name}_{_slug(name.split(',')[0])}"
-            if not (seq / "degrade.json").is_file():
-                degrade_sequence(clean, seq, degradation)
-        row = measure(seq, body, replace(params, hull=hull), name)
+        row = measure(_degraded(clean, name), body, replace(params, hull=CONDITIONS[name][1]), name)
         base = row["mpjpe_mm"] if name == "clean" else base
         row["ratio"] = round(row["mpjpe_mm"] / base, 3) if base else float("nan")
         row["target"] = TARGETS.get(name)
         rows.append(row)
         log(format_row(row))
     return {"clip": clip, "frames": frames, "method": method, "body_height_m": round(body.height, 3), "rows": rows}
+
+
+def _degraded(clean: Path, name: str) -> Path:
+    """The condition's copy of ``clean`` (made once, cached beside the clean sequences)."""
+    from .synth.body import cache_dir
+    from .synth.degraded import degrade_sequence
+
+    degradation = HULL_CONDITIONS[name][0]
+    if degradation == DegradeParams():
+        return clean
+    seq = cache_dir() / "hard" / f"{clean.name}_{_slug(name.split(',')[0])}"
+    if not (seq / "degrade.json").is_file():
+        degrade_sequence(clean, seq, degradation)
+    return seq
 
 
 def measure(seq_dir: Path, body, params: PipelineParams, name: str) -> dict:
@@ -89,6 +109,26 @@ def measure(seq_dir: Path, body, params: PipelineParams, name: str) -> dict:
             "frame_error_mm": [None if e is None else round(e, 1) for e in ev.frame_error_mm], "swapped": ev.swapped,
             "coverage": round(ev.coverage_median, 3), "failed": sum(not r.ok for r in results),
             "seconds_per_frame": round((time.perf_counter() - t0) / len(seq), 2), "health": health_summary(results)}
+
+
+def hull_agreement(seq_dir: Path, clean_dir: Path, params) -> dict:
+    """How the condition's hull compares with the clean sequence's strict hull, means over the frames.
+
+    ``kept``: share of the clean hull's voxels the condition's hull (carved with ``params``)
+    keeps; ``volume``: its voxel count over the clean hull's. Both on the clean grid.
+    """
+    from .hull import carve
+    from .io.sequence import SequenceDir
+
+    seq, ref = SequenceDir(seq_dir, source="silhouettes"), SequenceDir(clean_dir, source="silhouettes")
+    grid, kept, volume = ref.info.grid, [], []
+    for i in range(len(seq)):
+        a, b = seq.frame(i), ref.frame(i)
+        got = carve(a.cameras, a.silhouettes, grid, replace(params, crop=False)).occupancy
+        truth = carve(b.cameras, b.silhouettes, grid, HullParams(close_radius=0, crop=False)).occupancy
+        kept.append(np.count_nonzero(got & truth) / max(np.count_nonzero(truth), 1))
+        volume.append(np.count_nonzero(got) / max(np.count_nonzero(truth), 1))
+    return {"kept": round(float(np.mean(kept)), 4), "volume": round(float(np.mean(volume)), 4)}
 
 
 def health_summary(results) -> dict:
@@ -146,6 +186,13 @@ def format_report(result: dict) -> str:
     return "\n".join([head, cols] + [format_row(r) for r in result["rows"]])
 
 
+def format_hull(result: dict) -> str:
+    """``run(..., hull_only=True)``'s table, as text."""
+    head = f"hull against the clean strict hull: {result['clip']}, {result['frames']} frames"
+    rows = [f"{r['condition']:<30} kept {r['kept']:.3f}  volume x{r['volume']:.3f}" for r in result["hull"]]
+    return "\n".join([head] + rows)
+
+
 def main(argv=None) -> int:
     import argparse
     import json
@@ -154,15 +201,19 @@ def main(argv=None) -> int:
     parser.add_argument("--clip", default="cmu_05_06")
     parser.add_argument("--frames", type=int, default=10)
     parser.add_argument("--method", default="improved")
-    parser.add_argument("--condition", action="append", choices=list(CONDITIONS), help="only these (repeatable)")
+    parser.add_argument("--condition", action="append", choices=list(HULL_CONDITIONS),
+                        help="only these (repeatable; the last six are for --hull)")
     parser.add_argument("--json", default=None, help="also write the result here")
+    parser.add_argument("--hull", action="store_true", help="no fit: each condition's hull against the clean hull "
+                        "(share of its voxels kept, volume ratio)")
     parser.add_argument("--combine", nargs="+", default=None, metavar="JSON", help="only print the table of earlier --json runs")
     args = parser.parse_args(argv)
     if args.combine:
         print(format_report(combine([json.loads(Path(p).read_text()) for p in args.combine])))
         return 0
-    result = run(args.clip, args.frames, tuple(args.condition) if args.condition else None, args.method)
-    print(format_report(result))
+    result = run(args.clip, args.frames, tuple(args.condition) if args.condition else None, args.method,
+                 hull_only=args.hull)
+    print(format_hull(result) if args.hull else format_report(result))
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=1))
     return 0
