@@ -17,7 +17,7 @@ class HullParams:
     speck_area: int = 0  # pixels: silhouette specks and enclosed holes this small are removed / filled before carving (0 = off; a 5 px hole of `degrade --noise` is 21 px)
     close_radius: int = 3  # pixels: a noisy silhouette is closed with a disc this size before carving; 3 bridges 5 px holes (0 = off; measured at 5% noise: MPJPE x2.3 -> x1.05 of clean)
     hole_share: float = 0.0  # a noisy silhouette's enclosed holes up to this share of its area are filled too (0 = off; measured: no gain on top of the closing at 5% noise)
-    noise_evidence: int = 10  # a silhouette is noisy (repaired) with this many specks + small holes (repair.noise_evidence): clean renders <= 7, 0.5% noise >= 42 (0 = repair every one)
+    noise_evidence: int = 10  # a silhouette is noisy (repaired) with this many specks + small holes (repair.noise_evidence): clean renders <= 5, 0.1% noise ~10, 0.5% >= 44 (0 = repair every one)
     crop: bool = True  # return only the grid block around the hull (+1 empty voxel): same voxels, 20 MB less per 1 cm frame
 
 
@@ -123,6 +123,9 @@ class FitParams:
     limb_prior: bool = True  # improved: also try each limb hanging down (the new Reeb graphs prune arm branches lying on the body)
     up_prior: float = 0.0  # improved, with `up`: chest candidates x (1 + this x cos(angle to up)) + an up candidate; 0.15 measured worse on clean data (MPJPE 98.0 -> 100.9 mm, 6 CMU seqs, fit branch), so off
     chest_max_tilt_deg: float = 90.0  # improved, up known: chest candidates further than this from up are dropped (4 cameras: 417 -> 74 mm on 5 CMU frames, clean unchanged)
+    upside_down: bool = True  # improved, with `up`: also fit with the chest pointing down, keep the better overlap (cartwheels, handstands)
+    facing_refit_deg: float = 45.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's
+    facing_refit: str = "better"  # improved: keep that refit "always" or when its overlap is "better"
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
     root_search_down: float = 0.25  # m searched down the spine (measured: the root 8-21 cm above the hips on figures, 14 cm on CMU arms-up frames)
     root_search_up: float = 0.08  # m searched up the spine

@@ -267,8 +267,9 @@ class Mesh:
     @cached_property
     def face_areas(self) -> np.ndarray:
         """(F,) triangle areas in square metres."""
-        v = self.vertices[self.faces]
-        return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+        from .mesh_kernels import triangle_areas  # compiled: the mesh steps have a per-frame time budget
+
+        return triangle_areas(self.vertices, self.faces)
 
     @cached_property
     def vertex_areas(self) -> np.ndarray:

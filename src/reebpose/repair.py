@@ -73,9 +73,10 @@ def noise_evidence(mask: np.ndarray, enough: int | None = None) -> int:
     """How noisy ``mask`` looks: its isolated foreground pixels (no foreground among the 8
     neighbours: speckle) plus its enclosed holes of 3 pixels to 0.5 % of its area.
 
-    A clean render has at most 7 (measured on 912 masks of 20 synthetic sequences: <= 3
-    specks of up to 4 px, <= 4 such holes); ``degrade --noise 0.005`` gives >= 42. When the
-    specks alone reach ``enough`` the holes are not counted (the costly part).
+    A clean render has at most 5 (measured on 912 masks of 20 synthetic sequences);
+    ``degrade --noise`` gives about 10 at 0.001, >= 44 at 0.005 and ~500 at 0.05. When the
+    specks alone reach ``enough`` the holes are not counted (the costly part). Works on the
+    foreground's bounding box: 0.45 ms for a clean 640 x 480 mask.
     """
     m = np.asarray(mask, dtype=bool)
     rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
