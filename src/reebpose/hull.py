@@ -55,7 +55,9 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
     silhouettes : one (H, W) bool mask per camera (True = person), the size its camera declares.
     grid : the voxel grid to carve (``Grid.from_bounds(bounds, voxel_size)``).
     params : ``min_cameras``: a voxel survives when at most this many cameras see it outside;
-        ``crop``: return only the block of ``grid`` around the hull (see ``assemble``).
+        ``crop``: return only the block of ``grid`` around the hull (see ``assemble``);
+        ``close_radius``, ``hole_share``, ``noise_evidence``: the repair of noisy silhouettes
+        (``prepare_silhouettes``).
 
     Returns
     -------

@@ -10,7 +10,7 @@ the other cameras carve anyway.
 
 The closing is computed exactly as ``scipy.ndimage.binary_closing`` with the disc
 ``x^2 + y^2 <= r^2 + r``, but the disc is taken apart into r + 1 rectangles, each done
-with separable 1-D max / min filters: 3 ms instead of 18 ms for a 640 x 480 mask at r = 3.
+with separable 1-D max / min filters: 9 ms instead of 16 ms for a 640 x 480 mask at r = 3.
 """
 
 from __future__ import annotations
