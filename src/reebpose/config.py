@@ -116,15 +116,16 @@ class FitParams:
     shell_weight: float = 0.5  # improved: minus this x voxels in the ring r..1.5r (an axis buried in the torso has a full ring)
     first_step_deg: float = 20.0  # improved: the pattern search's first ring; wide, so a far-off v_t still converges
     last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
-    candidates: int = 3  # improved: sphere intersections kept per part, for backtracking
+    candidates: int = 4  # improved: sphere intersections kept per part, for backtracking (3 -> 4 with the two below, measured: dev set 84 CMU frames 111.4 -> 103.6 mm, the sample routine 82.4 -> 62.8 mm)
     min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
     facing: str = "limbs"  # improved: "limbs" (the turn from which shoulders and hips grow the best limbs) or "girdles"
-    head_cone_deg: float = 60.0  # improved: the head's axis within this angle of the chest's (measured: a head folded back down the chest)
+    head_cone_deg: float = 40.0  # improved: the head's axis within this angle of the chest's (a neck bends, it does not fold; 60 -> 40 alone: the sample 82.4 -> 70.1 mm, CMU dev 111.4 -> 112.4)
     limb_prior: bool = True  # improved: also try each limb hanging down (the new Reeb graphs prune arm branches lying on the body)
     up_prior: float = 0.0  # improved, with `up`: chest candidates x (1 + this x cos(angle to up)) + an up candidate; 0.15 measured worse on clean data (MPJPE 98.0 -> 100.9 mm, 6 CMU seqs, fit branch), so off
     chest_max_tilt_deg: float = 90.0  # improved, up known: chest candidates further than this from up are dropped (4 cameras: 417 -> 74 mm on 5 CMU frames, clean unchanged)
     upside_down: bool = True  # improved, with `up`: also fit with the chest pointing down, keep the better overlap (cartwheels, handstands)
-    facing_refit_deg: float = 45.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's
+    upside_down_below: float = 0.45  # ... tried only when the upright fit's IoU with the voxels is below this (measured at 1 cm, 8 cameras: right fits 0.45-0.65, upside-down frames fitted upright 0.35-0.40; 1 = always)
+    facing_refit_deg: float = 30.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's (45 -> 30 alone: CMU dev 111.4 -> 109.1 mm, the sample 82.4 -> 79.2)
     facing_refit: str = "better"  # improved: keep that refit "always" or when its overlap is "better"
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
     root_search_down: float = 0.25  # m searched down the spine (measured: the root 8-21 cm above the hips on figures, 14 cm on CMU arms-up frames)
@@ -133,6 +134,16 @@ class FitParams:
     second_pass: bool = True  # improved: after a big root move, fit the limbs again from the graph (not only locally)
     second_pass_move: float = 0.06  # m: a smaller move only needs the local refit
     baseline_half_angle_deg: float = 30.0  # baseline: each part searched within this cone of its previous direction
+
+
+# --- body size (estimated per person when no --body file is given) ----------
+@dataclass(frozen=True)
+class BodyParams:
+    sample_frames: int = 9  # frames spread over the sequence whose voxels and Reeb graphs measure the person
+    fit_frames: int = 6  # of those, frames fitted at each length scale (the scale search costs ~5 x this many fits)
+    scales: str = "0.94,0.97,1.0,1.03,1.06"  # length scales tried on the height estimate; the one whose cylinders best overlap the voxels (median IoU) wins (the graph's height is off by -5..+7% with the pose; 6 CMU seqs 137.5 -> 90.9 mm, the sample 100.5 -> 112.9)
+    length_bias: float = 1.03  # the winner's lengths made this much longer: the fit does better a little larger than the overlap's pick (1.05: 6 CMU seqs 113.2 mm)
+    radius_quantile: float = 0.9  # each part's radius holds this share of the voxels nearest its axis (0.95: coverage 0.79 -> 0.83 but MPJPE 100.5 -> 117.6 on the sample)
 
 
 # --- export (poses.bvh) ------------------------------------------------------

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
+from . import fit_kernels
 from .core import Cylinder, Voxels
 
 
@@ -54,8 +55,9 @@ def covered_mask(points: np.ndarray, cylinders: Sequence[Cylinder], tree: cKDTre
     return inside
 
 
-def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder]) -> np.ndarray:
-    """(X, Y, Z) bool: grid cells whose centre is inside at least one cylinder.
+def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder], occupied_only: bool = False) -> np.ndarray:
+    """(X, Y, Z) bool: grid cells whose centre is inside at least one cylinder (only occupied cells
+    when ``occupied_only``).
 
     Each cylinder only visits the block of the grid around its bounding box.
     """
@@ -68,10 +70,10 @@ def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder]) -> np.ndarray:
         lo, hi = np.clip(lo, 0, shape), np.clip(hi, 0, shape)
         if np.any(hi <= lo):
             continue
-        axes = [voxels.origin[a] + voxels.spacing * np.arange(lo[a], hi[a]) for a in range(3)]
-        block = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-        inside = cylinder_mask(block, c.start, c.end, c.radius).reshape(hi - lo)
-        out[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] |= inside
+        axis = ends[1] - ends[0]
+        length = float(np.linalg.norm(axis))
+        fit_kernels.cover_block(out, voxels.occupancy if occupied_only else None, lo.astype(np.int64), hi.astype(np.int64), voxels.origin, voxels.spacing, ends[0],
+                                axis / length if length else axis, length, float(c.radius))
     return out
 
 
@@ -79,7 +81,7 @@ def coverage(voxels: Voxels, cylinders: Sequence[Cylinder]) -> float:
     """Paper eq. 11: E_f = V_f / V, the share of voxels inside at least one cylinder (nan if no voxels)."""
     if voxels.count == 0:
         return float("nan")
-    return float(np.count_nonzero(covered_grid(voxels, cylinders) & voxels.occupancy) / voxels.count)
+    return float(np.count_nonzero(covered_grid(voxels, cylinders, occupied_only=True)) / voxels.count)
 
 
 class VoxelCloud:
@@ -96,19 +98,24 @@ class VoxelCloud:
         k = max(1, int(round(cell / voxels.spacing)))
         idx = voxels.indices
         dims = np.array(voxels.shape) // k + 1
-        key = np.ravel_multi_index((idx // k).T, dims)
-        counts = np.bincount(key, minlength=int(np.prod(dims)))
-        used = np.flatnonzero(counts)
-        sums = np.stack([np.bincount(key, weights=idx[:, a], minlength=len(counts))[used] for a in range(3)], 1)
-        self.weights = counts[used].astype(float)  # (M,) voxels per cell
+        used, counts, sums = fit_kernels.pool(np.asarray(idx, np.int64), k, dims.astype(np.int64))
+        sums = sums.astype(float)
+        self.weights = counts.astype(float)  # (M,) voxels per cell
         self.points = voxels.origin + voxels.spacing * sums / self.weights[:, None]  # (M, 3) cell centroids
         self.cell = k * voxels.spacing
         self.unit = voxels.spacing**3  # m^3 per voxel
         cells = np.array(np.unravel_index(used, dims)).T
-        self.lookup = np.full(dims, -1, dtype=np.int64)  # coarse cell -> row of points, -1 = empty
-        self.lookup[tuple(cells.T)] = np.arange(len(used))
+        self.shape = dims.astype(np.int64)  # the coarse cell grid; rows are sorted by flat cell index
+        self.cell_z = cells[:, 2].astype(np.int64)  # each row's z cell
+        self.colptr = np.searchsorted(used // dims[2], np.arange(dims[0] * dims[1] + 1))  # (x, y) column -> first row
         self.lookup_origin = voxels.origin + voxels.spacing * (k - 1) / 2
         self.explained = np.zeros(len(self.points))  # share of each cell already inside a fitted part
+        self._arounds: dict[tuple, Around] = {}  # neighbourhoods gathered since ``explained`` last changed
+
+    @property
+    def _grid(self) -> tuple:
+        """The cell grid as the kernels take it (``fit_kernels.near_rows``)."""
+        return self.colptr, self.cell_z, self.shape, self.lookup_origin, self.cell
 
     @property
     def total(self) -> float:
@@ -116,14 +123,7 @@ class VoxelCloud:
 
     def near(self, centre: np.ndarray, reach: float) -> np.ndarray:
         """Rows of the cells whose centroid lies within ``reach`` of ``centre`` (a crop of the cell grid)."""
-        c = np.asarray(centre, float)
-        dims = np.array(self.lookup.shape)
-        lo = np.clip(np.floor((c - reach - self.lookup_origin) / self.cell).astype(int) - 1, 0, dims)
-        hi = np.clip(np.ceil((c + reach - self.lookup_origin) / self.cell).astype(int) + 2, 0, dims)
-        rows = self.lookup[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]].ravel()
-        rows = rows[rows >= 0]
-        d = self.points[rows] - c
-        return rows[np.einsum("ij,ij->i", d, d) <= reach * reach]
+        return fit_kernels.near_rows(*self._grid, self.points, _vec(centre), float(reach))
 
     def scores(self, start: np.ndarray, dirs: np.ndarray, length: float, radius: float,
                exclusive: bool = False, shell: float = 0.0) -> np.ndarray:
@@ -145,11 +145,49 @@ class VoxelCloud:
 
     def around(self, start: np.ndarray, length: float, radius: float, exclusive: bool = False,
                shell: float = 0.0) -> Around:
-        """The cells any cylinder from ``start`` can reach, ready to score many directions."""
-        outer = radius * (1.5 if shell > 0 else 1.0)
-        idx = self.near(start, np.hypot(length, outer))
-        w = self.weights[idx] * (1.0 - self.explained[idx]) if exclusive else self.weights[idx]
-        return Around(self.points[idx] - np.asarray(start, float), w, self.weights[idx], length, radius, outer, shell)
+        """The cells any cylinder from ``start`` can reach, ready to score many directions.
+
+        Gathered once per (start, length, radius, exclusive, shell) until ``explain`` or ``reset``
+        change what is explained (a part's candidates and its searches share one).
+        """
+        start = _vec(start)
+        key = (start.tobytes(), float(length), float(radius), bool(exclusive), float(shell))
+        near = self._arounds.get(key)
+        if near is None:
+            outer = radius * (1.5 if shell > 0 else 1.0)
+            rows = self.near(start, np.hypot(length, outer))
+            cells, counts = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
+            near = self._arounds[key] = Around(cells, counts, length, radius, outer, shell)
+        return near
+
+    def best_scores(self, starts: np.ndarray, dirs: np.ndarray, lengths: np.ndarray, radii: np.ndarray,
+                    exclusive: bool = False, shell: float = 0.0) -> np.ndarray:
+        """(S,) for each of ``starts`` (S, 3) the best score over ``dirs`` (K, 3) of the cylinder
+        ``lengths[s]``, ``radii[s]``: ``scores(starts[s], dirs, ...).max()`` in one call."""
+        radii = np.asarray(radii, float)
+        outers = radii * (1.5 if shell > 0 else 1.0)
+        reaches = np.array([np.hypot(n, o) for n, o in zip(lengths, outers)])
+        return fit_kernels.best_scores(*self._grid, self.points, self.weights, self.explained,
+                                       np.ascontiguousarray(starts, float), np.ascontiguousarray(dirs, float),
+                                       np.asarray(lengths, float), radii, outers, reaches, bool(exclusive), float(shell))
+
+    def moved_scores(self, starts: np.ndarray, ends: np.ndarray, radii: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+        """(T,) voxels inside the cylinders (summed per cylinder) with all of them moved by each of ``offsets``.
+
+        Parameters
+        ----------
+        starts, ends : (C, 3) the cylinders' axis end points, metres.
+        radii : (C,) metres.
+        offsets : (T, 3) moves, metres.
+        """
+        starts, ends = np.asarray(starts, float), np.asarray(ends, float)
+        reach = float(np.linalg.norm(offsets, axis=1).max())
+        lengths = np.array([float(np.linalg.norm(b - a)) for a, b in zip(starts, ends)])
+        axes = np.array([(b - a) / max(n, 1e-12) for a, b, n in zip(starts, ends, lengths)])
+        reaches = np.array([np.hypot(n / 2, r) + reach for n, r in zip(lengths, radii)])
+        return fit_kernels.translation_scores(*self._grid, self.points, self.weights,
+                                              starts, axes.reshape(-1, 3), lengths, np.asarray(radii, float),
+                                              (starts + ends) / 2, reaches, np.ascontiguousarray(offsets, float), reach)
 
     def capacity(self, length: float, radius: float) -> float:
         """Voxels a completely filled cylinder holds."""
@@ -157,42 +195,39 @@ class VoxelCloud:
 
     def explain(self, start: np.ndarray, end: np.ndarray, radius: float) -> None:
         """Mark the cells inside this cylinder as explained (for ``exclusive`` scores)."""
-        centre = (np.asarray(start) + np.asarray(end)) / 2
-        idx = self.near(centre, np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius))
-        if idx.size:
-            self.explained[idx[cylinder_mask(self.points[idx], start, end, radius)]] = 1.0
+        start, end = _vec(start), _vec(end)
+        centre = (start + end) / 2
+        axis = end - start
+        length = float(np.linalg.norm(axis))
+        reach = np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius)
+        self._arounds.clear()
+        fit_kernels.explain(*self._grid, self.points, self.explained, start,
+                            axis / length if length else axis, length, centre, float(reach), float(radius))
 
     def reset(self) -> None:
+        self._arounds.clear()
         self.explained[:] = 0.0
 
 
 class Around:
-    """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes."""
+    """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes.
 
-    def __init__(self, p: np.ndarray, w: np.ndarray, w_all: np.ndarray, length: float, radius: float,
-                 outer: float, shell: float) -> None:
-        self.p, self.w, self.w_all = p, w, w_all
-        self.r = np.linalg.norm(p, axis=1)
-        self.unit = p / np.maximum(self.r, 1e-12)[:, None]
-        self.length, self.r2, self.o2, self.shell = length, radius * radius, outer * outer, shell
-        self.slack = np.cos(np.minimum(np.arctan2(outer, np.maximum(self.r - outer, 1e-9)), np.pi))
+    ``cells`` (5, M) rows x, y, z relative to the joint, squared distance, distance; ``counts``
+    (2, M) int rows the voxels to count, all the voxels (for the shell).
+    """
+
+    def __init__(self, cells: np.ndarray, counts: np.ndarray, length: float, radius: float, outer: float,
+                 shell: float) -> None:
+        self.cells, self.counts = cells, counts
+        self.length, self.radius, self.outer, self.shell = float(length), float(radius), float(outer), float(shell)
+        self.r2, self.o2 = radius * radius, outer * outer
 
     def scores(self, dirs: np.ndarray) -> np.ndarray:
-        dirs = np.atleast_2d(np.asarray(dirs, dtype=float))
-        if len(self.p) == 0:
-            return np.zeros(len(dirs))
-        p, w, w_all = self.p, self.w, self.w_all
-        if len(dirs) > 1:  # only cells within the cone the candidates span can be inside any of them
-            mean = dirs.mean(0)
-            mean = mean / max(np.linalg.norm(mean), 1e-12)
-            spread = float(np.arccos(np.clip(dirs @ mean, -1, 1)).max())
-            ang = np.arccos(np.clip(self.unit @ mean, -1, 1)) - spread
-            keep = (ang <= 0) | (np.cos(np.minimum(ang, np.pi)) >= self.slack) | (self.r * self.r <= self.o2)
-            p, w, w_all = p[keep], w[keep], w_all[keep]
-        t = p @ dirs.T  # (M, K)
-        d2 = np.einsum("ij,ij->i", p, p)[:, None] - t * t
-        along = (t >= 0) & (t <= self.length)
-        score = w @ (along & (d2 <= self.r2))
-        if self.shell > 0:
-            score = score - self.shell * (w_all @ (along & (d2 > self.r2) & (d2 <= self.o2)))
-        return score
+        dirs = np.ascontiguousarray(np.atleast_2d(dirs), dtype=float)
+        return fit_kernels.score_dirs(self.cells, self.counts, dirs, self.length, float(self.r2), float(self.o2),
+                                      self.shell)
+
+
+def _vec(x: np.ndarray) -> np.ndarray:
+    """A point as the kernels take it: contiguous float64 (no copy when it already is)."""
+    return np.ascontiguousarray(x, dtype=np.float64)

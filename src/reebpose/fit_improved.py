@@ -166,18 +166,9 @@ class Fitter:
 
 def translation_scores(cloud: VoxelCloud, state: PoseState, offsets: np.ndarray) -> np.ndarray:
     """(T,) voxels inside the 11 cylinders (summed per part) with the whole body moved by each offset."""
-    total = np.zeros(len(offsets))
-    reach = float(np.linalg.norm(offsets, axis=1).max())
-    for i in range(len(state.body.names)):
-        a, b, r = state.start(i), state.end(i), state.body.radii[i]
-        length = float(np.linalg.norm(b - a))
-        idx = cloud.near((a + b) / 2, np.hypot(length / 2, r) + reach)
-        p = cloud.points[idx][:, None, :] - offsets[None] - a  # (M, T, 3)
-        axis = (b - a) / max(length, 1e-12)
-        t = p @ axis
-        d2 = np.einsum("mtk,mtk->mt", p, p) - t * t
-        total += cloud.weights[idx] @ ((t >= 0) & (t <= length) & (d2 <= r * r))
-    return total
+    parts = range(len(state.body.names))
+    return cloud.moved_scores(np.array([state.start(i) for i in parts]), np.array([state.end(i) for i in parts]),
+                              state.body.radii, offsets)
 
 
 def refine_root(f: Fitter) -> np.ndarray:
@@ -262,15 +253,17 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
                       up: np.ndarray | None = None) -> tuple[PoseState, dict]:
     """The improved whole fit; returns the state and what happened.
 
-    With ``up`` known the chest is first taken pointing up; with ``params.upside_down`` the fit is
-    also done with the chest pointing down (a cartwheel, a handstand) and the one whose cylinders
-    overlap the voxels better (``overlap``) is kept.
+    With ``up`` known the chest is first taken pointing up; with ``params.upside_down``, when that
+    fit's cylinders overlap the voxels less than ``params.upside_down_below`` (``overlap``), the fit
+    is also done with the chest pointing down (a cartwheel, a handstand) and the better one kept.
+    When the feet say the person faces elsewhere than the fitted torso (more than
+    ``params.facing_refit_deg``), the fit is done again turned to the feet's facing, kept if better.
     """
     u = None if up is None else unit(up)
     state, info = fit_once(graph, cloud, body, params, u)
-    if u is not None and params.upside_down:
+    if u is not None and params.upside_down and (first := overlap(cloud, state)) < params.upside_down_below:
         flipped, other = fit_once(graph, cloud, body, params, u, upside_down=True)
-        if overlap(cloud, flipped) > overlap(cloud, state):
+        if overlap(cloud, flipped) > first:
             state, info = flipped, {**other, "upside_down": True}
     lateral = cue_lateral(cloud, state)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):

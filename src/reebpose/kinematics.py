@@ -70,16 +70,21 @@ def _perp(c: np.ndarray) -> np.ndarray:
     return u / np.sqrt(u @ u)
 
 
+def circle(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(count, 1) cosines and sines of ``count`` angles evenly round a circle (computed once per count)."""
+    if count not in _CIRCLES:
+        phi = np.arange(count) * 2 * np.pi / count
+        _CIRCLES[count] = (np.cos(phi)[:, None], np.sin(phi)[:, None])
+    return _CIRCLES[count]
+
+
 def ring_directions(centre: np.ndarray, angle: float, count: int) -> np.ndarray:
     """``count`` directions at ``angle`` radians around ``centre``, plus the centre itself first."""
     c = np.asarray(centre, dtype=float)
     c = c / np.sqrt(c @ c)
     u = _perp(c)
     w = np.array([c[1] * u[2] - c[2] * u[1], c[2] * u[0] - c[0] * u[2], c[0] * u[1] - c[1] * u[0]])
-    if count not in _CIRCLES:
-        phi = np.arange(count) * 2 * np.pi / count
-        _CIRCLES[count] = (np.cos(phi)[:, None], np.sin(phi)[:, None])
-    cos, sin = _CIRCLES[count]
+    cos, sin = circle(count)
     ring = np.cos(angle) * c + np.sin(angle) * (cos * u + sin * w)
     return np.vstack([c, ring])
 
@@ -106,15 +111,35 @@ class PoseState:
     @property
     def chest_frame(self) -> np.ndarray:
         d = self.dirs[1]
+        key = (self.R.tobytes(), d.tobytes())  # R and dirs change in place: remember the last frame by value
+        cached = getattr(self, "_chest", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
         if np.any(np.isnan(d)):
             return self.R
-        return rotation_between(self.R[:, 2], d) @ self.R
+        frame = rotation_between(self.R[:, 2], d) @ self.R
+        frame.setflags(write=False)
+        self._chest = (key, frame)
+        return frame
+
+    def _joints_memo(self) -> dict:
+        """Joints already computed for the current root, R and dirs (which change in place: compared by value)."""
+        key = (self.root.tobytes(), self.R.tobytes(), self.dirs.tobytes())
+        if getattr(self, "_memo_key", None) != key:
+            self._memo_key, self._memo = key, {}
+        return self._memo
 
     def start(self, i: int) -> np.ndarray:
         """(3,) the near joint of part ``i`` (needs its parents fitted)."""
-        b = self.body
         if i in (0, 1):
             return self.root
+        memo = self._joints_memo()
+        if i not in memo:
+            memo[i] = self._start(i)
+        return memo[i].copy()
+
+    def _start(self, i: int) -> np.ndarray:
+        b = self.body
         if i == 2:
             return self.end(1)
         if i in (3, 5):
@@ -126,7 +151,10 @@ class PoseState:
         return self.end(i - 1)
 
     def end(self, i: int) -> np.ndarray:
-        return self.start(i) + self.body.lengths[i] * self.dirs[i]
+        memo = self._joints_memo()
+        if -1 - i not in memo:  # ends under negative keys
+            memo[-1 - i] = self.start(i) + self.body.lengths[i] * self.dirs[i]
+        return memo[-1 - i].copy()
 
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order."""

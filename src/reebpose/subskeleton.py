@@ -13,6 +13,7 @@ import heapq
 
 import numpy as np
 
+from . import fit_kernels
 from .core import ReebGraph
 
 
@@ -26,38 +27,63 @@ class WorkGraph:
         self.original: list[int] = list(range(len(self.pos)))  # which input node a node copies
         self.root = int(graph.root)
         self.leaves = tuple(int(n) for n in graph.leaves)
+        self._lengths: dict[tuple[int, int], float] = {}  # edge lengths as computed (node positions never move)
+        self._cache: dict[str, np.ndarray] = {}  # positions / edge list until the graph changes
 
     @property
     def n_nodes(self) -> int:
         return len(self.pos)
 
     def positions(self) -> np.ndarray:
-        return np.array(self.pos).reshape(-1, 3)
+        return self._positions().copy()
 
     def edge_list(self) -> np.ndarray:
-        return np.array([(a, b) for a in range(self.n_nodes) for b in self.adj[a] if a < b], dtype=int).reshape(-1, 2)
+        return self._edges().copy()
+
+    def _positions(self) -> np.ndarray:
+        """(n_nodes, 3), kept until a node is added (read only: ``positions`` hands out copies)."""
+        if "pos" not in self._cache:
+            self._cache["pos"] = np.array(self.pos).reshape(-1, 3)
+        return self._cache["pos"]
+
+    def _edges(self) -> np.ndarray:
+        """(E, 2) the edges a < b in node order, kept until the graph changes."""
+        if "edges" not in self._cache:
+            edges = [(a, b) for a in range(self.n_nodes) for b in self.adj[a] if a < b]
+            self._cache["edges"] = np.array(edges, dtype=int).reshape(-1, 2)
+        return self._cache["edges"]
+
+    def length(self, n: int, m: int) -> float:
+        """|pos[m] - pos[n]|, computed once per edge."""
+        key = (n, m)
+        if key not in self._lengths:
+            self._lengths[key] = float(np.linalg.norm(self.pos[m] - self.pos[n]))
+        return self._lengths[key]
 
     def add_node(self, point: np.ndarray, copy_of: int | None = None) -> int:
         self.pos.append(np.asarray(point, dtype=float).copy())
         self.adj.append(set())
         self.flag.append(False)
         self.original.append(self.original[copy_of] if copy_of is not None else -1)
+        self._cache.clear()
         return self.n_nodes - 1
 
     def connect(self, a: int, b: int) -> None:
         if a != b:
             self.adj[a].add(b)
             self.adj[b].add(a)
+            self._cache.pop("edges", None)
 
     def disconnect(self, a: int, b: int) -> None:
         self.adj[a].discard(b)
         self.adj[b].discard(a)
+        self._cache.pop("edges", None)
 
     def insert_on_edge(self, a: int, b: int, point: np.ndarray) -> int:
         """Split edge (a, b) at ``point``; a node there inherits a flag only if both ends carry it."""
-        if np.allclose(point, self.pos[a]):
+        if _allclose(point, self.pos[a]):
             return a
-        if np.allclose(point, self.pos[b]):
+        if _allclose(point, self.pos[b]):
             return b
         n = self.add_node(point)
         self.disconnect(a, b)
@@ -68,36 +94,29 @@ class WorkGraph:
 
     def sphere_intersections(self, centre: np.ndarray, radius: float) -> list[tuple[np.ndarray, int, int]]:
         """Points where the sphere |x - centre| = radius crosses an edge: (point, a, b) per crossing."""
-        edges = self.edge_list()
+        edges = self._edges()
         if edges.size == 0:
             return []
-        P = self.positions()
-        a, d = P[edges[:, 0]] - centre, P[edges[:, 1]] - P[edges[:, 0]]
-        # |a + t d|^2 = r^2  ->  (d.d) t^2 + 2 (a.d) t + (a.a - r^2) = 0
-        A = np.einsum("ij,ij->i", d, d)
-        B = 2 * np.einsum("ij,ij->i", a, d)
-        C = np.einsum("ij,ij->i", a, a) - radius * radius
-        disc = B * B - 4 * A * C
+        P = self._positions()
+        # |a + t d|^2 = r^2  ->  (d.d) t^2 + 2 (a.d) t + (a.a - r^2) = 0, a = P[e0] - centre, d = P[e1] - P[e0]
+        hit, roots = fit_kernels.sphere_crossings(P, edges, np.ascontiguousarray(centre, float), radius * radius)
         out = []
-        for k in np.flatnonzero((disc >= 0) & (A > 0)):
-            root = np.sqrt(disc[k])
-            for t in {(-B[k] - root) / (2 * A[k]), (-B[k] + root) / (2 * A[k])}:
+        for k, (t1, t2) in zip(hit.tolist(), roots.tolist()):
+            for t in {t1, t2}:  # a set, as the roots always were: a double root counts once, in set order
                 if 0 <= t <= 1:
-                    out.append((P[edges[k, 0]] + t * d[k], int(edges[k, 0]), int(edges[k, 1])))
+                    p0 = P[edges[k, 0]]
+                    out.append((p0 + t * (P[edges[k, 1]] - p0), int(edges[k, 0]), int(edges[k, 1])))
         return out
 
     def nearest_on_graph(self, point: np.ndarray) -> tuple[np.ndarray, int, int]:
         """The closest point of any edge to ``point``: (closest point, a, b)."""
-        edges = self.edge_list()
-        P = self.positions()
+        edges = self._edges()
+        P = self._positions()
         if edges.size == 0:
             k = int(np.argmin(np.linalg.norm(P - point, axis=1)))
-            return P[k], k, k
-        a, d = P[edges[:, 0]], P[edges[:, 1]] - P[edges[:, 0]]
-        t = np.clip(np.einsum("ij,ij->i", point - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-12), 0, 1)
-        q = a + t[:, None] * d
-        k = int(np.argmin(np.linalg.norm(q - point, axis=1)))
-        return q[k], int(edges[k, 0]), int(edges[k, 1])
+            return P[k].copy(), k, k
+        k, q = fit_kernels.nearest_edge(P, edges, np.ascontiguousarray(point, float))
+        return q, int(edges[k, 0]), int(edges[k, 1])
 
     def attach(self, point: np.ndarray) -> int:
         """The node at the graph point closest to ``point`` (inserted on its edge when needed)."""
@@ -114,7 +133,7 @@ class WorkGraph:
             if d > dist[n]:
                 continue
             for m in self.adj[n]:
-                nd = d + float(np.linalg.norm(self.pos[m] - self.pos[n]))
+                nd = d + self.length(n, m)
                 if nd < dist[m]:
                     dist[m] = nd
                     heapq.heappush(heap, (nd, m))
@@ -139,25 +158,12 @@ class WorkGraph:
         return seen
 
     def shortest_path(self, src: int, dst: int) -> list[int]:
-        """Nodes of the shortest (Euclidean edge length) path src .. dst, [] if unreachable (eqs. 5-7)."""
-        dist, prev, heap = {src: 0.0}, {}, [(0.0, src)]
-        while heap:
-            d, n = heapq.heappop(heap)
-            if n == dst:
-                break
-            if d > dist.get(n, np.inf):
-                continue
-            for m in self.adj[n]:
-                nd = d + float(np.linalg.norm(self.pos[m] - self.pos[n]))
-                if nd < dist.get(m, np.inf):
-                    dist[m], prev[m] = nd, n
-                    heapq.heappush(heap, (nd, m))
-        if dst not in dist:
-            return []
-        path = [dst]
-        while path[-1] != src:
-            path.append(prev[path[-1]])
-        return path[::-1]
+        """Nodes of the shortest (Euclidean edge length) path src .. dst, [] if unreachable (eqs. 5-7).
+
+        Dijkstra (``fit_kernels.shortest_path``): the nearest unsettled node first, ties to the
+        lower node number.
+        """
+        return fit_kernels.shortest_path(self._positions(), self._edges(), int(src), int(dst)).tolist()
 
     def claim_path(self, path: list[int]) -> list[int]:
         """The paper's steps 1-6: duplicate nodes already flagged T, rewire, flag the path T.
@@ -186,3 +192,8 @@ class WorkGraph:
         for n in own:
             self.flag[n] = True
         return own
+
+
+def _allclose(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.allclose(a, b)`` for finite points (its very test, |a - b| <= 1e-8 + 1e-5 |b|, without its overhead)."""
+    return bool(np.all(np.abs(np.subtract(a, b)) <= 1e-8 + 1e-5 * np.abs(b)))
