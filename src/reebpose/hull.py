@@ -9,6 +9,11 @@ A centre that projects outside an image, or lies behind a camera, counts as
 outside that camera's silhouette: the person is assumed fully in view of every
 camera, so a studio whose cameras crop the person carves the cropped parts away.
 
+Before carving, a silhouette that shows noise (``repair.noise_evidence``: isolated specks
+and small enclosed holes, at least ``HullParams.noise_evidence`` of them) is repaired
+(``repair.repair_silhouette``: closed with a disc of ``close_radius`` pixels): one camera's
+hole would carve a tunnel through the whole hull. Clean masks are carved as they come.
+
 ``carve`` gives exactly the voxels of ``carve_naive`` (which projects every voxel
 centre), but fast: an octree of cells is carved coarse to fine. A cell's voxel
 centres project into a pixel box bounded analytically (tight per-axis bounds for
@@ -36,6 +41,7 @@ from . import hull_kernels as kernels
 from .config import HullParams
 from .core import Camera, Cameras, Grid, Voxels
 from .errors import FormatError
+from .repair import noise_evidence, repair_silhouette
 
 _TOP_CELLS = 10  # the coarsest level has about this many cells along the grid's longest axis
 
@@ -49,13 +55,15 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
     silhouettes : one (H, W) bool mask per camera (True = person), the size its camera declares.
     grid : the voxel grid to carve (``Grid.from_bounds(bounds, voxel_size)``).
     params : ``min_cameras``: a voxel survives when at most this many cameras see it outside;
-        ``crop``: return only the block of ``grid`` around the hull (see ``assemble``).
+        ``crop``: return only the block of ``grid`` around the hull (see ``assemble``);
+        ``close_radius``, ``hole_share``, ``noise_evidence``: the repair of noisy silhouettes
+        (``prepare_silhouettes``).
 
     Returns
     -------
     Voxels on ``grid``'s lattice, the same voxels as ``carve_naive``.
     """
-    masks = [despeckle(m, params.speck_area) for m in check_silhouettes(cameras, silhouettes)]
+    masks = prepare_silhouettes(cameras, silhouettes, params)
     boxes, tables = zip(*(kernels.silhouette_table(mask) for mask in masks))
     crops = [mask[b[0] : b[1], b[2] : b[3]].ravel() for mask, b in zip(masks, boxes)]
     starts, crop_starts = (np.cumsum([0] + [a.size for a in arrays[:-1]]) for arrays in (tables, crops))
@@ -79,7 +87,7 @@ def carve(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, param
 
 def carve_naive(cameras: Cameras, silhouettes: Sequence[np.ndarray], grid: Grid, params: HullParams = HullParams()) -> Voxels:
     """The reference hull: project every voxel centre into every camera (slow; for tests and small grids)."""
-    masks = [despeckle(m, params.speck_area) for m in check_silhouettes(cameras, silhouettes)]
+    masks = prepare_silhouettes(cameras, silhouettes, params)
     cells = np.indices(grid.shape).reshape(3, -1).T
     points = grid.origin + grid.spacing * cells
     outs = np.zeros(len(points), dtype=np.int64)
@@ -126,6 +134,23 @@ def check_silhouettes(cameras: Cameras, silhouettes: Sequence[np.ndarray]) -> li
             )
         out.append(mask if mask.dtype == np.bool_ else mask != 0)
     return out
+
+
+def prepare_silhouettes(cameras: Cameras, silhouettes: Sequence[np.ndarray], params: HullParams) -> list[np.ndarray]:
+    """The masks the hull carves with: checked (``check_silhouettes``), despeckled, and repaired
+    (``repair.repair_silhouette``) where a mask shows noise (``repair.noise_evidence``)."""
+    out = []
+    for mask in check_silhouettes(cameras, silhouettes):
+        clean = despeckle(mask, params.speck_area)
+        out.append(repair_silhouette(clean, params.close_radius, params.hole_share) if _repairs(mask, params) else clean)
+    return out
+
+
+def _repairs(mask: np.ndarray, params: HullParams) -> bool:
+    """Whether ``mask`` is repaired: a repair is set and the mask shows noise (or every mask is repaired)."""
+    if params.close_radius <= 0 and params.hole_share <= 0:
+        return False
+    return params.noise_evidence == 0 or noise_evidence(mask, params.noise_evidence) >= params.noise_evidence
 
 
 def despeckle(mask: np.ndarray, max_area: int) -> np.ndarray:
