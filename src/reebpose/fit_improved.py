@@ -261,16 +261,19 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     """
     u = None if up is None else unit(up)
     state, info = fit_once(graph, cloud, body, params, u)
+    tried = ["upright" if u is not None else "as found"]
     if u is not None and params.upside_down and (first := overlap(cloud, state)) < params.upside_down_below:
+        tried.append("upside down")
         flipped, other = fit_once(graph, cloud, body, params, u, upside_down=True)
         if overlap(cloud, flipped) > first:
             state, info = flipped, {**other, "upside_down": True}
     lateral = cue_lateral(cloud, state)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
+        tried.append("turned to the feet")
         turned, other = fit_once(graph, cloud, body, params, u, info.get("upside_down", False), lateral)
         if params.facing_refit == "always" or overlap(cloud, turned) > overlap(cloud, state):
             state, info = turned, {**other, "upside_down": info.get("upside_down", False), "turned_by_feet": True}
-    return state, info
+    return state, {**info, "hypotheses": tried}
 
 
 def cue_lateral(cloud: VoxelCloud, state: PoseState) -> np.ndarray | None:
