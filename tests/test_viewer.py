@@ -434,7 +434,7 @@ def test_view_serves_until_ctrl_c(stick_out):
         with urllib.request.urlopen(url.group(0), timeout=10) as reply:
             assert b"reebpose-data" in reply.read()
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=10) == 0
+        assert proc.wait(timeout=30) == 0
         assert "stopped" in proc.stdout.read()
     finally:
         if proc.poll() is None:

@@ -254,9 +254,26 @@ def serve(out_dir: str | os.PathLike, port: int = ViewerParams().port, open_brow
         import webbrowser
 
         webbrowser.open(url)
+    _stop_on_signals()
     try:
         server.serve_forever()
     except KeyboardInterrupt:
         print("reebpose view: stopped", flush=True)
     finally:
         server.server_close()
+
+
+def _stop_on_signals() -> None:
+    """Ctrl-C (SIGINT) and SIGTERM stop the server cleanly, even when the shell started us with SIGINT
+    ignored (a background job: Python then installs no KeyboardInterrupt handler of its own)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, stop)
