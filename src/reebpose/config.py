@@ -143,7 +143,7 @@ class BodyParams:
     fit_frames: int = 6  # of those, frames fitted at each length scale (the scale search costs ~5 x this many fits)
     scales: str = "0.94,0.97,1.0,1.03,1.06"  # length scales tried on the height estimate; the one whose cylinders best overlap the voxels (median IoU) wins (the graph's height is off by -5..+7% with the pose; 6 CMU seqs 137.5 -> 90.9 mm, the sample 100.5 -> 112.9)
     scale_margin: float = 0.01  # another scale replaces the height's own (1.0) only when its median IoU is higher by this much: over +-6 % the IoU is flat within ~0.01 on carved hulls (the sample: 0.594-0.609) while the error swings 72-159 mm, so smaller differences are noise
-    length_bias: float = 1.0  # the chosen scale's lengths made this much longer (1.03 was measured best when the scale was picked on noise; with the margin above, 1.0: the bundled routine 108.9 -> 80.0 mm end to end, 420 CMU frames 112.7 -> 112.7 mm, PCK@100 78 -> 77 %)
+    length_bias: float = 1.03  # the chosen scale's lengths made this much longer (measured against 1.0 with the margin above: 1.0 took the bundled routine 108.9 -> 80.0 mm, left 420 CMU frames at 112.7 mm, but made cmu_55_01's 4-camera run 1.52x -> 2.87x and its colour run 0.81x -> 1.91x the clean MPJPE: not better everywhere, so 1.03 stays)
     radius_quantile: float = 0.9  # each part's radius holds this share of the voxels nearest its axis (0.95: coverage 0.79 -> 0.83 but MPJPE 100.5 -> 117.6 on the sample)
 
 
