@@ -158,39 +158,42 @@ def summary_table(report: dict) -> str:
 README_START, README_END = "<!-- bench-fit:start -->", "<!-- bench-fit:end -->"
 
 
-def pooled(report: dict, method: str, keys: Sequence[str] | None = None) -> dict:
-    """One method's accuracy over the frames of several sequences together (mm, shares)."""
-    from .metrics import detect_swaps, joint_errors, mpjpe, pck, pcp
+def _pooled_arrays(report: dict, keys: Sequence[str] | None, *path: str) -> np.ndarray:
+    """``e["_raw"][path...]`` of the sequences ``keys`` (None: all), concatenated over their frames."""
+    out = []
+    for k, e in report["sequences"].items():
+        if keys is None or k in keys:
+            value = e["_raw"]
+            for name in path:
+                value = value[name]
+            out.append(value)
+    return np.concatenate(out)
 
-    ents = [e for k, e in report["sequences"].items() if keys is None or k in keys]
-    pred = np.concatenate([e["_raw"][method]["joints"] for e in ents])
-    truth = np.concatenate([e["_raw"]["truth"] for e in ents])
-    cov = np.concatenate([e["_raw"][method]["coverage"] for e in ents])
-    cpu = np.concatenate([e["_raw"][method]["cpu"] for e in ents])
-    err = joint_errors(pred, truth)
-    swaps = detect_swaps(pred, truth)
-    return {"frames": len(pred), "mpjpe_mm": mpjpe(err) * 1000, "pck50": pck(err, 0.05), "pck100": pck(err, 0.1),
-            "pcp": pcp(pred, truth), "swaps_arms": int(swaps[:, 0].sum()), "swaps_legs": int(swaps[:, 1].sum()),
-            "coverage_median": float(np.nanmedian(cov)), "coverage_min": float(np.nanmin(cov)),
-            "frames_cov_below_0_8": int(np.sum(cov < 0.8)), "fit_ms_median": float(np.nanmedian(cpu) * 1000)}
+
+def pooled(report: dict, method: str, keys: Sequence[str] | None = None) -> dict:
+    """One method's accuracy over the frames of several sequences together (``metrics.evaluate``; mm, shares)."""
+    from .metrics import evaluate
+
+    cov = _pooled_arrays(report, keys, method, "coverage")
+    ev = evaluate(_pooled_arrays(report, keys, method, "joints"), _pooled_arrays(report, keys, "truth"), cov)
+    return {"frames": ev.frames, "mpjpe_mm": ev.mpjpe_mm, "pck50": ev.pck["50mm"], "pck100": ev.pck["100mm"],
+            "pcp": ev.pcp, "swaps_arms": ev.swapped["arms"], "swaps_legs": ev.swapped["legs"],
+            "coverage_median": ev.coverage_median, "coverage_min": ev.coverage_min,
+            "frames_cov_below_0_8": int(np.sum(cov < 0.8)),
+            "fit_ms_median": float(np.nanmedian(_pooled_arrays(report, keys, method, "cpu")) * 1000),
+            "frame_error_mm": np.asarray(ev.frame_error_mm, dtype=float)}
 
 
 def hard_table(report: dict, methods: Sequence[str]) -> list[str]:
     """Markdown rows: MPJPE per kind of hard frame (frames told from the true joints), per method."""
     rows = ["| kind of frame | frames | " + " | ".join(f"{m} MPJPE mm" for m in methods) + " |",
             "|---|---|" + "---|" * len(methods)]
-    from .metrics import frame_errors, joint_errors
-
-    ents = list(report["sequences"].values())
-    truth = np.concatenate([e["_raw"]["truth"] for e in ents])
-    up = ents[0]["_raw"]["up"]
-    kinds = hard_frames(truth, up)
+    truth = _pooled_arrays(report, None, "truth")
+    kinds = hard_frames(truth, next(iter(report["sequences"].values()))["_raw"]["up"])
     kinds["none of these"] = ~np.any(np.stack(list(kinds.values())), axis=0)
+    errors = {m: pooled(report, m)["frame_error_mm"] for m in methods}
     for kind, mask in kinds.items():
-        cells = []
-        for m in methods:
-            fe = frame_errors(joint_errors(np.concatenate([e["_raw"][m]["joints"] for e in ents]), truth)) * 1000
-            cells.append(f"{np.nanmean(fe[mask]):.0f}" if mask.any() else "-")
+        cells = [f"{np.nanmean(errors[m][mask]):.0f}" if mask.any() else "-" for m in methods]
         rows.append(f"| {kind.replace('_', ' ')} | {int(mask.sum())} | " + " | ".join(cells) + " |")
     return rows
 
@@ -218,7 +221,7 @@ def markdown(report: dict, command: str) -> str:
                      f"{r['frames_cov_below_0_8']} | {r['fit_ms_median']:.0f} |")
     lines += ["", "| clip, body | " + " | ".join(f"{m} MPJPE / PCK@100" for m in methods) + " |", "|---|" + "---|" * len(methods)]
     for key, e in report["sequences"].items():
-        cells = [f"{pooled(report, m, [key])['mpjpe_mm']:.0f} mm / {pooled(report, m, [key])['pck100']:.0%}" for m in methods]
+        cells = [f"{r['mpjpe_mm']:.0f} mm / {r['pck100']:.0%}" for r in (pooled(report, m, [key]) for m in methods)]
         lines.append(f"| {e['label']} | " + " | ".join(cells) + " |")
     lines += ["", *hard_table(report, methods), ""]
     return "\n".join(lines) + "\n"

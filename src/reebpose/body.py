@@ -265,8 +265,10 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
             inside = covered_grid(voxels[k], pose.cylinders)
             ious.append(np.count_nonzero(inside & voxels[k].occupancy) / max(np.count_nonzero(inside | voxels[k].occupancy), 1))
             poses.append((k, pose))
-        value = float(np.median(ious)) - (0.0 if abs(s - 1.0) < 1e-9 else params.scale_margin) if ious else -1.0
-        if ious and value > best_iou:
+        if not ious:
+            continue
+        value = float(np.median(ious)) - (0.0 if abs(s - 1.0) < 1e-9 else params.scale_margin)
+        if value > best_iou:
             best, best_iou, best_poses = body, value, poses
     if not best_poses:
         return best

@@ -7,7 +7,7 @@ axis directions only touches the cells near the fixed joint.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -39,17 +39,24 @@ def cylinder_mask(points: np.ndarray, start: np.ndarray, end: np.ndarray, radius
     return (t >= 0) & (t <= length) & (d2 <= radius * radius)
 
 
-def covered_mask(points: np.ndarray, cylinders: Sequence[Cylinder], tree: cKDTree | None = None) -> np.ndarray:
-    """(N,) bool: points inside at least one cylinder (only points near each cylinder are tested)."""
+def covered_mask(points: np.ndarray, cylinders: Sequence[Cylinder], tree: cKDTree | None = None,
+                 near: Callable[[np.ndarray, float], np.ndarray] | None = None) -> np.ndarray:
+    """(N,) bool: points inside at least one cylinder (only points near each cylinder are tested).
+
+    ``near(centre, reach)`` gives the indices of the points within ``reach`` of ``centre``
+    (default: a KD tree of the points, ``tree`` if given; ``VoxelCloud.near`` for its cells).
+    """
     pts = np.asarray(points, dtype=float)
     inside = np.zeros(len(pts), bool)
     if len(pts) == 0:
         return inside
-    tree = cKDTree(pts) if tree is None else tree
+    if near is None:
+        tree = cKDTree(pts) if tree is None else tree
+        near = lambda centre, reach: np.asarray(tree.query_ball_point(centre, reach), dtype=int)  # noqa: E731
     for c in cylinders:
         start, end = np.asarray(c.start, float), np.asarray(c.end, float)
         reach = np.hypot(0.5 * np.linalg.norm(end - start), c.radius)
-        idx = np.asarray(tree.query_ball_point((start + end) / 2, reach), dtype=int)
+        idx = near((start + end) / 2, reach)
         if idx.size:
             inside[idx[cylinder_mask(pts[idx], start, end, c.radius)]] = True
     return inside

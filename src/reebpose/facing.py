@@ -90,15 +90,20 @@ def forward_cue(cloud: VoxelCloud, state: PoseState) -> np.ndarray:
     return total
 
 
-def facing_is_swapped(cloud: VoxelCloud, state: PoseState) -> bool:
-    """True if the state's 'right' is the person's left (by the forward cue)."""
+def lateral_from_feet(cloud: VoxelCloud, state: PoseState) -> np.ndarray | None:
+    """(3,) the person's right from the feet and knees (``forward_cue``), or None when they say nothing."""
     up = unit(state.end(1) - state.root)
     fwd = forward_cue(cloud, state)
     fwd = fwd - (fwd @ up) * up
     if np.linalg.norm(fwd) < 1e-6:
-        return False
-    right = np.cross(fwd, up)
-    return bool(right @ state.R[:, 0] < 0)
+        return None
+    return unit(np.cross(fwd, up))
+
+
+def facing_is_swapped(cloud: VoxelCloud, state: PoseState) -> bool:
+    """True if the state's 'right' is the person's left (by the forward cue)."""
+    right = lateral_from_feet(cloud, state)
+    return right is not None and bool(right @ state.R[:, 0] < 0)
 
 
 def lateral_from_limbs(cloud: VoxelCloud, state: PoseState, exclusive: bool = True, steps: int = 18) -> np.ndarray:

@@ -22,8 +22,8 @@ import numpy as np
 from .body import BodyModel
 from .config import FitParams
 from .core import ReebGraph
-from .cylinders import VoxelCloud, cylinder_mask
-from .facing import facing_is_swapped, forward_cue, lateral_from_girdles, lateral_from_limbs
+from .cylinders import VoxelCloud, covered_mask
+from .facing import facing_is_swapped, lateral_from_feet, lateral_from_girdles, lateral_from_limbs
 from .fit_paper import candidates, place_end
 from .kinematics import PoseState, frame_from, unit
 from .search import Score, fill, pattern_search
@@ -113,14 +113,16 @@ class Fitter:
         pelvis = self.options(0, root, score=Score(), away_from=c, limit=(-c, np.radians(60)))
         self.state.dirs[0] = pelvis[0][1] if pelvis else -c
         self.cloud.explain(self.state.start(0), self.state.end(0), self.body.radii[0])
-        if lateral is None and self.params.facing == "limbs":  # on 2x coarser cells: 8x fewer to score, the turn is still found
-            coarse = VoxelCloud(self.cloud.voxels, 2 * self.cloud.cell)
-            for i in (0, 1):
-                coarse.explain(self.state.start(i), self.state.end(i), self.body.radii[i])
-            lateral = lateral_from_limbs(coarse, self.state)
-        elif lateral is None:
-            lateral = lateral_from_girdles(self.cloud, self.state)
-        self.state.set_root_rotation(frame_from(-self.state.dirs[0], lateral))
+        self.state.set_root_rotation(frame_from(-self.state.dirs[0], self.lateral() if lateral is None else lateral))
+
+    def lateral(self) -> np.ndarray:
+        """The torso's lateral axis searched (needs chest and pelvis): ``params.facing``."""
+        if self.params.facing != "limbs":
+            return lateral_from_girdles(self.cloud, self.state)
+        coarse = VoxelCloud(self.cloud.voxels, 2 * self.cloud.cell)  # 2x coarser cells: 8x fewer to score, the turn is still found
+        for i in (0, 1):
+            coarse.explain(self.state.start(i), self.state.end(i), self.body.radii[i])
+        return lateral_from_limbs(coarse, self.state)
 
     def limit(self, i: int) -> tuple[np.ndarray, float] | None:
         """The head stays within ``head_cone_deg`` of the chest's axis (a neck bends, it does not fold)."""
@@ -239,12 +241,9 @@ def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray) -> Fitter:
 
 def overlap(cloud: VoxelCloud, state: PoseState) -> float:
     """Intersection over union of the fitted cylinders and the voxels (cells; the cylinders' volumes summed)."""
-    inside = np.zeros(len(cloud.points), bool)
-    volume = 0.0
-    for c in state.cylinders():
-        idx = cloud.near((c.start + c.end) / 2, np.hypot(c.length / 2, c.radius))
-        inside[idx[cylinder_mask(cloud.points[idx], c.start, c.end, c.radius)]] = True
-        volume += np.pi * c.radius ** 2 * c.length
+    cylinders = state.cylinders()
+    inside = covered_mask(cloud.points, cylinders, near=cloud.near)
+    volume = sum(np.pi * c.radius ** 2 * c.length for c in cylinders)
     hit = float(cloud.weights[inside].sum())
     return hit / max(cloud.total + volume / cloud.voxels.spacing ** 3 - hit, 1e-9)
 
@@ -262,28 +261,22 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     u = None if up is None else unit(up)
     state, info = fit_once(graph, cloud, body, params, u)
     tried = ["upright" if u is not None else "as found"]
-    if u is not None and params.upside_down and (first := overlap(cloud, state)) < params.upside_down_below:
-        tried.append("upside down")
-        flipped, other = fit_once(graph, cloud, body, params, u, upside_down=True)
-        if overlap(cloud, flipped) > first:
-            state, info = flipped, {**other, "upside_down": True}
-    lateral = cue_lateral(cloud, state)
+    value = None  # overlap(cloud, state), once it is needed
+    if u is not None and params.upside_down:
+        value = overlap(cloud, state)
+        if value < params.upside_down_below:
+            tried.append("upside down")
+            flipped, other = fit_once(graph, cloud, body, params, u, upside_down=True)
+            flipped_value = overlap(cloud, flipped)
+            if flipped_value > value:
+                state, info, value = flipped, {**other, "upside_down": True}, flipped_value
+    lateral = lateral_from_feet(cloud, state)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
         turned, other = fit_once(graph, cloud, body, params, u, info.get("upside_down", False), lateral)
-        if params.facing_refit == "always" or overlap(cloud, turned) > overlap(cloud, state):
+        if params.facing_refit == "always" or overlap(cloud, turned) > (overlap(cloud, state) if value is None else value):
             state, info = turned, {**other, "upside_down": info.get("upside_down", False), "turned_by_feet": True}
     return state, {**info, "hypotheses": tried}
-
-
-def cue_lateral(cloud: VoxelCloud, state: PoseState) -> np.ndarray | None:
-    """(3,) the person's right from the feet and knees (``facing.forward_cue``), or None when they say nothing."""
-    up = unit(state.end(1) - state.root)
-    fwd = forward_cue(cloud, state)
-    fwd = fwd - (fwd @ up) * up
-    if np.linalg.norm(fwd) < 1e-6:
-        return None
-    return unit(np.cross(fwd, up))
 
 
 def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
