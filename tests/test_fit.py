@@ -191,12 +191,16 @@ def test_improved_fit_finds_a_handstand_only_with_the_upside_down_hypothesis():
     vox, graph, truth = figure_voxels(state, spacing=0.02), figure_graph(state), state.joints()
     up = np.array([0, 0, 1.0])
     # the capsule figure fills its cylinders far better than a body does: try the flip whatever the overlap
-    pose = fit_pose(graph, vox, state.body, FitParams(upside_down_below=1.0), up=up)
+    pose = fit_pose(graph, vox, state.body, FitParams(upside_down_below=1.0, head_cue="off"), up=up)
     err = np.linalg.norm(pose.joints - truth, axis=1)
     assert err.mean() < 0.03, err.round(3)
     assert pose.extras.get("upside_down") is True
-    upright_only = fit_pose(graph, vox, state.body, FitParams(upside_down=False), up=up)
+    upright_only = fit_pose(graph, vox, state.body, FitParams(upside_down=False, head_cue="off"), up=up)
     assert np.linalg.norm(upright_only.joints - truth, axis=1).mean() > 0.3  # the chest sent down the legs' way
+    # the head leaf below the waist says so without the second fit
+    cued = fit_pose(graph, vox, state.body, FitParams(upside_down=False), up=up)
+    assert np.linalg.norm(cued.joints - truth, axis=1).mean() < 0.03
+    assert cued.extras["hypotheses"] == ["toward the head leaf"] and cued.extras.get("upside_down") is True
 
 
 def test_a_torso_turned_the_wrong_way_is_turned_back_by_the_feet(monkeypatch):
@@ -212,3 +216,20 @@ def test_a_torso_turned_the_wrong_way_is_turned_back_by_the_feet(monkeypatch):
     assert err.mean() < 0.03, err.round(3)
     off = fit_pose(graph, vox, state.body, FitParams(facing_refit_deg=90.0))  # never refit: the turn stays wrong
     assert np.linalg.norm(off.joints - truth, axis=1).mean() > err.mean() + 0.02
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_head_leaf_is_the_thickest_tip_whichever_way_up(flip):
+    from reebpose import shapes
+    from reebpose.fit_improved import head_direction
+    from test_reeb import skeleton
+
+    vox, points = shapes.stick_figure(0.02)
+    if flip:  # a handstand: the same figure mirrored top to bottom
+        vox = Voxels(vox.occupancy[:, :, ::-1].copy(), vox.origin, vox.spacing)
+    graph = skeleton(vox)[2]
+    cloud = VoxelCloud(vox, 0.02)
+    head = head_direction(graph, cloud, default_body(1.75), FitParams())
+    assert head is not None and head[2] == pytest.approx(-1.0 if flip else 1.0, abs=0.02)
+    # a hand would have to hold 3x a foot's voxels to count as the head: no tip qualifies then
+    assert head_direction(graph, cloud, default_body(1.75), FitParams(head_cue_ratio=3.0)) is None

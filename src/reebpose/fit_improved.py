@@ -248,35 +248,70 @@ def overlap(cloud: VoxelCloud, state: PoseState) -> float:
     return hit / max(cloud.total + volume / cloud.voxels.spacing ** 3 - hit, 1e-9)
 
 
+def head_direction(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams) -> np.ndarray | None:
+    """(3,) unit direction from the graph's root to the head leaf, or None when no leaf is clearly the head.
+
+    The head is the thickest tip: a sphere of ``head_cue_reach`` (scaled with the body) around its leaf
+    holds about twice the voxels of one around a hand or a foot, whichever way the body is turned.
+    """
+    leaves = np.asarray(graph.leaves, dtype=int)
+    if leaves.size < 2:
+        return None
+    reach = params.head_cue_reach * body.height / 1.75
+    held = np.array([cloud.weights[cloud.near(graph.positions[n], reach)].sum() for n in leaves])
+    order = np.argsort(held)[::-1]
+    if held[order[0]] < params.head_cue_ratio * held[order[1]]:
+        return None
+    growth = cloud.weights[cloud.near(graph.positions[leaves[order[0]]], 2 * reach)].sum() / held[order[0]]
+    if not params.head_cue_growth[0] <= growth <= params.head_cue_growth[1]:
+        return None
+    d = graph.positions[leaves[order[0]]] - graph.positions[graph.root]
+    return unit(d) if np.linalg.norm(d) > 0 else None
+
+
+def torso_up(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
+             up: np.ndarray | None) -> tuple[np.ndarray | None, bool]:
+    """The direction the chest is first sought along, and whether the head leaf gave it (``params.head_cue``)."""
+    u = None if up is None else unit(up)
+    if u is None or params.head_cue == "off":
+        return u, False
+    head = head_direction(graph, cloud, body, params)
+    if head is not None and (params.head_cue == "always" or head @ u < 0):
+        return head, True
+    return u, False
+
+
 def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
                       up: np.ndarray | None = None) -> tuple[PoseState, dict]:
     """The improved whole fit; returns the state and what happened.
 
-    With ``up`` known the chest is first taken pointing up; with ``params.upside_down``, when that
-    fit's cylinders overlap the voxels less than ``params.upside_down_below`` (``overlap``), the fit
-    is also done with the chest pointing down (a cartwheel, a handstand) and the better one kept.
+    With ``up`` known the chest is first taken pointing up, or toward the head leaf when that lies
+    below the waist (``torso_up``); otherwise, with ``params.upside_down``, when that fit's cylinders
+    overlap the voxels less than ``params.upside_down_below`` (``overlap``), the fit is also done with
+    the chest pointing down (a cartwheel, a handstand) and the better one kept.
     When the feet say the person faces elsewhere than the fitted torso (more than
     ``params.facing_refit_deg``), the fit is done again turned to the feet's facing, kept if better.
     """
-    u = None if up is None else unit(up)
+    u, cued = torso_up(graph, cloud, body, params, up)
     state, info = fit_once(graph, cloud, body, params, u)
-    tried = ["upright" if u is not None else "as found"]
-    value = None  # overlap(cloud, state), once it is needed
-    if u is not None and params.upside_down:
+    tried = ["toward the head leaf" if cued else "upright" if u is not None else "as found"]
+    value, flipped = None, False  # overlap(cloud, state), once it is needed; the chest sent against u
+    if u is not None and params.upside_down and not cued:
         value = overlap(cloud, state)
         if value < params.upside_down_below:
             tried.append("upside down")
-            flipped, other = fit_once(graph, cloud, body, params, u, upside_down=True)
-            flipped_value = overlap(cloud, flipped)
-            if flipped_value > value:
-                state, info, value = flipped, {**other, "upside_down": True}, flipped_value
+            other, other_info = fit_once(graph, cloud, body, params, u, upside_down=True)
+            other_value = overlap(cloud, other)
+            if other_value > value:
+                state, info, value, flipped = other, other_info, other_value, True
     lateral = lateral_from_feet(cloud, state)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
-        turned, other = fit_once(graph, cloud, body, params, u, info.get("upside_down", False), lateral)
+        turned, other_info = fit_once(graph, cloud, body, params, u, flipped, lateral)
         if params.facing_refit == "always" or overlap(cloud, turned) > (overlap(cloud, state) if value is None else value):
-            state, info = turned, {**other, "upside_down": info.get("upside_down", False), "turned_by_feet": True}
-    return state, {**info, "hypotheses": tried}
+            state, info = turned, {**other_info, "turned_by_feet": True}
+    upside_down = flipped or (cued and bool(u @ unit(up) < 0))
+    return state, {**info, **({"upside_down": True} if upside_down else {}), "hypotheses": tried}
 
 
 def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
