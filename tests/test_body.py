@@ -72,7 +72,9 @@ def test_body_from_joints_measures_the_bones_of_posed_figures():
     frames = np.stack([posed_state(true, name, facing_deg=deg).joints()
                        for name, deg in (("standing", 0), ("kick", 40), ("arms_up", 120))])
     est = body_from_joints(frames)
-    np.testing.assert_allclose(est.lengths[2:], true.lengths[2:], atol=1e-6)
+    exact = [2, 3, 4, 5, 6, 8, 10]  # the thighs run from the hip joints' tops, a little in front of the joints
+    np.testing.assert_allclose(est.lengths[exact], true.lengths[exact], atol=1e-6)
+    np.testing.assert_allclose(est.lengths[[7, 9]], np.hypot(true.lengths[[7, 9]], true.hip_joint_offset[1]), atol=2e-3)
     # the chest runs from the waist's centre, the pelvis joint sits a little behind it
     assert est.lengths[1] == pytest.approx(true.lengths[1], rel=0.02)
     np.testing.assert_allclose(est.shoulder_offset, true.shoulder_offset, atol=1e-6)

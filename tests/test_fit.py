@@ -221,7 +221,7 @@ def test_a_torso_turned_the_wrong_way_is_turned_back_by_the_feet(monkeypatch):
 @pytest.mark.parametrize("flip", [False, True])
 def test_head_leaf_is_the_thickest_tip_whichever_way_up(flip):
     from reebpose import shapes
-    from reebpose.fit_improved import head_direction
+    from reebpose.headleaf import head_leaf
     from test_reeb import skeleton
 
     vox, points = shapes.stick_figure(0.02)
@@ -229,7 +229,8 @@ def test_head_leaf_is_the_thickest_tip_whichever_way_up(flip):
         vox = Voxels(vox.occupancy[:, :, ::-1].copy(), vox.origin, vox.spacing)
     graph = skeleton(vox)[2]
     cloud = VoxelCloud(vox, 0.02)
-    head = head_direction(graph, cloud, default_body(1.75), FitParams())
-    assert head is not None and head[2] == pytest.approx(-1.0 if flip else 1.0, abs=0.02)
+    node = head_leaf(graph, cloud)
+    crown = points["head_tip"] * ([1, 1, -1] if flip else 1) + ([0, 0, vox.origin[2] * 2 + (vox.shape[2] - 1) * vox.spacing] if flip else 0)
+    assert node is not None and np.linalg.norm(graph.positions[node] - crown) < 0.08
     # a hand would have to hold 3x a foot's voxels to count as the head: no tip qualifies then
-    assert head_direction(graph, cloud, default_body(1.75), FitParams(head_cue_ratio=3.0)) is None
+    assert head_leaf(graph, cloud, params=FitParams(head_cue_ratio=3.0)) is None

@@ -57,6 +57,12 @@ _SHOULDER_SHARE = (0.10, 0.0, -0.03)  # right shoulder from the neck, chest fram
 # right hip from the waist joint, root frame. (The anny body's true hips sit 7-9 cm behind our fitted
 # root on cmu_05_06; moving the model's hips back by that made the legs' fit worse: 74 -> 121 mm.)
 _HIP_SHARE = (0.05, 0.0, 0.0)
+# Where the hip joint centres sit from the thigh cylinders' tops (root frame, right side): behind them, because a
+# thigh's flesh, which the cylinder follows, lies in front of its joint (the voxels in a 6 cm slab around anny's true
+# hips centre 1-4 cm in front of them; fitted hips sat 2.2-7.3 cm in front of the true ones on 7 sequences). Only the
+# reported joints move, not the cylinders (moving the cylinders back made the legs' fit worse: 100.3 -> 121 mm).
+# 0.02 measured: dev set 84 CMU frames 100.3 -> 97.6 mm, the routine 62.8 -> 61.9 (0.015: 98.1 / 61.6; 0.03: 97.3 / 63.1).
+_HIP_JOINT_SHARE = (0.0, -0.02, 0.0)
 # Measured on the anny body (fit2, 11:20, improved fit, 3 CMU seqs x 10 frames + the sample): true hip joints
 # 204 mm apart, fitted 140-150 mm, the fitted pelvis 45-55 mm in front of the true one; yet hip x share
 # 0.062 made the sample worse (100.5 -> 105.9 mm). Body scale search by IoU (0.94..1.06) helped CMU
@@ -73,11 +79,15 @@ class BodyModel:
     radii: np.ndarray  # (11,) cylinder radii
     shoulder_offset: np.ndarray  # (3,) right shoulder from the neck in the chest frame (x right, y fwd, z up)
     hip_offset: np.ndarray  # (3,) right hip from the waist joint in the root frame
+    hip_joint_offset: np.ndarray | None = None  # (3,) right hip joint centre from the thigh's top, root frame (None: the default share of the height)
     names: tuple[str, ...] = PART_NAMES
     parents: tuple[int, ...] = PARENTS
 
     def __post_init__(self) -> None:
-        for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,))):
+        for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,)),
+                            ("hip_joint_offset", (3,))):
+            if attr == "hip_joint_offset" and self.hip_joint_offset is None:
+                object.__setattr__(self, attr, np.multiply(_HIP_JOINT_SHARE, self.height_of(self.lengths, self.hip_offset)))
             arr = np.array(getattr(self, attr), dtype=float)
             if arr.shape != shape or not np.all(np.isfinite(arr)):
                 raise FormatError(f"body '{attr}' must be {shape[0]} finite numbers, got {np.asarray(getattr(self, attr)).tolist()!r:.120}")
@@ -91,11 +101,17 @@ class BodyModel:
     @property
     def height(self) -> float:
         """Standing height implied by the sizes: ankle..hip..neck..crown plus a foot's height."""
-        legs = max(self.lengths[7] + self.lengths[8], self.lengths[9] + self.lengths[10])
-        return float(legs + self.lengths[1] + self.lengths[2] - self.hip_offset[2] + 0.045 * legs / 0.475)
+        return self.height_of(self.lengths, self.hip_offset)
+
+    @staticmethod
+    def height_of(lengths: np.ndarray, hip_offset: np.ndarray) -> float:
+        lengths, hip_offset = np.asarray(lengths, float), np.asarray(hip_offset, float)
+        legs = max(lengths[7] + lengths[8], lengths[9] + lengths[10])
+        return float(legs + lengths[1] + lengths[2] - hip_offset[2] + 0.045 * legs / 0.475)
 
     def scaled(self, factor: float) -> BodyModel:
-        return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor)
+        return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor,
+                         self.hip_joint_offset * factor)
 
 
 def default_body(height: float = 1.75) -> BodyModel:
@@ -139,7 +155,8 @@ def body_from_joints(joints: np.ndarray, radii: np.ndarray | None = None) -> Bod
 def body_to_dict(body: BodyModel) -> dict:
     return {"format": FORMAT, "version": 1, "parts": list(PART_NAMES), "parents": list(PARENTS),
             "lengths": body.lengths.tolist(), "radii": body.radii.tolist(),
-            "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist()}
+            "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist(),
+            "hip_joint_offset": body.hip_joint_offset.tolist()}
 
 
 def body_from_dict(data: object, where: str = "body") -> BodyModel:
@@ -162,7 +179,8 @@ def body_from_dict(data: object, where: str = "body") -> BodyModel:
         values[key] = v
     try:
         return BodyModel(values["lengths"], values["radii"],
-                         data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset))
+                         data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset),
+                         data.get("hip_joint_offset"))
     except (FormatError, TypeError, ValueError) as exc:
         raise FormatError(f"{where}: {exc}") from exc
 
@@ -186,7 +204,7 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
     if not bodies:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
-    return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"))
+    return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"), med("hip_joint_offset"))
 
 
 def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:

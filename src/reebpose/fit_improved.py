@@ -25,6 +25,7 @@ from .core import ReebGraph
 from .cylinders import VoxelCloud, covered_mask
 from .facing import facing_is_swapped, lateral_from_feet, lateral_from_girdles, lateral_from_limbs
 from .fit_paper import candidates, place_end
+from .headleaf import head_leaf
 from .kinematics import PoseState, frame_from, unit
 from .search import Score, fill, pattern_search
 from .subskeleton import WorkGraph
@@ -248,36 +249,16 @@ def overlap(cloud: VoxelCloud, state: PoseState) -> float:
     return hit / max(cloud.total + volume / cloud.voxels.spacing ** 3 - hit, 1e-9)
 
 
-def head_direction(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams) -> np.ndarray | None:
-    """(3,) unit direction from the graph's root to the head leaf, or None when no leaf is clearly the head.
-
-    The head is the thickest tip: a sphere of ``head_cue_reach`` (scaled with the body) around its leaf
-    holds about twice the voxels of one around a hand or a foot, whichever way the body is turned.
-    """
-    leaves = np.asarray(graph.leaves, dtype=int)
-    if leaves.size < 2:
-        return None
-    reach = params.head_cue_reach * body.height / 1.75
-    held = np.array([cloud.weights[cloud.near(graph.positions[n], reach)].sum() for n in leaves])
-    order = np.argsort(held)[::-1]
-    if held[order[0]] < params.head_cue_ratio * held[order[1]]:
-        return None
-    growth = cloud.weights[cloud.near(graph.positions[leaves[order[0]]], 2 * reach)].sum() / held[order[0]]
-    if not params.head_cue_growth[0] <= growth <= params.head_cue_growth[1]:
-        return None
-    d = graph.positions[leaves[order[0]]] - graph.positions[graph.root]
-    return unit(d) if np.linalg.norm(d) > 0 else None
-
-
 def torso_up(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
              up: np.ndarray | None) -> tuple[np.ndarray | None, bool]:
     """The direction the chest is first sought along, and whether the head leaf gave it (``params.head_cue``)."""
     u = None if up is None else unit(up)
     if u is None or params.head_cue == "off":
         return u, False
-    head = head_direction(graph, cloud, body, params)
-    if head is not None and (params.head_cue == "always" or head @ u < 0):
-        return head, True
+    node = head_leaf(graph, cloud, body.height, params)
+    head = None if node is None else graph.positions[node] - graph.positions[graph.root]
+    if head is not None and np.linalg.norm(head) > 0 and (params.head_cue == "always" or head @ u < 0):
+        return unit(head), True
     return u, False
 
 

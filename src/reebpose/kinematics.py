@@ -156,11 +156,17 @@ class PoseState:
             memo[-1 - i] = self.start(i) + self.body.lengths[i] * self.dirs[i]
         return memo[-1 - i].copy()
 
+    def hip_joint(self, i: int) -> np.ndarray:
+        """(3,) the hip joint centre of thigh ``i`` (7 left, 9 right): ``body.hip_joint_offset`` from the thigh's top."""
+        side = _SIDE if i == 7 else np.ones(3)
+        return self.start(i) + self.R @ (self.body.hip_joint_offset * side)
+
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order."""
         s, e = self.start, self.end
-        pelvis = (s(7) + s(9)) / 2  # formats.md: the midpoint of the hips
-        return np.array([pelvis, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), s(7), e(7), e(8), s(9), e(9), e(10)])
+        left, right = self.hip_joint(7), self.hip_joint(9)
+        pelvis = (left + right) / 2  # formats.md: the midpoint of the hips
+        return np.array([pelvis, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), left, e(7), e(8), right, e(9), e(10)])
 
     def cylinder(self, i: int) -> Cylinder:
         return Cylinder(PART_NAMES[i], self.start(i), self.end(i), float(self.body.radii[i]))
@@ -185,6 +191,7 @@ def state_from_pose(body: BodyModel, pose: Pose) -> PoseState:
     up = -unit(np.asarray(pel[0].end) - pel[0].start) if pel else unit(j[1] - j[0])
     state.set_root_rotation(frame_from(up, j[12] - j[9]))
     ends = {1: (0, 1), 2: (1, 2), 3: (3, 4), 4: (4, 5), 5: (6, 7), 6: (7, 8), 7: (9, 10), 8: (10, 11), 9: (12, 13), 10: (13, 14)}
-    for i, (a, b) in ends.items():
-        state.dirs[i] = unit(j[b] - j[a])
+    axes = {c.name: np.asarray(c.end, float) - np.asarray(c.start, float) for c in pose.cylinders}
+    for i, (a, b) in ends.items():  # the cylinders' own axes where the pose has them (the hip joints sit off the thighs')
+        state.dirs[i] = unit(axes[PART_NAMES[i]] if PART_NAMES[i] in axes else j[b] - j[a])
     return state

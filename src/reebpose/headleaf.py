@@ -1,0 +1,41 @@
+"""Which of the skeleton graph's leaves is the head, whichever way the body is turned.
+
+The head is the thickest tip: a sphere around its leaf holds about twice the voxels
+of one around a hand or a foot, and a sphere twice as wide holds 3-5 times as many
+again (a head on a neck; two feet together grow less, a hand on the body more).
+Used by the improved fit (the torso toward the head when it lies below the waist)
+and by the body estimate (the head-to-foot length along the graph).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import FitParams
+from .core import ReebGraph
+from .cylinders import VoxelCloud
+
+
+def head_leaf(graph: ReebGraph, cloud: VoxelCloud, height: float = 1.75, params: FitParams = FitParams()) -> int | None:
+    """The node of ``graph`` that is the head's leaf, or None when no leaf is clearly the head.
+
+    Parameters
+    ----------
+    graph : the frame's Reeb graph.
+    cloud : its voxels, pooled (``cylinders.VoxelCloud``).
+    height : the person's height, metres (scales ``params.head_cue_reach``).
+    params : ``head_cue_reach``, ``head_cue_ratio`` (the head's voxels over any other tip's) and
+        ``head_cue_growth`` (the range of the wider sphere's voxels over the sphere's).
+    """
+    leaves = np.asarray(graph.leaves, dtype=int)
+    if leaves.size < 2:
+        return None
+    reach = params.head_cue_reach * height / 1.75
+    held = np.array([cloud.weights[cloud.near(graph.positions[n], reach)].sum() for n in leaves])
+    order = np.argsort(held)[::-1]
+    if held[order[0]] <= 0 or held[order[0]] < params.head_cue_ratio * held[order[1]]:
+        return None
+    growth = cloud.weights[cloud.near(graph.positions[leaves[order[0]]], 2 * reach)].sum() / held[order[0]]
+    if not params.head_cue_growth[0] <= growth <= params.head_cue_growth[1]:
+        return None
+    return int(leaves[order[0]])
