@@ -159,10 +159,16 @@ def test_estimated_body_fits_the_figure_it_was_measured_on():
 
     state = posed_state(default_body(1.75), "t_pose")
     vox, graph = figure_voxels(state, spacing=0.02), figure_graph(state)
-    body = estimate_body([vox], [graph], up=np.array([0, 0, 1.0]))
-    assert body.height == pytest.approx(1.75, rel=0.1)  # capsule figures: leaf paths 1.10-1.17 heights, not 1.21
+    from reebpose.body import part_radii
+    from reebpose.config import BodyParams
+
+    for how in ("head_foot", "graph"):  # capsule figures have no feet and straight paths: both read them a little short
+        body = estimate_body([vox], [graph], up=np.array([0, 0, 1.0]), params=BodyParams(height_from=how))
+        assert body.height == pytest.approx(1.75, rel=0.1), how
     # capsules 5 % fatter than the model's cylinders; the radius holding 90 % of a full disc is sqrt(0.9) of it
-    assert np.median(body.radii / state.body.radii) == pytest.approx(1.05 * np.sqrt(0.9), rel=0.08)
+    radii = part_radii(vox, state.cylinders(), 0.9)
+    assert np.median(radii / state.body.radii) == pytest.approx(1.05 * np.sqrt(0.9), rel=0.05)
+    assert np.median(body.radii / state.body.radii) == pytest.approx(1.05 * np.sqrt(0.9), rel=0.1)
 
 
 def test_hard_frames_are_told_from_the_true_joints():

@@ -79,3 +79,21 @@ def test_cmu_dance_leaves_find_the_tips_in_every_frame(cmu_sequence):
     for i in range(0, len(seq), 3):
         near = tip_distances(graph_of(seq, i), gt.tips[i])
         assert len(near) == 5 and near.max() < 0.08, f"frame {i}: {np.round(near, 3)}"  # measured <= 4.0 cm
+
+
+def test_head_leaf_and_head_foot_height_on_the_routine(sample):
+    from reebpose.body import body_from_joints, estimate_height
+    from reebpose.config import BodyParams
+    from reebpose.cylinders import VoxelCloud
+    from reebpose.headleaf import head_leaf
+
+    seq, gt = sample
+    frames = list(range(0, len(seq), 10))
+    voxels = [seq.frame(i).voxels for i in frames]
+    graphs = [graph_of(seq, i) for i in frames]
+    found = [head_leaf(g, VoxelCloud(v)) for g, v in zip(graphs, voxels)]
+    crowns = [np.linalg.norm(g.positions[n] - gt.tips[i][0]) for g, n, i in zip(graphs, found, frames) if n is not None]
+    assert len(crowns) >= 0.8 * len(frames) and max(crowns) < 0.05  # measured: 13 of 13 frames, 0.6-1.5 cm from the crown
+    truth = body_from_joints(gt.joints).height
+    height = estimate_height(voxels, graphs, seq.info.up_vector, BodyParams())
+    assert height == pytest.approx(truth, rel=0.04)  # measured -1.3 % on these 13 frames (-2.7 % on 21)

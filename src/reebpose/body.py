@@ -239,14 +239,51 @@ def graph_height(graph) -> float:
     return float(np.median(d) / GRAPH_HEIGHT_RATIO) if d else float("nan")
 
 
+#: The lower quartile over frames of the graph distance from the head's leaf to the leaf farthest from it
+#: (a foot), over standing height: 1.13-1.18 on the anny bodies over 6 CMU clips x bodies and the routine
+#: (420 + 21 frames, any pose: a bent knee or an arm overhead barely changes a path along the body).
+HEAD_FOOT_RATIO = 1.16
+
+
+def head_foot_length(graph, voxels) -> float:
+    """The graph distance from the head's leaf (``headleaf.head_leaf``) to the farthest leaf (nan: no head leaf)."""
+    from .cylinders import VoxelCloud
+    from .headleaf import head_leaf
+    from .subskeleton import WorkGraph
+
+    if len(graph.leaves) < 3 or not voxels.count:
+        return float("nan")
+    head = head_leaf(graph, VoxelCloud(voxels, 0.02))
+    if head is None:
+        return float("nan")
+    dist = WorkGraph(graph).distances(head)
+    far = [dist[n] for n in graph.leaves if n != head and np.isfinite(dist[n])]
+    return float(max(far)) if far else float("nan")
+
+
+def estimate_height(voxels: Sequence, graphs: Sequence | None, up: np.ndarray | None, params: BodyParams) -> float:
+    """Standing height (metres) from a sequence, by ``params.height_from``: "head_foot" (the head-to-foot path's lower
+    quartile, ``HEAD_FOOT_RATIO``), else the graphs' leaf-to-leaf median (``graph_height``), else the voxels' extent.
+    Each needs a fifth of the frames to say something, or the next one is used."""
+    enough = max(1, 0.2 * len(voxels))
+    if graphs is not None and params.height_from == "head_foot":
+        lengths = [x for x in (head_foot_length(g, v) for g, v in zip(graphs, voxels)) if np.isfinite(x)]
+        if len(lengths) >= enough:
+            return float(np.percentile(lengths, 25) / HEAD_FOOT_RATIO)
+    heights = [h for h in (graph_height(g) for g in graphs or []) if np.isfinite(h)]
+    if len(heights) >= enough:
+        return float(np.median(heights))
+    return float(np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 50))
+
+
 def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarray | None = None,
                   params: BodyParams = BodyParams(), fit_params: FitParams = FitParams()) -> BodyModel:
-    """One person's sizes from a sequence: height from the voxels, then a scale the fit prefers.
+    """One person's sizes from a sequence: the height (``estimate_height``), the radii the fit measures.
 
     Parameters
     ----------
     voxels : the frames' ``core.Voxels``.
-    graphs : their Reeb graphs; when given, each length scale of ``params.scales`` is fitted
+    graphs : their Reeb graphs; when given, they give the height, and each length scale of ``params.scales`` is fitted
         (``fit_params``) on up to ``params.fit_frames`` evenly spread frames and the scale whose
         cylinders best overlap the voxels (median intersection-over-union) wins.
     up : world up, optional.
@@ -259,11 +296,7 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     """
     if not len(voxels):
         raise InputError("estimate_body: no frames given")
-    heights = [graph_height(g) for g in graphs] if graphs is not None else []
-    heights = [h for h in heights if np.isfinite(h)]
-    if len(heights) < max(1, 0.2 * len(voxels)):  # too few 5-leaf graphs: the voxels' median extent
-        heights = [np.percentile([voxel_extent(v.points, up) for v in voxels if v.count], 50)]
-    base = default_body(float(np.clip(np.median(heights), 0.6, 2.5)))
+    base = default_body(float(np.clip(estimate_height(voxels, graphs, up, params), 0.6, 2.5)))
     if graphs is None:
         return base
     from .cylinders import covered_grid

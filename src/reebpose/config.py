@@ -145,9 +145,10 @@ class FitParams:
 class BodyParams:
     sample_frames: int = 9  # frames spread over the sequence whose voxels and Reeb graphs measure the person
     fit_frames: int = 6  # of those, frames fitted at each length scale (the scale search costs ~5 x this many fits)
-    scales: str = "0.94,0.97,1.0,1.03,1.06"  # length scales tried on the height estimate; the one whose cylinders best overlap the voxels (median IoU) wins (the graph's height is off by -5..+7% with the pose; 6 CMU seqs 137.5 -> 90.9 mm, the sample 100.5 -> 112.9)
+    height_from: str = "head_foot"  # the height estimate: "head_foot" (the graph path from the head leaf to a foot: within -1.4..+1.7 % on 6 CMU clips x bodies, 70 frames each, where "graph" was -9..+5 %), or "graph" (the leaf-to-leaf median; then the voxels' extent)
+    scales: str = "1.0"  # length scales tried on the height estimate, comma-separated; with several, the one whose cylinders best overlap the voxels (median IoU) wins. With the head-foot height the search only adds noise (the IoU is flat over +-6 %): 420 CMU frames 105.4 mm with "0.94,0.97,1.0,1.03,1.06" and the bias below, 91.3 mm without (the 21-frame routine 69.7 -> 86.8 mm: it is best at +4.5 %, CMU at 0 %: 97.3 mm at +2 %)
     scale_margin: float = 0.01  # another scale replaces the height's own (1.0) only when its median IoU is higher by this much: over +-6 % the IoU is flat within ~0.01 on carved hulls (the sample: 0.594-0.609) while the error swings 72-159 mm, so smaller differences are noise
-    length_bias: float = 1.03  # the chosen scale's lengths made this much longer (measured against 1.0 with the margin above: 1.0 took the bundled routine 108.9 -> 80.0 mm, left 420 CMU frames at 112.7 mm, but made cmu_55_01's 4-camera run 1.52x -> 2.87x and its colour run 0.81x -> 1.91x the clean MPJPE: not better everywhere, so 1.03 stays)
+    length_bias: float = 1.03  # with several scales: the chosen scale's lengths made this much longer (measured against 1.0 with the margin above: 1.0 took the bundled routine 108.9 -> 80.0 mm, left 420 CMU frames at 112.7 mm, but made cmu_55_01's 4-camera run 1.52x -> 2.87x and its colour run 0.81x -> 1.91x the clean MPJPE: not better everywhere, so 1.03 stays)
     radius_quantile: float = 0.9  # each part's radius holds this share of the voxels nearest its axis (0.95: coverage 0.79 -> 0.83 but MPJPE 100.5 -> 117.6 on the sample)
 
 
