@@ -240,3 +240,17 @@ def test_head_leaf_is_the_thickest_tip_whichever_way_up(flip):
     assert node is not None and np.linalg.norm(graph.positions[node] - crown) < 0.08
     # a hand would have to hold 3x a foot's voxels to count as the head: no tip qualifies then
     assert head_leaf(graph, cloud, params=FitParams(head_cue_ratio=3.0)) is None
+
+
+def test_root_centring_moves_across_the_torso_not_along_it():
+    from reebpose import shapes
+    from reebpose.fit_improved import centred
+
+    # a trunk (radius 15 cm, axis x = y = 0) and an arm hanging against its flank
+    vox = shapes.capsules([((0, 0, 0.8), (0, 0, 1.4)), ((0.2, 0, 0.9), (0.2, 0, 1.4))], [0.15, 0.05], 0.02)
+    cloud = VoxelCloud(vox, 0.02)
+    start = np.array([0.12, 0.03, 1.1])  # where a band centroid lands when it takes in the arm
+    p = centred(cloud, start, 0.18, 10)
+    assert np.hypot(p[0], p[1]) < 0.02 < np.hypot(start[0], start[1]) - 0.08
+    assert p[2] == pytest.approx(start[2], abs=0.01)  # along the trunk it stays
+    assert np.array_equal(centred(cloud, start, 0.18, 0), start)

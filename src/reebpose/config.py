@@ -131,6 +131,10 @@ class FitParams:
     head_cue_growth: tuple[float, float] = (3.0, 4.7)  # ... and a sphere twice as wide around it this many times as many (a head on a neck: 3.2-4.7 over 105 dev frames; two feet together ~2.3, a hand on the body ~5)
     facing_refit_deg: float = 30.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's (45 -> 30 alone: CMU dev 111.4 -> 109.1 mm, the sample 82.4 -> 79.2)
     facing_refit: str = "better"  # improved: keep that refit "always" or when its overlap is "better"
+    root_centring: int = 10  # improved: mean-shift steps that move the graph's root across the torso to the middle of the voxels around it before the torso is fitted (the root band takes in an arm touching the flank; 0 = off). Measured with the two below: dev set 84 CMU frames 87.5 -> 68.9 mm, the 21-frame routine 86.8 -> 71.3, 420 CMU frames 91.3 -> 81.1
+    root_centring_reach: float = 1.0  # ... the sphere's radius over the chest cylinder's (the three sets above: 1.0: 68.9 / 71.3 / 81.1 mm; 1.2: 78.5 / 71.8 / 78.3; 1.4: 78.4 / 75.7 / 79.3; 1.8: 82.5 / 74.5 / 76.5: the smallest, which thighs bent up to the waist pull least)
+    root_centring_least: float = 0.03  # m for a 1.75 m body: a root whose first step would move it less than this stays where the graph put it
+    root_centring_across: bool = True  # ... only across the torso's long axis: moving freely the root drifts along the spine, down to the hips in some frames, up to the chest in others (20 free steps: median frame 48 mm but 420 CMU frames 116 mm)
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
     root_search_down: float = 0.25  # m searched down the spine (measured: the root 8-21 cm above the hips on figures, 14 cm on CMU arms-up frames)
     root_search_up: float = 0.08  # m searched up the spine

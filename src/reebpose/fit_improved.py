@@ -34,13 +34,42 @@ from .subskeleton import WorkGraph
 CHAINS: tuple[tuple[int, ...], ...] = ((2,), (7, 8), (9, 10), (3, 4), (5, 6))
 
 
+def centred(cloud: VoxelCloud, point: np.ndarray, radius: float, steps: int, across: bool = True,
+            least: float = 0.0) -> np.ndarray:
+    """(3,) ``point`` moved ``steps`` times toward the centroid of the voxels within ``radius`` (mean shift),
+    across the torso only: along the long axis of the voxels within twice that reach it stays.
+
+    The Reeb root is the centroid of the lowest-mu band, which takes in an arm where the arm
+    touches the flank and then sits off the spine; the torso's own voxels pull it back.
+    """
+    p = np.asarray(point, dtype=float).copy()
+    idx = cloud.near(p, 2 * radius)
+    w = cloud.weights[idx]
+    if steps <= 0 or w.sum() <= 0:
+        return p
+    q = cloud.points[idx] - (w[:, None] * cloud.points[idx]).sum(0) / w.sum()
+    axis = np.linalg.eigh((w[:, None] * q).T @ q)[1][:, 2] if across else np.zeros(3)
+    for step in range(steps):
+        idx = cloud.near(p, radius)
+        w = cloud.weights[idx]
+        if w.sum() <= 0:
+            break
+        move = (w[:, None] * cloud.points[idx]).sum(0) / w.sum() - p
+        move = move - (move @ axis) * axis
+        if step == 0 and np.linalg.norm(move) < least:  # near enough the middle already: left where it is
+            break
+        p = p + move
+    return p
+
+
 class Fitter:
     """One frame's improved fit: the cloud, the editable graph, the state and the score."""
 
     def __init__(self, graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams) -> None:
         self.cloud, self.params, self.body = cloud, params, body
         self.wg = WorkGraph(graph)
-        self.state = PoseState(body, self.wg.pos[self.wg.root])
+        self.state = PoseState(body, centred(cloud, self.wg.pos[self.wg.root], params.root_centring_reach * body.radii[1], params.root_centring,
+                                                   params.root_centring_across, params.root_centring_least * body.height / 1.75))
         self.score = Score(exclusive=params.exclusive, shell=params.shell_weight)
         self.ends: dict[int, int] = {}
         self.failed: list[str] = []
