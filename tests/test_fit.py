@@ -215,12 +215,12 @@ def test_a_torso_turned_the_wrong_way_is_turned_back_by_the_feet(monkeypatch):
     state = posed_state(default_body(1.75), "standing", facing_deg=30.0)
     vox, graph, truth = figure_voxels(state, spacing=0.02), figure_graph(state), state.joints()
     forward = state.R[:, 1]
-    monkeypatch.setattr(fi, "lateral_from_limbs", lambda cloud, st: forward)  # the facing search 90 degrees off
+    monkeypatch.setattr(fi, "lateral_from_torso", lambda *args: forward)  # the facing search 90 degrees off
     pose = fit_pose(graph, vox, state.body, FitParams())
     err = np.linalg.norm(pose.joints - truth, axis=1)
     assert pose.extras.get("turned_by_feet") is True
     assert err.mean() < 0.03, err.round(3)
-    off = fit_pose(graph, vox, state.body, FitParams(facing_refit_deg=90.0))  # never refit: the turn stays wrong
+    off = fit_pose(graph, vox, state.body, FitParams(facing_refit_deg=180.0))  # never refit: the turn stays wrong
     assert np.linalg.norm(off.joints - truth, axis=1).mean() > err.mean() + 0.02
 
 
@@ -254,3 +254,14 @@ def test_root_centring_moves_across_the_torso_not_along_it():
     assert np.hypot(p[0], p[1]) < 0.02 < np.hypot(start[0], start[1]) - 0.08
     assert p[2] == pytest.approx(start[2], abs=0.01)  # along the trunk it stays
     assert np.array_equal(centred(cloud, start, 0.18, 0), start)
+
+
+def test_torso_lateral_axis_is_its_widest_direction():
+    from reebpose import shapes
+    from reebpose.facing import lateral_from_torso
+
+    side = np.array([np.cos(np.radians(30)), np.sin(np.radians(30)), 0.0])  # the person's right, 30 deg off x
+    trunk = [((0.1 * s * side[0], 0.1 * s * side[1], 0.9), (0.1 * s * side[0], 0.1 * s * side[1], 1.4)) for s in (-1, 1)]
+    vox = shapes.capsules(trunk, [0.1, 0.1], 0.02)  # 40 cm wide, 20 cm deep
+    axis = lateral_from_torso(VoxelCloud(vox, 0.02), np.array([0, 0, 0.9]), np.array([0, 0, 1.0]), 0.5, 0.15)
+    assert abs(axis @ side) > np.cos(np.radians(3))

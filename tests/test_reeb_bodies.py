@@ -97,3 +97,20 @@ def test_head_leaf_and_head_foot_height_on_the_routine(sample):
     truth = body_from_joints(gt.joints).height
     height = estimate_height(voxels, graphs, seq.info.up_vector, BodyParams())
     assert height == pytest.approx(truth, rel=0.04)  # measured -1.3 % on these 13 frames (-2.7 % on 21)
+
+
+def test_torso_cross_section_gives_the_hip_line_on_the_routine(sample):
+    from reebpose.body import default_body
+    from reebpose.cylinders import VoxelCloud
+    from reebpose.facing import lateral_from_torso
+
+    seq, gt = sample
+    body = default_body(1.65)
+    angles = []
+    for i in range(0, len(seq), 10):
+        j = gt.joints[i]
+        pelvis, neck = j[JOINT_INDEX["pelvis"]], j[JOINT_INDEX["neck"]]
+        hips = j[JOINT_INDEX["right_hip"]] - j[JOINT_INDEX["left_hip"]]
+        axis = lateral_from_torso(VoxelCloud(seq.frame(i).voxels), pelvis, neck - pelvis, body.lengths[1], body.radii[1])
+        angles.append(np.degrees(np.arccos(abs(axis @ hips) / np.linalg.norm(hips))))
+    assert max(angles) < 8, np.round(angles)  # measured 0-3 deg on these 13 frames (on the fitted torso of 160 CMU frames: median 9)

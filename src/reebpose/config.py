@@ -118,7 +118,7 @@ class FitParams:
     last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
     candidates: int = 4  # improved: sphere intersections kept per part, for backtracking (3 -> 4 with the two below, measured: dev set 84 CMU frames 111.4 -> 103.6 mm, the sample routine 82.4 -> 62.8 mm)
     min_fill: float = 0.35  # improved: a child filled less than this share of its cylinder counts as failed
-    facing: str = "limbs"  # improved: "limbs" (the turn from which shoulders and hips grow the best limbs) or "girdles"
+    facing: str = "torso"  # improved: the torso's lateral axis from "torso" (the widest direction of its cross-section: median 9 deg from the true hip line where "limbs" was 30, over 160 CMU + routine frames; dev set 84 CMU frames 80.5 -> 67.7 mm, routine 21 frames 78.4 -> 71.5, 420 CMU frames 75.1 -> 74.6, fit 44 -> 31 ms with the refit below at 60 deg), "limbs" (the turn from which shoulders and hips grow the best limbs) or "girdles"
     head_cone_deg: float = 40.0  # improved: the head's axis within this angle of the chest's (a neck bends, it does not fold; 60 -> 40 alone: the sample 82.4 -> 70.1 mm, CMU dev 111.4 -> 112.4)
     limb_prior: bool = True  # improved: also try each limb hanging down (the new Reeb graphs prune arm branches lying on the body)
     up_prior: float = 0.0  # improved, with `up`: chest candidates x (1 + this x cos(angle to up)) + an up candidate; 0.15 measured worse on clean data (MPJPE 98.0 -> 100.9 mm, 6 CMU seqs, fit branch), so off
@@ -129,7 +129,7 @@ class FitParams:
     head_cue_ratio: float = 1.3  # ... the head leaf must hold this many times the voxels of any other tip (within head_cue_reach) to be trusted
     head_cue_reach: float = 0.10  # m for a 1.75 m body (scaled with the height): the sphere around each leaf whose voxels are counted
     head_cue_growth: tuple[float, float] = (3.0, 4.7)  # ... and a sphere twice as wide around it this many times as many (a head on a neck: 3.2-4.7 over 105 dev frames; two feet together ~2.3, a hand on the body ~5)
-    facing_refit_deg: float = 30.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's (45 -> 30 alone: CMU dev 111.4 -> 109.1 mm, the sample 82.4 -> 79.2)
+    facing_refit_deg: float = 60.0  # improved: the feet's facing this far from the fitted torso's: fit again turned to the feet's (with "limbs" facing 30 deg was best, 45 -> 30: CMU dev 111.4 -> 109.1 mm; with "torso" facing the refit hardly matters: 20, 30, 45, 60, never: 420 CMU frames 74.7, 74.6, 74.8, 74.6, 73.8 mm; 60 keeps it for the turns the torso gets wrong; 180 = never)
     facing_refit: str = "better"  # improved: keep that refit "always" or when its overlap is "better"
     root_centring: int = 10  # improved: mean-shift steps that move the graph's root across the torso to the middle of the voxels around it before the torso is fitted (the root band takes in an arm touching the flank; 0 = off). Measured with the two below: dev set 84 CMU frames 87.5 -> 68.9 mm, the 21-frame routine 86.8 -> 71.3, 420 CMU frames 91.3 -> 81.1
     root_centring_reach: float = 1.0  # ... the sphere's radius over the chest cylinder's (the three sets above: 1.0: 68.9 / 71.3 / 81.1 mm; 1.2: 78.5 / 71.8 / 78.3; 1.4: 78.4 / 75.7 / 79.3; 1.8: 82.5 / 74.5 / 76.5: the smallest, which thighs bent up to the waist pull least)

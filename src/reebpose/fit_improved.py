@@ -12,7 +12,8 @@
 - A search that is faster and still works when v_t is far off: a pattern
   search on the sphere of directions (``search.pattern_search``) instead of
   the grid; without any graph intersection it starts from the parent's axis.
-- The torso's facing from the shoulder and hip lines (``facing.lateral_from_girdles``).
+- The torso's facing from the widest direction of its cross-section (``facing.lateral_from_torso``),
+  checked against the feet (``facing.lateral_from_feet``).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from .body import BodyModel
 from .config import FitParams
 from .core import ReebGraph
 from .cylinders import VoxelCloud, covered_mask
-from .facing import facing_is_swapped, lateral_from_feet, lateral_from_girdles, lateral_from_limbs
+from .facing import facing_is_swapped, lateral_from_feet, lateral_from_girdles, lateral_from_limbs, lateral_from_torso
 from .fit_paper import candidates, place_end
 from .headleaf import head_leaf
 from .kinematics import PoseState, frame_from, unit
@@ -147,6 +148,9 @@ class Fitter:
 
     def lateral(self) -> np.ndarray:
         """The torso's lateral axis searched (needs chest and pelvis): ``params.facing``."""
+        if self.params.facing == "torso":
+            s, b = self.state, self.body
+            return lateral_from_torso(self.cloud, s.root, s.dirs[1], b.lengths[1], b.radii[1])
         if self.params.facing != "limbs":
             return lateral_from_girdles(self.cloud, self.state)
         coarse = VoxelCloud(self.cloud.voxels, 2 * self.cloud.cell)  # 2x coarser cells: 8x fewer to score, the turn is still found
