@@ -265,3 +265,16 @@ def test_torso_lateral_axis_is_its_widest_direction():
     vox = shapes.capsules(trunk, [0.1, 0.1], 0.02)  # 40 cm wide, 20 cm deep
     axis = lateral_from_torso(VoxelCloud(vox, 0.02), np.array([0, 0, 0.9]), np.array([0, 0, 1.0]), 0.5, 0.15)
     assert abs(axis @ side) > np.cos(np.radians(3))
+
+
+def test_a_head_leaf_above_the_waist_rules_out_the_upside_down_hypothesis():
+    from reebpose import shapes
+    from test_reeb import skeleton
+
+    vox, _ = shapes.stick_figure(0.02)
+    graph = skeleton(vox)[2]
+    body, up = default_body(1.75), np.array([0, 0, 1.0])
+    always = FitParams(upside_down_below=1.0)  # try the flip whatever the overlap...
+    assert "upside down" not in fit_pose(graph, vox, body, always, up=up).extras["hypotheses"]  # ...but the head is up
+    blind = fit_pose(graph, vox, body, FitParams(upside_down_below=1.0, head_cue="off"), up=up)
+    assert "upside down" in blind.extras["hypotheses"]

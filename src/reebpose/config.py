@@ -125,7 +125,7 @@ class FitParams:
     chest_max_tilt_deg: float = 90.0  # improved, up known: chest candidates further than this from up are dropped (4 cameras: 417 -> 74 mm on 5 CMU frames, clean unchanged)
     upside_down: bool = True  # improved, with `up`: also fit with the chest pointing down, keep the better overlap (cartwheels, handstands)
     upside_down_below: float = 0.45  # ... tried only when the upright fit's IoU with the voxels is below this (measured at 1 cm, 8 cameras: right fits 0.45-0.65, upside-down frames fitted upright 0.35-0.40; 1 = always)
-    head_cue: str = "inverted"  # improved, with `up`: the head leaf (the thickest tip) orients the torso: "off", "inverted" (only when it lies below the waist) or "always"
+    head_cue: str = "inverted"  # improved, with `up`: the head leaf (the thickest tip) orients the torso: "off", "inverted" (only when it lies below the waist; found above it, no upside-down hypothesis is tried: cmu_55_01 4 cameras 146 -> 85 mm on 10 frames, 420 CMU frames 74.6 -> 73.7) or "always"
     head_cue_ratio: float = 1.3  # ... the head leaf must hold this many times the voxels of any other tip (within head_cue_reach) to be trusted
     head_cue_reach: float = 0.10  # m for a 1.75 m body (scaled with the height): the sphere around each leaf whose voxels are counted
     head_cue_growth: tuple[float, float] = (3.0, 4.7)  # ... and a sphere twice as wide around it this many times as many (a head on a neck: 3.2-4.7 over 105 dev frames; two feet together ~2.3, a hand on the body ~5)

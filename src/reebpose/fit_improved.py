@@ -283,16 +283,19 @@ def overlap(cloud: VoxelCloud, state: PoseState) -> float:
 
 
 def torso_up(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
-             up: np.ndarray | None) -> tuple[np.ndarray | None, bool]:
-    """The direction the chest is first sought along, and whether the head leaf gave it (``params.head_cue``)."""
+             up: np.ndarray | None) -> tuple[np.ndarray | None, str]:
+    """The direction the chest is first sought along, and what the head leaf said (``params.head_cue``):
+    "below" (it gave the direction), "above" (the head is up: no upside-down hypothesis) or ""."""
     u = None if up is None else unit(up)
     if u is None or params.head_cue == "off":
-        return u, False
+        return u, ""
     node = head_leaf(graph, cloud, body.height, params)
     head = None if node is None else graph.positions[node] - graph.positions[graph.root]
-    if head is not None and np.linalg.norm(head) > 0 and (params.head_cue == "always" or head @ u < 0):
-        return unit(head), True
-    return u, False
+    if head is None or np.linalg.norm(head) == 0:
+        return u, ""
+    if params.head_cue == "always" or head @ u < 0:
+        return unit(head), "below"
+    return u, "above"
 
 
 def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
@@ -306,11 +309,12 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     When the feet say the person faces elsewhere than the fitted torso (more than
     ``params.facing_refit_deg``), the fit is done again turned to the feet's facing, kept if better.
     """
-    u, cued = torso_up(graph, cloud, body, params, up)
+    u, head = torso_up(graph, cloud, body, params, up)
+    cued = head == "below"
     state, info = fit_once(graph, cloud, body, params, u)
     tried = ["toward the head leaf" if cued else "upright" if u is not None else "as found"]
     value, flipped = None, False  # overlap(cloud, state), once it is needed; the chest sent against u
-    if u is not None and params.upside_down and not cued:
+    if u is not None and params.upside_down and not head:
         value = overlap(cloud, state)
         if value < params.upside_down_below:
             tried.append("upside down")
