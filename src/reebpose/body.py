@@ -299,28 +299,9 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     base = default_body(float(np.clip(estimate_height(voxels, graphs, up, params), 0.6, 2.5)))
     if graphs is None:
         return base
-    from .cylinders import covered_grid
-    from .fit import fit_pose
-
     scales = [float(x) for x in params.scales.split(",")]
     pick = np.unique(np.linspace(0, len(voxels) - 1, min(params.fit_frames, len(voxels))).astype(int))
-    best, best_iou, best_poses = base, -1.0, []
-    for s in scales:  # lengths only: thicker cylinders always overlap more (the IoU grew with the radii on every sequence)
-        body = BodyModel(base.lengths * s, base.radii, base.shoulder_offset * s, base.hip_offset * s)
-        ious, poses = [], []
-        for k in pick:
-            try:
-                pose = fit_pose(graphs[k], voxels[k], body, fit_params, up)
-            except Exception:  # noqa: BLE001 - a frame the fit cannot do says nothing about the size
-                continue
-            inside = covered_grid(voxels[k], pose.cylinders)
-            ious.append(np.count_nonzero(inside & voxels[k].occupancy) / max(np.count_nonzero(inside | voxels[k].occupancy), 1))
-            poses.append((k, pose))
-        if not ious:
-            continue
-        value = float(np.median(ious)) - (0.0 if abs(s - 1.0) < 1e-9 else params.scale_margin)
-        if value > best_iou:
-            best, best_iou, best_poses = body, value, poses
+    best, best_poses = best_scale(base, scales, [(voxels[k], graphs[k], k) for k in pick], up, params, fit_params)
     if not best_poses:
         return best
     radii = np.median([part_radii(voxels[k], pose.cylinders, params.radius_quantile) for k, pose in best_poses], axis=0)
@@ -328,6 +309,34 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     radii = np.minimum(radii, radii[list(MIRROR)])  # one person, two equal sides: the slimmer side's
     k = params.length_bias if len(scales) > 1 else 1.0
     return BodyModel(best.lengths * k, np.clip(radii, 0.8 * best.radii, 1.4 * best.radii), best.shoulder_offset * k, best.hip_offset * k)
+
+
+def best_scale(base: BodyModel, scales: Sequence[float], frames: Sequence, up: np.ndarray | None,
+               params: BodyParams, fit_params: FitParams) -> tuple[BodyModel, list]:
+    """The body (``base``'s lengths times one of ``scales``) whose fitted cylinders best overlap the voxels of
+    ``frames`` ((voxels, graph, index) triples; median IoU, another scale than 1.0 must win by
+    ``params.scale_margin``), and its fitted poses [(index, Pose)]."""
+    from .cylinders import covered_grid
+    from .fit import fit_pose
+
+    best, best_iou, best_poses = base, -1.0, []
+    for s in scales:  # lengths only: thicker cylinders always overlap more (the IoU grew with the radii on every sequence)
+        body = BodyModel(base.lengths * s, base.radii, base.shoulder_offset * s, base.hip_offset * s)
+        ious, poses = [], []
+        for vox, graph, k in frames:
+            try:
+                pose = fit_pose(graph, vox, body, fit_params, up)
+            except Exception:  # noqa: BLE001 - a frame the fit cannot do says nothing about the size
+                continue
+            inside = covered_grid(vox, pose.cylinders)
+            ious.append(np.count_nonzero(inside & vox.occupancy) / max(np.count_nonzero(inside | vox.occupancy), 1))
+            poses.append((k, pose))
+        if not ious:
+            continue
+        value = float(np.median(ious)) - (0.0 if abs(s - 1.0) < 1e-9 else params.scale_margin)
+        if value > best_iou:
+            best, best_iou, best_poses = body, value, poses
+    return best, best_poses
 
 
 def part_radii(voxels, cylinders, quantile: float = 0.9) -> np.ndarray:
