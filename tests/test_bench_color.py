@@ -12,3 +12,4 @@ def test_flags_reproduce_the_silhouette_params():
         parser = argparse.ArgumentParser()
         add_params(parser, SilhouetteParams)
         assert params_from(parser.parse_args(_flags(params)), SilhouetteParams) == params
+

@@ -36,9 +36,24 @@ def add_params(parser: argparse.ArgumentParser, cls: type, prefix: str = "", ski
         text = f"{helps.get(f.name, '')} (default: {default})".strip().replace("%", "%%")
         if isinstance(default, bool):
             group.add_argument(flag, dest=dest, action=argparse.BooleanOptionalAction, default=None, help=text)
+        elif isinstance(default, tuple):  # numbers separated by commas, as many as the default has
+            group.add_argument(flag, dest=dest, type=_numbers(len(default)), default=None, metavar=f.name.upper(), help=text)
         else:
             kind = type(default) if default is not None else str
             group.add_argument(flag, dest=dest, type=kind, default=None, metavar=f.name.upper(), help=text)
+
+
+def _numbers(count: int):
+    """An argparse type: ``count`` comma-separated numbers -> a tuple of floats."""
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(x) for x in text.split(","))
+        except ValueError:
+            values = ()
+        if len(values) != count:
+            raise argparse.ArgumentTypeError(f"expected {count} numbers separated by commas, got {text!r}")
+        return values
+    return parse
 
 
 def params_from(args: argparse.Namespace, cls: type[P], **overrides: Any) -> P:
