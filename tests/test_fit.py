@@ -278,3 +278,23 @@ def test_a_head_leaf_above_the_waist_rules_out_the_upside_down_hypothesis():
     assert "upside down" not in fit_pose(graph, vox, body, always, up=up).extras["hypotheses"]  # ...but the head is up
     blind = fit_pose(graph, vox, body, FitParams(upside_down_below=1.0, head_cue="off"), up=up)
     assert "upside down" in blind.extras["hypotheses"]
+
+
+def test_an_inverted_body_may_move_further_to_put_its_crown_on_the_head_leaf():
+    from reebpose import shapes
+    from reebpose.fit_improved import Fitter, head_anchor
+    from reebpose.headleaf import head_leaf
+    from test_reeb import skeleton
+
+    vox, _ = shapes.stick_figure(0.02)
+    vox = Voxels(vox.occupancy[:, :, ::-1].copy(), vox.origin, vox.spacing)  # a handstand
+    graph = skeleton(vox)[2]
+    cloud = VoxelCloud(vox, 0.02)
+    leaf = graph.positions[head_leaf(graph, cloud)]
+    body, down = default_body(1.75), np.array([0, 0, -1.0])
+    f = Fitter(graph, cloud, body, FitParams())
+    f.state.root = leaf - (body.lengths[1] + body.lengths[2] - 0.33) * down  # the root band 33 cm too near the head
+    f.state.dirs[1] = f.state.dirs[2] = down
+    assert head_anchor(f, down) == pytest.approx(-FitParams().root_search_down)  # upright rules: clipped
+    f.inverted = True
+    assert head_anchor(f, down) == pytest.approx(-0.33, abs=1e-6)  # the crown lands on the leaf

@@ -137,6 +137,7 @@ class FitParams:
     root_centring_across: bool = True  # ... only across the torso's long axis: moving freely the root drifts along the spine, down to the hips in some frames, up to the chest in others (20 free steps: median frame 48 mm but 420 CMU frames 116 mm)
     refine_root: bool = True  # improved: move the fitted body to its best place (the Reeb root sits above the hips)
     root_search_down: float = 0.25  # m searched down the spine (measured: the root 8-21 cm above the hips on figures, 14 cm on CMU arms-up frames)
+    inverted_anchor_down: float = 0.4  # m: with the chest pointing down, how far down the spine the body may move to put the crown on the head's leaf (in cartwheels the root band sits up to ~35 cm from the hips, toward the head: 0.25 -> 0.4 took 420 CMU frames 76.5 -> 74.0 mm, the 84 dev frames 78.6 -> 79.3 (their 4 cartwheel frames), upright frames unchanged; 0.5: 74.2)
     root_search_up: float = 0.08  # m searched up the spine
     root_search_step: float = 0.02  # m: a 2 cm grid (the cells' size)
     second_pass: bool = True  # improved: after a big root move, fit the limbs again from the graph (not only locally)

@@ -74,6 +74,7 @@ class Fitter:
         self.score = Score(exclusive=params.exclusive, shell=params.shell_weight)
         self.ends: dict[int, int] = {}
         self.failed: list[str] = []
+        self.inverted = False  # the chest sought pointing down (upside down, or toward a head leaf below the waist)
 
     def search(self, i: int, v_t: np.ndarray, score: Score | None = None,
                limit: tuple[np.ndarray, float] | None = None, first: float | None = None) -> tuple[np.ndarray, float]:
@@ -237,11 +238,12 @@ def head_anchor(f: Fitter, spine: np.ndarray) -> float | None:
         return None
     d = f.wg.positions()[leaves] - crown
     dist = np.linalg.norm(d, axis=1)
-    ok = (dist <= f.params.root_search_down + f.params.tip_match_distance) & (np.abs(d @ axis) >= 0.7 * dist)
+    reach = f.params.inverted_anchor_down if f.inverted else f.params.root_search_down
+    ok = (dist <= reach + f.params.tip_match_distance) & (np.abs(d @ axis) >= 0.7 * dist)
     if not ok.any():
         return None
     k = int(np.argmin(np.where(ok, dist, np.inf)))
-    return float(np.clip(d[k] @ spine, -f.params.root_search_down, f.params.root_search_up))
+    return float(np.clip(d[k] @ spine, -reach, f.params.root_search_up))
 
 
 def refit_limbs(f: Fitter) -> None:
@@ -311,7 +313,8 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     """
     u, head = torso_up(graph, cloud, body, params, up)
     cued = head == "below"
-    state, info = fit_once(graph, cloud, body, params, u)
+    inverted = cued and bool(u @ unit(up) < 0)
+    state, info = fit_once(graph, cloud, body, params, u, inverted=inverted)
     tried = ["toward the head leaf" if cued else "upright" if u is not None else "as found"]
     value, flipped = None, False  # overlap(cloud, state), once it is needed; the chest sent against u
     if u is not None and params.upside_down and not head:
@@ -325,7 +328,7 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     lateral = lateral_from_feet(cloud, state)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
-        turned, other_info = fit_once(graph, cloud, body, params, u, flipped, lateral)
+        turned, other_info = fit_once(graph, cloud, body, params, u, flipped, lateral, inverted)
         if params.facing_refit == "always" or overlap(cloud, turned) > (overlap(cloud, state) if value is None else value):
             state, info = turned, {**other_info, "turned_by_feet": True}
     upside_down = flipped or (cued and bool(u @ unit(up) < 0))
@@ -333,10 +336,12 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
 
 
 def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
-             up: np.ndarray | None, upside_down: bool = False, lateral: np.ndarray | None = None) -> tuple[PoseState, dict]:
+             up: np.ndarray | None, upside_down: bool = False, lateral: np.ndarray | None = None,
+             inverted: bool = False) -> tuple[PoseState, dict]:
     """One whole fit from the graph: torso, limbs, root refinement, facing."""
     cloud.reset()
     f = Fitter(graph, cloud, body, params)
+    f.inverted = inverted or upside_down
     f.torso(up, upside_down, lateral)
     for chain in CHAINS:
         f.limb(chain)
