@@ -298,3 +298,16 @@ def test_an_inverted_body_may_move_further_to_put_its_crown_on_the_head_leaf():
     assert head_anchor(f, down) == pytest.approx(-FitParams().root_search_down)  # upright rules: clipped
     f.inverted = True
     assert head_anchor(f, down) == pytest.approx(-0.33, abs=1e-6)  # the crown lands on the leaf
+
+
+def test_a_head_like_leaf_below_the_waist_lets_the_upside_down_fit_win_by_less():
+    from reebpose import shapes
+    from reebpose.fit_improved import flip_margin
+    from test_reeb import skeleton
+
+    up, body = np.array([0, 0, 1.0]), default_body(1.75)
+    vox, _ = shapes.stick_figure(0.02)
+    flipped = Voxels(vox.occupancy[:, :, ::-1].copy(), vox.origin, vox.spacing)
+    for v, expected in ((vox, 0.0), (flipped, FitParams().flip_margin)):
+        assert flip_margin(skeleton(v)[2], VoxelCloud(v, 0.02), body, FitParams(), up) == expected
+    assert flip_margin(skeleton(flipped)[2], VoxelCloud(flipped, 0.02), body, FitParams(flip_margin=0.0), up) == 0.0

@@ -18,6 +18,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .body import BodyModel
@@ -300,6 +302,19 @@ def torso_up(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitPa
     return u, "above"
 
 
+def flip_margin(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams, up: np.ndarray) -> float:
+    """How much less overlap the upside-down fit may have and still win: ``params.flip_margin`` when a leaf
+    below the waist passes the head test with a wider growth range (``params.flip_growth_max``; the arms
+    beside a hanging head add to the wider sphere), else 0."""
+    if params.flip_margin <= 0:
+        return 0.0
+    loose = replace(params, head_cue_growth=(params.head_cue_growth[0], params.flip_growth_max))
+    node = head_leaf(graph, cloud, body.height, loose)
+    if node is None or (graph.positions[node] - graph.positions[graph.root]) @ up >= 0:
+        return 0.0
+    return params.flip_margin
+
+
 def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
                       up: np.ndarray | None = None) -> tuple[PoseState, dict]:
     """The improved whole fit; returns the state and what happened.
@@ -323,7 +338,7 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
             tried.append("upside down")
             other, other_info = fit_once(graph, cloud, body, params, u, upside_down=True)
             other_value = overlap(cloud, other)
-            if other_value > value:
+            if other_value > value - flip_margin(graph, cloud, body, params, u):
                 state, info, value, flipped = other, other_info, other_value, True
     lateral = lateral_from_feet(cloud, state)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
