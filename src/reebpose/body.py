@@ -253,7 +253,7 @@ def head_foot_length(graph, voxels) -> float:
 
     if len(graph.leaves) < 3 or not voxels.count:
         return float("nan")
-    head = head_leaf(graph, VoxelCloud(voxels, 0.02))
+    head = head_leaf(graph, VoxelCloud(voxels))
     if head is None:
         return float("nan")
     dist = WorkGraph(graph).distances(head)

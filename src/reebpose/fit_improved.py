@@ -346,8 +346,7 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
         turned, other_info = fit_once(graph, cloud, body, params, u, flipped, lateral, inverted)
         if params.facing_refit == "always" or overlap(cloud, turned) > (overlap(cloud, state) if value is None else value):
             state, info = turned, {**other_info, "turned_by_feet": True}
-    upside_down = flipped or (cued and bool(u @ unit(up) < 0))
-    return state, {**info, **({"upside_down": True} if upside_down else {}), "hypotheses": tried}
+    return state, {**info, **({"upside_down": True} if flipped or inverted else {}), "hypotheses": tried}
 
 
 def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
