@@ -245,15 +245,16 @@ def graph_height(graph) -> float:
 HEAD_FOOT_RATIO = 1.16
 
 
-def head_foot_length(graph, voxels) -> float:
-    """The graph distance from the head's leaf (``headleaf.head_leaf``) to the farthest leaf (nan: no head leaf)."""
+def head_foot_length(graph, voxels, fit_params: FitParams = FitParams()) -> float:
+    """The graph distance from the head's leaf (``headleaf.head_leaf`` with ``fit_params``' head test) to the
+    farthest leaf (nan: no head leaf)."""
     from .cylinders import VoxelCloud
     from .headleaf import head_leaf
     from .subskeleton import WorkGraph
 
     if len(graph.leaves) < 3 or not voxels.count:
         return float("nan")
-    head = head_leaf(graph, VoxelCloud(voxels))
+    head = head_leaf(graph, VoxelCloud(voxels, fit_params.cell), params=fit_params)
     if head is None:
         return float("nan")
     dist = WorkGraph(graph).distances(head)
@@ -261,13 +262,15 @@ def head_foot_length(graph, voxels) -> float:
     return float(max(far)) if far else float("nan")
 
 
-def estimate_height(voxels: Sequence, graphs: Sequence | None, up: np.ndarray | None, params: BodyParams) -> float:
+def estimate_height(voxels: Sequence, graphs: Sequence | None, up: np.ndarray | None, params: BodyParams,
+                    fit_params: FitParams = FitParams()) -> float:
     """Standing height (metres) from a sequence, by ``params.height_from``: "head_foot" (the head-to-foot path's lower
     quartile, ``HEAD_FOOT_RATIO``), else the graphs' leaf-to-leaf median (``graph_height``), else the voxels' extent.
-    Each needs a fifth of the frames to say something, or the next one is used."""
+    Each needs a fifth of the frames to say something, or the next one is used; ``fit_params``: the head
+    leaf's test (``head_cue_*``) and the cells the voxels are pooled in, as the fit uses them."""
     enough = max(1, 0.2 * len(voxels))
     if graphs is not None and params.height_from == "head_foot":
-        lengths = [x for x in (head_foot_length(g, v) for g, v in zip(graphs, voxels)) if np.isfinite(x)]
+        lengths = [x for x in (head_foot_length(g, v, fit_params) for g, v in zip(graphs, voxels)) if np.isfinite(x)]
         if len(lengths) >= enough:
             return float(np.percentile(lengths, 25) / HEAD_FOOT_RATIO)
     heights = [h for h in (graph_height(g) for g in graphs or []) if np.isfinite(h)]
@@ -296,7 +299,7 @@ def estimate_body(voxels: Sequence, graphs: Sequence | None = None, up: np.ndarr
     """
     if not len(voxels):
         raise InputError("estimate_body: no frames given")
-    base = default_body(float(np.clip(estimate_height(voxels, graphs, up, params), 0.6, 2.5)))
+    base = default_body(float(np.clip(estimate_height(voxels, graphs, up, params, fit_params), 0.6, 2.5)))
     if graphs is None:
         return base
     scales = [float(x) for x in params.scales.split(",")]
