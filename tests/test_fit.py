@@ -209,6 +209,20 @@ def test_improved_fit_finds_a_handstand_only_with_the_upside_down_hypothesis():
     assert cued.extras["hypotheses"] == ["toward the head leaf"] and cued.extras.get("upside_down") is True
 
 
+def test_the_upside_down_chest_without_a_graph_branch_is_sought_pointing_down(monkeypatch):
+    import reebpose.fit_improved as fi
+
+    # a cartwheel's root band can sit so near the hands and head that no branch reaches a chest's length down
+    state = _upside_down(posed_state(default_body(1.75), "t_pose"))
+    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(state)
+    monkeypatch.setattr(fi, "candidates", lambda *args: [])
+    up = np.array([0, 0, 1.0])
+    f = fi.Fitter(graph, VoxelCloud(vox, 0.02), state.body, FitParams())
+    f.torso(up, upside_down=True)
+    assert "chest" in f.failed
+    assert f.state.dirs[1] @ state.dirs[1] > np.cos(np.radians(10))  # down the true chest, not up the legs
+
+
 def test_a_torso_turned_the_wrong_way_is_turned_back_by_the_feet(monkeypatch):
     import reebpose.fit_improved as fi
 

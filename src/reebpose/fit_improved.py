@@ -142,7 +142,8 @@ class Fitter:
             d, sc = self.search(1, up, score=Score())  # and a candidate for when no branch goes up
             chest.append((sc, d, None))
             chest = sorted(((s * (1 + self.params.up_prior * float(d @ up)), d, h) for s, d, h in chest), key=lambda o: -o[0])
-        self.accept(1, root, chest[0] if chest else None, up if up is not None else np.array([0, 0, 1.0]))
+        fallback = np.array([0, 0, 1.0]) if up is None else -up if upside_down else up
+        self.accept(1, root, chest[0] if chest else None, fallback)
         c = self.state.dirs[1]
         pelvis = self.options(0, root, score=Score(), away_from=c, limit=(-c, np.radians(60)))
         self.state.dirs[0] = pelvis[0][1] if pelvis else -c
