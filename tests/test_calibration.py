@@ -119,6 +119,15 @@ def test_colmap_rejects_models_it_cannot_represent(tmp_path, line, match):
         read_colmap(tmp_path, tmp_path)
 
 
+def test_colmap_bad_intrinsics_name_both_files(tmp_path):
+    # fx = 0 is read from cameras.txt but only fails when the camera is made from an images.txt line
+    (tmp_path / "cameras.txt").write_text("1 PINHOLE 640 480 0 500 320 240\n")
+    (tmp_path / "images.txt").write_text("1 1 0 0 0 0 0 2 1 a.png\n\n")
+    with pytest.raises(FormatError, match="fx, fy > 0") as info:
+        read_colmap(tmp_path, tmp_path)
+    assert str(tmp_path / "cameras.txt") in str(info.value) and "images.txt: line 1" in str(info.value)
+
+
 # --- the calibration check -------------------------------------------------------------
 
 @pytest.fixture(scope="module")

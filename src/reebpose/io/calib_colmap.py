@@ -58,7 +58,10 @@ def read_colmap(cameras_txt: str | os.PathLike, images_txt: str | os.PathLike) -
             if cam_id not in intrinsics:
                 raise FormatError(f"{images_txt}: line {line_no}: CAMERA_ID {cam_id} is not in {cameras_txt}")
             width, height, K, dist = intrinsics[cam_id]
-            cams.append(Camera(_camera_name(name), width, height, K, _quaternion_matrix(q / np.linalg.norm(q)), t, dist))
+            try:  # the intrinsics come from cameras.txt: a bad K there shows only here, so both files are named
+                cams.append(Camera(_camera_name(name), width, height, K, _quaternion_matrix(q / np.linalg.norm(q)), t, dist))
+            except FormatError as exc:
+                raise FormatError(f"{images_txt}: line {line_no}: camera {cam_id} (intrinsics from {cameras_txt}): {exc}") from exc
     if not cams:
         raise FormatError(f"{images_txt}: no images: every camera of the studio needs one image line")
     return Cameras(tuple(cams))
