@@ -2,10 +2,14 @@
 
 A figure is posed with the model's own kinematics (``PoseState``), then
 voxelised as capsules (slightly fatter than the model's cylinders, plus feet,
-hands and a round head), so the truth is known exactly.
+hands and a round head), so the truth is known exactly: its joints are the
+cylinders' own (the body's measured ``joint_offsets``, which move a real
+person's joints from the cylinders, are zero on a figure).
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,6 +30,7 @@ POSES = ("standing", "arms_up", "kick", "hands_on_hips", "t_pose", "crouch", "ar
 
 def posed_state(body: BodyModel, name: str, facing_deg: float = 30.0, root=(0.1, -0.2, 1.0)) -> PoseState:
     """A named pose; the person faces ``facing_deg`` from +y about +z (world up = +z)."""
+    body = replace(body, joint_offsets=np.zeros((15, 3)))
     R = _rot([0, 0, 1], facing_deg) @ np.eye(3)
     down, up = np.array([0, 0, -1.0]), np.array([0, 0, 1.0])
     fwd, right = R[:, 1], R[:, 0]
@@ -143,9 +148,8 @@ def figure_graph(state: PoseState, step: float = 0.05, noise: float = 0.0, conta
 
 def make_figure(name: str = "standing", height: float = 1.75, facing_deg: float = 30.0, spacing: float = 0.01, **graph):
     """(voxels, graph, truth joints (15, 3), true body) of a named pose."""
-    body = default_body(height)
-    state = posed_state(body, name, facing_deg)
-    return figure_voxels(state, spacing), figure_graph(state, **graph), state.joints(), body
+    state = posed_state(default_body(height), name, facing_deg)
+    return figure_voxels(state, spacing), figure_graph(state, **graph), state.joints(), state.body
 
 
 __all__ = ["POSES", "make_figure", "posed_state", "figure_voxels", "figure_graph", "frame_from"]

@@ -37,6 +37,14 @@ def test_write_then_read_gives_the_same_sizes(tmp_path):
     np.testing.assert_allclose(back.lengths, body.lengths)
     np.testing.assert_allclose(back.radii, body.radii)
     np.testing.assert_allclose(back.shoulder_offset, body.shoulder_offset)
+    np.testing.assert_allclose(back.joint_offsets, body.joint_offsets)
+    zero = read_body_dict(tmp_path, {**json.loads((tmp_path / "b.json").read_text()), "joint_offsets": [[0, 0, 0]] * 15})
+    assert not zero.joint_offsets.any()  # a body file may ask for the cylinders' own joints
+
+
+def read_body_dict(tmp_path, data: dict) -> BodyModel:
+    (tmp_path / "d.json").write_text(json.dumps(data))
+    return read_body(tmp_path / "d.json")
 
 
 def test_read_body_accepts_sizes_by_part_name(tmp_path):
@@ -53,6 +61,8 @@ def test_read_body_accepts_sizes_by_part_name(tmp_path):
     ({"format": "reebpose-body", "lengths": [0.3] * 10, "radii": [0.1] * 11}, "'lengths' must be 11 finite numbers"),
     ({"format": "reebpose-body", "lengths": {"pelvis": 0.1}, "radii": [0.1] * 11}, "must name every part"),
     ({"format": "reebpose-body", "lengths": [0.3] * 11, "radii": [-0.1] * 11}, "must be positive"),
+    ({"format": "reebpose-body", "lengths": [0.3] * 11, "radii": [0.1] * 11, "joint_offsets": [0.0] * 15},
+     "'joint_offsets' must be 15 x 3 finite numbers"),
 ])
 def test_read_body_says_what_is_wrong_and_where(tmp_path, data, match):
     path = tmp_path / "bad.json"
@@ -93,7 +103,7 @@ def test_body_model_rejects_wrong_parts():
 
 
 def test_pose_state_joints_follow_the_documented_frames():
-    body = default_body(1.75)
+    body = BodyModel(*_sizes(default_body(1.75)), joint_offsets=np.zeros((15, 3)))  # the cylinders' own joints
     s = PoseState(body, np.zeros(3))  # x right, y forward, z up
     s.dirs[1:] = [0, 0, 1.0]
     s.dirs[[3, 4, 5, 6, 7, 8, 9, 10]] = [0, 0, -1.0]
@@ -103,3 +113,29 @@ def test_pose_state_joints_follow_the_documented_frames():
     np.testing.assert_allclose(j[1], [0, 0, body.lengths[1]])
     s.swap_sides()
     np.testing.assert_allclose(s.joints()[3], j[6], atol=1e-12)
+
+
+def _sizes(body: BodyModel) -> tuple:
+    return body.lengths, body.radii, body.shoulder_offset, body.hip_offset, body.hip_joint_offset
+
+
+@pytest.mark.parametrize("turn", ["facing", "upside_down"])
+def test_joint_offsets_move_each_joint_in_the_bodys_own_frame(turn):
+    from reebpose.kinematics import frame_from, joints_frame
+
+    body = default_body(1.75)
+    bare = BodyModel(*_sizes(body), joint_offsets=np.zeros((15, 3)))
+    frames = []
+    for R in (np.eye(3), frame_from([0, 0, 1.0], [0, 1.0, 0]) if turn == "facing" else frame_from([0, 0, -1.0], [-1.0, 0, 0])):
+        states = [PoseState(b, np.array([0.2, -0.1, 1.0]), R) for b in (body, bare)]
+        for s in states:
+            s.dirs[1:] = R[:, 2]
+            s.dirs[3:] = -R[:, 2]
+        F = joints_frame(states[1].joints())
+        np.testing.assert_allclose(states[0].joints() - states[1].joints(), body.joint_offsets @ F.T, atol=1e-12)
+        assert np.all(np.einsum("ij,ij->j", F, R) > np.cos(np.radians(5)))  # x right, y forward, z up (the pelvis
+        frames.append(F)  # joint sits behind the waist: z leans ~3 degrees)
+    np.testing.assert_allclose(frames[1], R @ frames[0], atol=1e-12)  # turned with the body
+    assert np.abs(body.joint_offsets).max() == pytest.approx(0.017 * body.height)  # the head's: 3 cm back at 1.75 m
+    np.testing.assert_allclose(body.joint_offsets[0], (body.joint_offsets[9] + body.joint_offsets[12]) / 2, atol=1e-12)
+    np.testing.assert_allclose(body.scaled(2.0).joint_offsets, 2 * body.joint_offsets)

@@ -63,6 +63,21 @@ _HIP_SHARE = (0.05, 0.0, 0.0)
 # reported joints move, not the cylinders (moving the cylinders back made the legs' fit worse: 100.3 -> 121 mm).
 # 0.02 measured: dev set 84 CMU frames 100.3 -> 97.6 mm, the routine 62.8 -> 61.9 (0.015: 98.1 / 61.6; 0.03: 97.3 / 63.1).
 _HIP_JOINT_SHARE = (0.0, -0.02, 0.0)
+# Where each reported joint sits from the point the cylinders give it (shares of the height; x the person's right,
+# y forward, z up in the joints' own frame: x along the hip line, z from the pelvis to the neck; core.JOINT_NAMES
+# order; left and right mirror x; the pelvis stays the hips' midpoint). Medians, made symmetric, of (true - fitted) over the 478 well-fitted frames (frame
+# error < 12 cm) of 84 + 420 CMU frames on two anny bodies: the crown lies behind and below the head cylinder's end
+# (a face in front, the leaf's band above the skull), the neck below the chest's end, the shoulders' joint centres
+# inside and in front of the upper arms' tops, the ankles below and in front of the shanks' ends. Held out: 420
+# frames 71.3 -> 67.0 mm with the shares measured on the 84 alone, the 84 76.6 -> 72.9 with the 420's; the routine
+# (another motion, 21 frames) 92.4 -> 91.1; the paper's fit unchanged (339.8 -> 339.2 mm).
+_JOINT_SHARE = (
+    (0.0, -0.014, 0.004), (0.0, 0.003, -0.013), (0.0, -0.017, -0.009),  # pelvis (the hips' midpoint), neck, head
+    (0.009, 0.01, -0.005), (-0.001, -0.007, 0.005), (0.001, -0.004, -0.004),  # left shoulder, elbow, wrist
+    (-0.009, 0.01, -0.005), (0.001, -0.007, 0.005), (-0.001, -0.004, -0.004),  # right shoulder, elbow, wrist
+    (-0.008, -0.014, 0.004), (0.006, 0.0, 0.001), (0.005, 0.011, -0.012),  # left hip, knee, ankle
+    (0.008, -0.014, 0.004), (-0.006, 0.0, 0.001), (-0.005, 0.011, -0.012),  # right hip, knee, ankle
+)
 # Measured on the anny body (fit2, 11:20, improved fit, 3 CMU seqs x 10 frames + the sample): true hip joints
 # 204 mm apart, fitted 140-150 mm, the fitted pelvis 45-55 mm in front of the true one; yet hip x share
 # 0.062 made the sample worse (100.5 -> 105.9 mm). Body scale search by IoU (0.94..1.06) helped CMU
@@ -80,17 +95,20 @@ class BodyModel:
     shoulder_offset: np.ndarray  # (3,) right shoulder from the neck in the chest frame (x right, y fwd, z up)
     hip_offset: np.ndarray  # (3,) right hip from the waist joint in the root frame
     hip_joint_offset: np.ndarray | None = None  # (3,) right hip joint centre from the thigh's top, root frame (None: the default share of the height)
+    joint_offsets: np.ndarray | None = None  # (15, 3) each reported joint from its cylinder point, the joints' own frame (None: the default shares)
     names: tuple[str, ...] = PART_NAMES
     parents: tuple[int, ...] = PARENTS
 
     def __post_init__(self) -> None:
+        defaults = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE}
         for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,)),
-                            ("hip_joint_offset", (3,))):
-            if attr == "hip_joint_offset" and self.hip_joint_offset is None:
-                object.__setattr__(self, attr, np.multiply(_HIP_JOINT_SHARE, self.height_of(self.lengths, self.hip_offset)))
+                            ("hip_joint_offset", (3,)), ("joint_offsets", (15, 3))):
+            if attr in defaults and getattr(self, attr) is None:
+                object.__setattr__(self, attr, np.multiply(defaults[attr], self.height_of(self.lengths, self.hip_offset)))
             arr = np.array(getattr(self, attr), dtype=float)
             if arr.shape != shape or not np.all(np.isfinite(arr)):
-                raise FormatError(f"body '{attr}' must be {shape[0]} finite numbers, got {np.asarray(getattr(self, attr)).tolist()!r:.120}")
+                what = " x ".join(map(str, shape))
+                raise FormatError(f"body '{attr}' must be {what} finite numbers, got {np.asarray(getattr(self, attr)).tolist()!r:.120}")
             arr.setflags(write=False)
             object.__setattr__(self, attr, arr)
         if np.any(self.lengths <= 0) or np.any(self.radii <= 0):
@@ -111,7 +129,7 @@ class BodyModel:
 
     def scaled(self, factor: float) -> BodyModel:
         return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor,
-                         self.hip_joint_offset * factor)
+                         self.hip_joint_offset * factor, self.joint_offsets * factor)
 
 
 def default_body(height: float = 1.75) -> BodyModel:
@@ -156,7 +174,7 @@ def body_to_dict(body: BodyModel) -> dict:
     return {"format": FORMAT, "version": 1, "parts": list(PART_NAMES), "parents": list(PARENTS),
             "lengths": body.lengths.tolist(), "radii": body.radii.tolist(),
             "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist(),
-            "hip_joint_offset": body.hip_joint_offset.tolist()}
+            "hip_joint_offset": body.hip_joint_offset.tolist(), "joint_offsets": body.joint_offsets.tolist()}
 
 
 def body_from_dict(data: object, where: str = "body") -> BodyModel:
@@ -180,7 +198,7 @@ def body_from_dict(data: object, where: str = "body") -> BodyModel:
     try:
         return BodyModel(values["lengths"], values["radii"],
                          data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset),
-                         data.get("hip_joint_offset"))
+                         data.get("hip_joint_offset"), data.get("joint_offsets"))
     except (FormatError, TypeError, ValueError) as exc:
         raise FormatError(f"{where}: {exc}") from exc
 
@@ -204,7 +222,8 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
     if not bodies:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
-    return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"), med("hip_joint_offset"))
+    return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"), med("hip_joint_offset"),
+                     med("joint_offsets"))
 
 
 def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:

@@ -89,6 +89,20 @@ def ring_directions(centre: np.ndarray, angle: float, count: int) -> np.ndarray:
     return np.vstack([c, ring])
 
 
+def joints_frame(joints: np.ndarray) -> np.ndarray:
+    """(3, 3) the joints' own frame, columns (right, forward, up): right along the hip line (left hip to right),
+    up from the pelvis toward the neck (made orthogonal to it)."""
+    x = unit(joints[12] - joints[9])
+    z = joints[1] - joints[0]
+    z = unit(z - (z @ x) * x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def offset_joints(joints: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(15, 3) ``joints`` each moved by its row of ``offsets`` (15, 3), given in ``joints_frame(joints)``."""
+    return joints + np.asarray(offsets, float) @ joints_frame(joints).T
+
+
 class PoseState:
     """A pose under construction: root position, root rotation (x right, y forward, z up), part axes."""
 
@@ -162,11 +176,12 @@ class PoseState:
         return self.start(i) + self.R @ (self.body.hip_joint_offset * side)
 
     def joints(self) -> np.ndarray:
-        """(15, 3) in core.JOINT_NAMES order."""
+        """(15, 3) in core.JOINT_NAMES order: the cylinders' joints moved by ``body.joint_offsets`` (``offset_joints``)."""
         s, e = self.start, self.end
         left, right = self.hip_joint(7), self.hip_joint(9)
         pelvis = (left + right) / 2  # formats.md: the midpoint of the hips
-        return np.array([pelvis, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), left, e(7), e(8), right, e(9), e(10)])
+        raw = np.array([pelvis, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), left, e(7), e(8), right, e(9), e(10)])
+        return offset_joints(raw, self.body.joint_offsets)
 
     def cylinder(self, i: int) -> Cylinder:
         return Cylinder(PART_NAMES[i], self.start(i), self.end(i), float(self.body.radii[i]))
