@@ -65,12 +65,14 @@ _HIP_SHARE = (0.05, 0.0, 0.0)
 _HIP_JOINT_SHARE = (0.0, -0.02, 0.0)
 # Where each reported joint sits from the point the cylinders give it (shares of the height; x the person's right,
 # y forward, z up in the joints' own frame: x along the hip line, z from the pelvis to the neck; core.JOINT_NAMES
-# order; left and right mirror x; the pelvis stays the hips' midpoint). Medians, made symmetric, of (true - fitted) over the 478 well-fitted frames (frame
-# error < 12 cm) of 84 + 420 CMU frames on two anny bodies: the crown lies behind and below the head cylinder's end
-# (a face in front, the leaf's band above the skull), the neck below the chest's end, the shoulders' joint centres
-# inside and in front of the upper arms' tops, the ankles below and in front of the shanks' ends. Held out: 420
-# frames 71.3 -> 67.0 mm with the shares measured on the 84 alone, the 84 76.6 -> 72.9 with the 420's; the routine
-# (another motion, 21 frames) 92.4 -> 91.1; the paper's fit unchanged (339.8 -> 339.2 mm).
+# order; left and right mirror x; the pelvis stays the hips' midpoint). Medians, made symmetric, of (true - fitted)
+# over the 478 well-fitted frames (frame error < 12 cm) of 84 + 420 CMU frames on two anny bodies: the crown lies
+# behind and below the head cylinder's end (a face in front, the leaf's band above the skull), the neck below the
+# chest's end, the shoulders' joint centres inside and in front of the upper arms' tops, the ankles below and in
+# front of the shanks' ends. Held out: 420 frames 71.3 -> 67.0 mm with the shares measured on the 84 alone, the 84
+# 76.6 -> 72.9 with the 420's; the routine (another motion, 21 frames) 92.4 -> 91.2 (its bench, 121 frames: 76.4 ->
+# 74.4); the paper's fit and the baseline unchanged (339.8 -> 339.2, 949 -> 948 mm). In the limbs' own frames the
+# CMU frames gained 2 mm more but the routine lost 3-8 (the along-limb part only makes up for the limbs' lengths).
 _JOINT_SHARE = (
     (0.0, -0.014, 0.004), (0.0, 0.003, -0.013), (0.0, -0.017, -0.009),  # pelvis (the hips' midpoint), neck, head
     (0.009, 0.01, -0.005), (-0.001, -0.007, 0.005), (0.001, -0.004, -0.004),  # left shoulder, elbow, wrist
