@@ -139,3 +139,18 @@ def test_joint_offsets_move_each_joint_in_the_bodys_own_frame(turn):
     assert np.abs(body.joint_offsets).max() == pytest.approx(0.017 * body.height)  # the head's: 3 cm back at 1.75 m
     np.testing.assert_allclose(body.joint_offsets[0], (body.joint_offsets[9] + body.joint_offsets[12]) / 2, atol=1e-12)
     np.testing.assert_allclose(body.scaled(2.0).joint_offsets, 2 * body.joint_offsets)
+
+
+def test_smoothed_length_drops_the_zig_zags_and_keeps_a_straight_path():
+    from reebpose.body import smoothed_length
+
+    t = np.linspace(0.0, 1.5, 31)  # a 1.5 m path with nodes every 5 cm, each 2 cm off the line, alternately
+    zig = np.stack([np.where(np.arange(31) % 2, 0.02, -0.02), np.zeros(31), t], axis=1)
+    raw = np.linalg.norm(np.diff(zig, axis=0), axis=1).sum()
+    assert raw == pytest.approx(30 * np.hypot(0.05, 0.04))  # 1.92 m: 28 % too long
+    assert smoothed_length(zig, 0.15) == pytest.approx(1.5, rel=0.02)
+    straight = np.stack([np.zeros(31), np.zeros(31), t], axis=1)
+    assert smoothed_length(straight, 0.15) == pytest.approx(1.5, rel=1e-6)  # the ends are held: nothing is cut off
+    assert smoothed_length(zig, 0.0) == pytest.approx(raw, rel=0.03)  # no smoothing: the polyline resampled every cm
+    bend = np.array([[0.0, 0, 0], [0, 0, 1.0], [0.5, 0, 1.0]])  # a right-angled knee: the corner is cut a little
+    assert 1.4 < smoothed_length(bend, 0.15) < 1.5

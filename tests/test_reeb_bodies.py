@@ -96,7 +96,7 @@ def test_head_leaf_and_head_foot_height_on_the_routine(sample):
     assert len(crowns) >= 0.8 * len(frames) and max(crowns) < 0.05  # measured: 13 of 13 frames, 0.6-1.5 cm from the crown
     truth = body_from_joints(gt.joints).height
     height = estimate_height(voxels, graphs, seq.info.up_vector, BodyParams())
-    assert height == pytest.approx(truth, rel=0.04)  # measured -1.3 % on these 13 frames (-2.7 % on 21)
+    assert height == pytest.approx(truth, rel=0.04)  # measured +1.5 % on these 13 frames (the raw path's: -1.3 %)
 
 
 def test_torso_cross_section_gives_the_hip_line_on_the_routine(sample):

@@ -261,14 +261,16 @@ def graph_height(graph) -> float:
 
 
 #: The lower quartile over frames of the graph distance from the head's leaf to the leaf farthest from it
-#: (a foot), over standing height: 1.13-1.18 on the anny bodies over 6 CMU clips x bodies and the routine
-#: (420 + 21 frames, any pose: a bent knee or an arm overhead barely changes a path along the body).
+#: (a foot), over standing height, for the raw path (``BodyParams.head_foot_smoothing`` 0): 1.12-1.23 per sequence
+#: on the anny bodies (6 CMU clips x bodies, the routine, other CMU frames): zig-zags between the graph's nodes and the
+#: foot's turn at the ankle depend on the motion. ``BodyParams.head_foot_ratio`` is the smoothed path's.
 HEAD_FOOT_RATIO = 1.16
 
 
-def head_foot_length(graph, voxels, fit_params: FitParams = FitParams()) -> float:
+def head_foot_length(graph, voxels, fit_params: FitParams = FitParams(), smoothing: float = 0.0) -> float:
     """The graph distance from the head's leaf (``headleaf.head_leaf`` with ``fit_params``' head test) to the
-    farthest leaf (nan: no head leaf)."""
+    farthest leaf (nan: no head leaf); with ``smoothing`` > 0 the length of that path smoothed by a moving
+    average ``smoothing`` x its length wide on each side (``smoothed_length``)."""
     from .cylinders import VoxelCloud
     from .headleaf import head_leaf
     from .subskeleton import WorkGraph
@@ -278,22 +280,50 @@ def head_foot_length(graph, voxels, fit_params: FitParams = FitParams()) -> floa
     head = head_leaf(graph, VoxelCloud(voxels, fit_params.cell), params=fit_params)
     if head is None:
         return float("nan")
-    dist = WorkGraph(graph).distances(head)
-    far = [dist[n] for n in graph.leaves if n != head and np.isfinite(dist[n])]
-    return float(max(far)) if far else float("nan")
+    wg = WorkGraph(graph)
+    dist = wg.distances(head)
+    far = [n for n in graph.leaves if n != head and np.isfinite(dist[n])]
+    if not far:
+        return float("nan")
+    foot = max(far, key=lambda n: dist[n])
+    if smoothing <= 0:
+        return float(dist[foot])
+    return smoothed_length(graph.positions[wg.shortest_path(head, foot)], smoothing * float(dist[foot]))
+
+
+def smoothed_length(points: np.ndarray, half_width: float, step: float = 0.01) -> float:
+    """Length (m) of the polyline ``points`` (N, 3) resampled every ``step`` m and smoothed by a moving average
+    ``half_width`` m on each side, so zig-zags narrower than that stop counting (the ends are extended by point
+    reflection, so a straight path keeps its length)."""
+    P = np.asarray(points, dtype=float)
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
+    if len(P) < 2 or s[-1] <= 0:
+        return float(s[-1]) if len(s) else 0.0
+    t = np.arange(0.0, s[-1] + 1e-12, step)
+    Q = np.stack([np.interp(t, s, P[:, k]) for k in range(3)], axis=1)
+    k = int(round(half_width / step))
+    if k < 1:
+        return float(np.linalg.norm(np.diff(Q, axis=0), axis=1).sum())
+    k = min(k, len(Q) - 1)
+    padded = np.vstack([2 * Q[0] - Q[k:0:-1], Q, 2 * Q[-1] - Q[-2:-k - 2:-1]])
+    csum = np.vstack([np.zeros((1, 3)), np.cumsum(padded, axis=0)])
+    S = (csum[2 * k + 1:] - csum[:-2 * k - 1]) / (2 * k + 1)
+    return float(np.linalg.norm(np.diff(S, axis=0), axis=1).sum())
 
 
 def estimate_height(voxels: Sequence, graphs: Sequence | None, up: np.ndarray | None, params: BodyParams,
                     fit_params: FitParams = FitParams()) -> float:
     """Standing height (metres) from a sequence, by ``params.height_from``: "head_foot" (the head-to-foot path's lower
-    quartile, ``HEAD_FOOT_RATIO``), else the graphs' leaf-to-leaf median (``graph_height``), else the voxels' extent.
+    quartile, smoothed by ``params.head_foot_smoothing``, over ``params.head_foot_ratio``; raw, over ``HEAD_FOOT_RATIO``), else the graphs' leaf-to-leaf median (``graph_height``), else the voxels' extent.
     Each needs a fifth of the frames to say something, or the next one is used; ``fit_params``: the head
     leaf's test (``head_cue_*``) and the cells the voxels are pooled in, as the fit uses them."""
     enough = max(1, 0.2 * len(voxels))
     if graphs is not None and params.height_from == "head_foot":
-        lengths = [x for x in (head_foot_length(g, v, fit_params) for g, v in zip(graphs, voxels)) if np.isfinite(x)]
+        lengths = [head_foot_length(g, v, fit_params, params.head_foot_smoothing) for g, v in zip(graphs, voxels)]
+        lengths = [x for x in lengths if np.isfinite(x)]
         if len(lengths) >= enough:
-            return float(np.percentile(lengths, 25) / HEAD_FOOT_RATIO)
+            ratio = params.head_foot_ratio if params.head_foot_smoothing > 0 else HEAD_FOOT_RATIO
+            return float(np.percentile(lengths, 25) / ratio)
     heights = [h for h in (graph_height(g) for g in graphs or []) if np.isfinite(h)]
     if len(heights) >= enough:
         return float(np.median(heights))
