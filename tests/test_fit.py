@@ -314,6 +314,29 @@ def test_an_inverted_body_may_move_further_to_put_its_crown_on_the_head_leaf():
     assert head_anchor(f, down) == pytest.approx(-0.33, abs=1e-6)  # the crown lands on the leaf
 
 
+def test_the_head_leaf_anchors_the_crown_even_when_the_head_cylinder_points_astray():
+    from reebpose import shapes
+    from reebpose.fit_improved import Fitter, head_anchor
+    from reebpose.headleaf import head_leaf
+    from test_reeb import skeleton
+
+    vox, _ = shapes.stick_figure(0.02)
+    graph = skeleton(vox)[2]
+    cloud = VoxelCloud(vox, 0.02)
+    node = head_leaf(graph, cloud)
+    leaf, up = graph.positions[node], np.array([0, 0, 1.0])
+    body = default_body(1.75)
+    f = Fitter(graph, cloud, body, FitParams())
+    f.state.dirs[1] = up
+    f.state.dirs[2] = [1.0, 0, 0]  # a head that found no branch (4 cameras' phantoms), lying sideways
+    f.state.root = leaf - body.lengths[1] * up - body.lengths[2] * f.state.dirs[2] + 0.1 * up  # the crown 10 cm high
+    crown_offset = (leaf - f.state.end(2)) @ up
+    assert crown_offset == pytest.approx(-0.1)
+    assert head_anchor(f, up) is None  # no leaf lies along that head's axis
+    f.head_node = node  # the head test found it: it anchors the height
+    assert head_anchor(f, up) == pytest.approx(crown_offset)
+
+
 def test_a_head_like_leaf_below_the_waist_lets_the_upside_down_fit_win_by_less():
     from reebpose import shapes
     from reebpose.fit_improved import flip_margin

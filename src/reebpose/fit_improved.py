@@ -77,6 +77,7 @@ class Fitter:
         self.ends: dict[int, int] = {}
         self.failed: list[str] = []
         self.inverted = False  # the chest sought pointing down (upside down, or toward a head leaf below the waist)
+        self.head_node: int | None = None  # the graph's head leaf when headleaf.head_leaf found it (the crown's anchor)
 
     def search(self, i: int, v_t: np.ndarray, score: Score | None = None,
                limit: tuple[np.ndarray, float] | None = None, first: float | None = None) -> tuple[np.ndarray, float]:
@@ -234,7 +235,11 @@ def refine_root(f: Fitter) -> np.ndarray:
 
 
 def head_anchor(f: Fitter, spine: np.ndarray) -> float | None:
-    """How far along the spine the head's end must move to reach the head leaf (None: no such leaf)."""
+    """How far along the spine the head's end must move to reach the head leaf (None: no such leaf).
+
+    The leaf the head test found (``f.head_node``) when it lies within reach of the crown, wherever the
+    head's axis points (a head cylinder that found no branch points anywhere, and a raised hand's leaf can
+    lie nearer the crown); else the nearest leaf within reach along the head's axis."""
     crown, axis = f.state.end(2), f.state.dirs[2]
     leaves = np.asarray(f.wg.leaves, dtype=int)
     if leaves.size == 0:
@@ -242,10 +247,12 @@ def head_anchor(f: Fitter, spine: np.ndarray) -> float | None:
     d = f.wg.positions()[leaves] - crown
     dist = np.linalg.norm(d, axis=1)
     reach = f.params.inverted_anchor_down if f.inverted else f.params.root_search_down
-    ok = (dist <= reach + f.params.tip_match_distance) & (np.abs(d @ axis) >= 0.7 * dist)
-    if not ok.any():
+    near = dist <= reach + f.params.tip_match_distance
+    known = near & (leaves == f.head_node)
+    ok = near & (np.abs(d @ axis) >= 0.7 * dist)
+    if not (known.any() or ok.any()):
         return None
-    k = int(np.argmin(np.where(ok, dist, np.inf)))
+    k = int(np.argmax(known)) if known.any() else int(np.argmin(np.where(ok, dist, np.inf)))
     return float(np.clip(d[k] @ spine, -reach, f.params.root_search_up))
 
 
@@ -266,6 +273,7 @@ def refit_limbs(f: Fitter) -> None:
 def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray) -> Fitter:
     """Fit the limbs again from scratch (graph candidates, backtracking) on the moved torso."""
     g = Fitter(graph, f.cloud, f.body, f.params)
+    g.head_node = f.head_node
     g.state = f.state.copy()
     g.state.root = g.state.root + move
     g.state.dirs[2:] = np.nan
@@ -288,19 +296,20 @@ def overlap(cloud: VoxelCloud, state: PoseState) -> float:
 
 
 def torso_up(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
-             up: np.ndarray | None) -> tuple[np.ndarray | None, str]:
-    """The direction the chest is first sought along, and what the head leaf said (``params.head_cue``):
-    "below" (it gave the direction), "above" (the head is up: no upside-down hypothesis) or ""."""
+             up: np.ndarray | None) -> tuple[np.ndarray | None, str, int | None]:
+    """The direction the chest is first sought along, what the head leaf said (``params.head_cue``):
+    "below" (it gave the direction), "above" (the head is up: no upside-down hypothesis) or "", and the
+    head leaf's node (None: not found, or the cue is off)."""
     u = None if up is None else unit(up)
     if u is None or params.head_cue == "off":
-        return u, ""
+        return u, "", None
     node = head_leaf(graph, cloud, body.height, params)
     head = None if node is None else graph.positions[node] - graph.positions[graph.root]
     if head is None or np.linalg.norm(head) == 0:
-        return u, ""
+        return u, "", None
     if params.head_cue == "always" or head @ u < 0:
-        return unit(head), "below"
-    return u, "above"
+        return unit(head), "below", node
+    return u, "above", node
 
 
 def flip_margin(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams, up: np.ndarray) -> float:
@@ -327,24 +336,24 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     When the feet say the person faces elsewhere than the fitted torso (more than
     ``params.facing_refit_deg``), the fit is done again turned to the feet's facing, kept if better.
     """
-    u, head = torso_up(graph, cloud, body, params, up)
+    u, head, node = torso_up(graph, cloud, body, params, up)
     cued = head == "below"
     inverted = cued and bool(u @ unit(up) < 0)
-    state, info = fit_once(graph, cloud, body, params, u, inverted=inverted)
+    state, info = fit_once(graph, cloud, body, params, u, inverted=inverted, head_node=node)
     tried = ["toward the head leaf" if cued else "upright" if u is not None else "as found"]
     value, flipped = None, False  # overlap(cloud, state), once it is needed; the chest sent against u
     if u is not None and params.upside_down and not head:
         value = overlap(cloud, state)
         if value < params.upside_down_below:
             tried.append("upside down")
-            other, other_info = fit_once(graph, cloud, body, params, u, upside_down=True)
+            other, other_info = fit_once(graph, cloud, body, params, u, upside_down=True, head_node=node)
             other_value = overlap(cloud, other)
             if other_value > value - flip_margin(graph, cloud, body, params, u):
                 state, info, value, flipped = other, other_info, other_value, True
     lateral = lateral_from_feet(cloud, state)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
-        turned, other_info = fit_once(graph, cloud, body, params, u, flipped, lateral, inverted)
+        turned, other_info = fit_once(graph, cloud, body, params, u, flipped, lateral, inverted, node)
         if params.facing_refit == "always" or overlap(cloud, turned) > (overlap(cloud, state) if value is None else value):
             state, info = turned, {**other_info, "turned_by_feet": True}
     return state, {**info, **({"upside_down": True} if flipped or inverted else {}), "hypotheses": tried}
@@ -352,11 +361,12 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
 
 def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
              up: np.ndarray | None, upside_down: bool = False, lateral: np.ndarray | None = None,
-             inverted: bool = False) -> tuple[PoseState, dict]:
+             inverted: bool = False, head_node: int | None = None) -> tuple[PoseState, dict]:
     """One whole fit from the graph: torso, limbs, root refinement, facing."""
     cloud.reset()
     f = Fitter(graph, cloud, body, params)
     f.inverted = inverted or upside_down
+    f.head_node = head_node
     f.torso(up, upside_down, lateral)
     for chain in CHAINS:
         f.limb(chain)
