@@ -73,12 +73,14 @@ _HIP_JOINT_SHARE = (0.0, -0.02, 0.0)
 # 76.6 -> 72.9 with the 420's; the routine (another motion, 21 frames) 92.4 -> 91.2 (its bench, 121 frames: 76.4 ->
 # 74.4); the paper's fit and the baseline unchanged (339.8 -> 339.2, 949 -> 948 mm). In the limbs' own frames the
 # CMU frames gained 2 mm more but the routine lost 3-8 (the along-limb part only makes up for the limbs' lengths).
+# Measured again (the residual medians taken off) once the height came from the smoothed path, whose bodies sit
+# 1-2 cm higher in the hips and legs: 420 frames 65.3 -> 64.9 mm, 84 dev 59.7 -> 58.8, the routine 57.4 -> 56.2.
 _JOINT_SHARE = (
-    (0.0, -0.014, 0.004), (0.0, 0.003, -0.013), (0.0, -0.017, -0.009),  # pelvis (the hips' midpoint), neck, head
-    (0.009, 0.01, -0.005), (-0.001, -0.007, 0.005), (0.001, -0.004, -0.004),  # left shoulder, elbow, wrist
-    (-0.009, 0.01, -0.005), (0.001, -0.007, 0.005), (-0.001, -0.004, -0.004),  # right shoulder, elbow, wrist
-    (-0.008, -0.014, 0.004), (0.006, 0.0, 0.001), (0.005, 0.011, -0.012),  # left hip, knee, ankle
-    (0.008, -0.014, 0.004), (-0.006, 0.0, 0.001), (-0.005, 0.011, -0.012),  # right hip, knee, ankle
+    (0.0, -0.014, -0.003), (0.0, 0.004, -0.016), (0.0, -0.017, -0.009),  # pelvis (the hips' midpoint), neck, head
+    (0.009, 0.01, -0.008), (-0.001, -0.007, 0.005), (0.001, -0.002, -0.002),  # left shoulder, elbow, wrist
+    (-0.009, 0.01, -0.008), (0.001, -0.007, 0.005), (-0.001, -0.002, -0.002),  # right shoulder, elbow, wrist
+    (-0.008, -0.014, -0.003), (0.005, 0.003, -0.006), (0.006, 0.007, -0.016),  # left hip, knee, ankle
+    (0.008, -0.014, -0.003), (-0.005, 0.003, -0.006), (-0.006, 0.007, -0.016),  # right hip, knee, ankle
 )
 # Measured on the anny body (fit2, 11:20, improved fit, 3 CMU seqs x 10 frames + the sample): true hip joints
 # 204 mm apart, fitted 140-150 mm, the fitted pelvis 45-55 mm in front of the true one; yet hip x share
