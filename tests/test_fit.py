@@ -238,17 +238,22 @@ def test_a_torso_turned_the_wrong_way_is_turned_back_by_the_feet(monkeypatch):
     assert np.linalg.norm(off.joints - truth, axis=1).mean() > err.mean() + 0.02
 
 
-@pytest.mark.parametrize("flip", [False, True])
-def test_head_leaf_is_the_thickest_tip_whichever_way_up(flip):
+def _stick_figure(flip: bool = False):
+    """``shapes.stick_figure`` at 2 cm, or mirrored top to bottom (a handstand): voxels, Reeb graph, cloud, points."""
     from reebpose import shapes
-    from reebpose.headleaf import head_leaf
     from test_reeb import skeleton
 
     vox, points = shapes.stick_figure(0.02)
-    if flip:  # a handstand: the same figure mirrored top to bottom
+    if flip:
         vox = Voxels(vox.occupancy[:, :, ::-1].copy(), vox.origin, vox.spacing)
-    graph = skeleton(vox)[2]
-    cloud = VoxelCloud(vox, 0.02)
+    return vox, skeleton(vox)[2], VoxelCloud(vox, 0.02), points
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_head_leaf_is_the_thickest_tip_whichever_way_up(flip):
+    from reebpose.headleaf import head_leaf
+
+    vox, graph, cloud, points = _stick_figure(flip)
     node = head_leaf(graph, cloud)
     crown = points["head_tip"] * ([1, 1, -1] if flip else 1) + ([0, 0, vox.origin[2] * 2 + (vox.shape[2] - 1) * vox.spacing] if flip else 0)
     assert node is not None and np.linalg.norm(graph.positions[node] - crown) < 0.08
@@ -282,11 +287,7 @@ def test_torso_lateral_axis_is_its_widest_direction():
 
 
 def test_a_head_leaf_above_the_waist_rules_out_the_upside_down_hypothesis():
-    from reebpose import shapes
-    from test_reeb import skeleton
-
-    vox, _ = shapes.stick_figure(0.02)
-    graph = skeleton(vox)[2]
+    vox, graph, _, _ = _stick_figure()
     body, up = default_body(1.75), np.array([0, 0, 1.0])
     always = FitParams(upside_down_below=1.0)  # try the flip whatever the overlap...
     assert "upside down" not in fit_pose(graph, vox, body, always, up=up).extras["hypotheses"]  # ...but the head is up
@@ -295,15 +296,10 @@ def test_a_head_leaf_above_the_waist_rules_out_the_upside_down_hypothesis():
 
 
 def test_an_inverted_body_may_move_further_to_put_its_crown_on_the_head_leaf():
-    from reebpose import shapes
     from reebpose.fit_improved import Fitter, head_anchor
     from reebpose.headleaf import head_leaf
-    from test_reeb import skeleton
 
-    vox, _ = shapes.stick_figure(0.02)
-    vox = Voxels(vox.occupancy[:, :, ::-1].copy(), vox.origin, vox.spacing)  # a handstand
-    graph = skeleton(vox)[2]
-    cloud = VoxelCloud(vox, 0.02)
+    _, graph, cloud, _ = _stick_figure(flip=True)  # a handstand
     leaf = graph.positions[head_leaf(graph, cloud)]
     body, down = default_body(1.75), np.array([0, 0, -1.0])
     f = Fitter(graph, cloud, body, FitParams())
@@ -315,14 +311,10 @@ def test_an_inverted_body_may_move_further_to_put_its_crown_on_the_head_leaf():
 
 
 def test_the_head_leaf_anchors_the_crown_even_when_the_head_cylinder_points_astray():
-    from reebpose import shapes
     from reebpose.fit_improved import Fitter, head_anchor
     from reebpose.headleaf import head_leaf
-    from test_reeb import skeleton
 
-    vox, _ = shapes.stick_figure(0.02)
-    graph = skeleton(vox)[2]
-    cloud = VoxelCloud(vox, 0.02)
+    _, graph, cloud, _ = _stick_figure()
     node = head_leaf(graph, cloud)
     leaf, up = graph.positions[node], np.array([0, 0, 1.0])
     body = default_body(1.75)
@@ -338,13 +330,10 @@ def test_the_head_leaf_anchors_the_crown_even_when_the_head_cylinder_points_astr
 
 
 def test_a_head_like_leaf_below_the_waist_lets_the_upside_down_fit_win_by_less():
-    from reebpose import shapes
     from reebpose.fit_improved import flip_margin
-    from test_reeb import skeleton
 
     up, body = np.array([0, 0, 1.0]), default_body(1.75)
-    vox, _ = shapes.stick_figure(0.02)
-    flipped = Voxels(vox.occupancy[:, :, ::-1].copy(), vox.origin, vox.spacing)
-    for v, expected in ((vox, 0.0), (flipped, FitParams().flip_margin)):
-        assert flip_margin(skeleton(v)[2], VoxelCloud(v, 0.02), body, FitParams(), up) == expected
-    assert flip_margin(skeleton(flipped)[2], VoxelCloud(flipped, 0.02), body, FitParams(flip_margin=0.0), up) == 0.0
+    for flip, expected in ((False, 0.0), (True, FitParams().flip_margin)):
+        _, graph, cloud, _ = _stick_figure(flip)
+        assert flip_margin(graph, cloud, body, FitParams(), up) == expected
+    assert flip_margin(graph, cloud, body, FitParams(flip_margin=0.0), up) == 0.0  # the handstand, margin off

@@ -299,8 +299,8 @@ def smoothed_length(points: np.ndarray, half_width: float, step: float = 0.01) -
     reflection, so a straight path keeps its length)."""
     P = np.asarray(points, dtype=float)
     s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
-    if len(P) < 2 or s[-1] <= 0:
-        return float(s[-1]) if len(s) else 0.0
+    if s[-1] <= 0:  # fewer than two points, or all at one place
+        return 0.0
     t = np.arange(0.0, s[-1] + 1e-12, step)
     Q = np.stack([np.interp(t, s, P[:, k]) for k in range(3)], axis=1)
     k = int(round(half_width / step))

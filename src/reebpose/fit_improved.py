@@ -273,7 +273,6 @@ def refit_limbs(f: Fitter) -> None:
 def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray) -> Fitter:
     """Fit the limbs again from scratch (graph candidates, backtracking) on the moved torso."""
     g = Fitter(graph, f.cloud, f.body, f.params)
-    g.head_node = f.head_node
     g.state = f.state.copy()
     g.state.root = g.state.root + move
     g.state.dirs[2:] = np.nan
