@@ -68,9 +68,12 @@ def centred(cloud: VoxelCloud, point: np.ndarray, radius: float, steps: int, acr
 class Fitter:
     """One frame's improved fit: the cloud, the editable graph, the state and the score."""
 
-    def __init__(self, graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams) -> None:
+    def __init__(self, graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
+                 root: np.ndarray | None = None) -> None:
         self.cloud, self.params, self.body = cloud, params, body
         self.wg = WorkGraph(graph)
+        if root is not None:  # another start than the graph's root: the node nearest it on the graph
+            self.wg.root = self.wg.attach(root)
         self.state = PoseState(body, centred(cloud, self.wg.pos[self.wg.root], params.root_centring_reach * body.radii[1], params.root_centring,
                                                    params.root_centring_across, params.root_centring_least * body.height / 1.75))
         self.score = Score(exclusive=params.exclusive, shell=params.shell_weight)
@@ -270,9 +273,12 @@ def refit_limbs(f: Fitter) -> None:
         f.cloud.explain(f.state.start(i), f.state.end(i), f.body.radii[i])
 
 
-def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray) -> Fitter:
-    """Fit the limbs again from scratch (graph candidates, backtracking) on the moved torso."""
+def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray,
+                chains: tuple[tuple[int, ...], ...] = CHAINS) -> Fitter:
+    """Fit the limbs (``chains``) again from scratch (graph candidates, backtracking) on the moved torso, on a
+    fresh graph (the head anchor, when it runs again, needs the head leaf and which way the chest points)."""
     g = Fitter(graph, f.cloud, f.body, f.params)
+    g.inverted, g.head_node = f.inverted, f.head_node
     g.state = f.state.copy()
     g.state.root = g.state.root + move
     g.state.dirs[2:] = np.nan
@@ -280,7 +286,7 @@ def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray) -> Fitter:
     for i in (1, 0):
         f.cloud.explain(g.state.start(i), g.state.end(i), g.body.radii[i])
     g.ends = {}
-    for chain in CHAINS:
+    for chain in chains:
         g.limb(chain)
     return g
 
@@ -341,6 +347,13 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     state, info = fit_once(graph, cloud, body, params, u, inverted=inverted, head_node=node)
     tried = ["toward the head leaf" if cued else "upright" if u is not None else "as found"]
     value, flipped = None, False  # overlap(cloud, state), once it is needed; the chest sent against u
+    start = waist_from_head(graph, node, body) if params.waist_from_head else None
+    if start is not None and np.linalg.norm(start - state.root) > params.waist_from_head_skip:
+        tried.append("waist from the head")
+        other, other_info = fit_once(graph, cloud, body, params, u, inverted=inverted, head_node=node, root=start)
+        value, other_value = overlap(cloud, state), overlap(cloud, other)
+        if other_value > value:
+            state, info, value = other, {**other_info, "waist_from_head": True}, other_value
     if u is not None and params.upside_down and not head:
         value = overlap(cloud, state)
         if value < params.upside_down_below:
@@ -358,16 +371,39 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     return state, {**info, **({"upside_down": True} if flipped or inverted else {}), "hypotheses": tried}
 
 
+def waist_from_head(graph: ReebGraph, node: int | None, body: BodyModel) -> np.ndarray | None:
+    """(3,) a waist placed from the head leaf ``node``: the crown-to-waist length (head + chest) from it, on
+    the line toward the graph's root; None without a head leaf (or with the root on it).
+
+    The graph's root is the middle of the lowest-mu band, which climbs toward the chest when the arms
+    spread or one leg rises (40 cm above the hips on a CMU frame standing on one leg, arms out), where
+    the chest fitted from it finds no room and takes an arm."""
+    if node is None:
+        return None
+    head, reeb = graph.positions[node], graph.positions[graph.root]
+    d = float(np.linalg.norm(reeb - head))
+    return None if d <= 0 else head + (body.lengths[1] + body.lengths[2]) * (reeb - head) / d
+
+
 def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
              up: np.ndarray | None, upside_down: bool = False, lateral: np.ndarray | None = None,
-             inverted: bool = False, head_node: int | None = None) -> tuple[PoseState, dict]:
-    """One whole fit from the graph: torso, limbs, root refinement, facing."""
+             inverted: bool = False, head_node: int | None = None, root: np.ndarray | None = None) -> tuple[PoseState, dict]:
+    """One whole fit from the graph: torso, limbs, root refinement, facing; ``root``: where to start the
+    waist instead of the graph's root."""
     cloud.reset()
-    f = Fitter(graph, cloud, body, params)
+    f = Fitter(graph, cloud, body, params, root)
     f.inverted = inverted or upside_down
     f.head_node = head_node
     f.torso(up, upside_down, lateral)
-    for chain in CHAINS:
+    chains = CHAINS
+    if params.head_anchor_first:  # the head, then the crown on the head leaf, before the limbs
+        f.limb(CHAINS[0])
+        spine = unit(f.state.end(1) - f.state.root)
+        along = head_anchor(f, spine)
+        chains = CHAINS[1:]
+        if along is not None and abs(along) > params.second_pass_move:
+            f, chains = second_pass(f, graph, along * spine, chains=()), CHAINS
+    for chain in chains:
         f.limb(chain)
     move = np.zeros(3)
     if params.refine_root:
