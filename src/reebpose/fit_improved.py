@@ -338,6 +338,8 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     below the waist (``torso_up``); otherwise, with ``params.upside_down``, when that fit's cylinders
     overlap the voxels less than ``params.upside_down_below`` (``overlap``), the fit is also done with
     the chest pointing down (a cartwheel, a handstand) and the better one kept.
+    When the head leaf is known and that fit overlaps the voxels less than ``params.waist_from_head_below``,
+    the fit is also done with the waist started from the head leaf (``waist_from_head``), kept if better.
     When the feet say the person faces elsewhere than the fitted torso (more than
     ``params.facing_refit_deg``), the fit is done again turned to the feet's facing, kept if better.
     """
@@ -349,9 +351,11 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     value, flipped = None, False  # overlap(cloud, state), once it is needed; the chest sent against u
     start = waist_from_head(graph, node, body) if params.waist_from_head else None
     if start is not None and np.linalg.norm(start - state.root) > params.waist_from_head_skip:
+        value = overlap(cloud, state)
+    if value is not None and value < params.waist_from_head_below:
         tried.append("waist from the head")
         other, other_info = fit_once(graph, cloud, body, params, u, inverted=inverted, head_node=node, root=start)
-        value, other_value = overlap(cloud, state), overlap(cloud, other)
+        other_value = overlap(cloud, other)
         if other_value > value:
             state, info, value = other, {**other_info, "waist_from_head": True}, other_value
     if u is not None and params.upside_down and not head:
@@ -412,7 +416,8 @@ def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitPa
             f = second_pass(f, graph, move)
         else:
             f.state.root = f.state.root + move
-            refit_limbs(f)
+            if np.linalg.norm(move) >= params.refit_least_move:
+                refit_limbs(f)
     if facing_is_swapped(cloud, f.state):
         f.state.swap_sides()
     return f.state, {"failed_parts": f.failed, "root_move": move.tolist()}
