@@ -154,3 +154,28 @@ def test_smoothed_length_drops_the_zig_zags_and_keeps_a_straight_path():
     assert smoothed_length(zig, 0.0) == pytest.approx(raw, rel=0.03)  # no smoothing: the polyline resampled every cm
     bend = np.array([[0.0, 0, 0], [0, 0, 1.0], [0.5, 0, 1.0]])  # a right-angled knee: the corner is cut a little
     assert 1.4 < smoothed_length(bend, 0.15) < 1.5
+
+
+def test_the_wrists_are_reported_back_along_the_forearms():
+    body = default_body(1.75)
+    assert body.wrist_joint_offset == pytest.approx(0.015 * body.height)
+    bare = BodyModel(*_sizes(body), joint_offsets=body.joint_offsets, wrist_joint_offset=0.0)
+    states = [PoseState(b, np.array([0.2, -0.1, 1.0])) for b in (body, bare)]
+    for s in states:
+        s.dirs[1:] = [0, 0, 1.0]
+        s.dirs[4] = np.array([1.0, 2.0, -2.0]) / 3  # a left forearm pointing anywhere
+        s.dirs[6] = [0, 0, -1.0]
+    moved = states[0].joints() - states[1].joints()
+    np.testing.assert_allclose(moved[5], -body.wrist_joint_offset * states[0].dirs[4], atol=1e-12)
+    np.testing.assert_allclose(moved[8], [0, 0, body.wrist_joint_offset], atol=1e-12)
+    assert not np.delete(moved, [5, 8], axis=0).any()  # no other joint moves
+    assert body.scaled(2.0).wrist_joint_offset == pytest.approx(2 * body.wrist_joint_offset)
+
+
+def test_the_wrist_offset_round_trips_and_a_bad_one_is_named(tmp_path):
+    body = BodyModel(*_sizes(default_body(1.6)), wrist_joint_offset=0.031)
+    write_body(body, tmp_path / "b.json")
+    assert read_body(tmp_path / "b.json").wrist_joint_offset == pytest.approx(0.031)
+    data = {**json.loads((tmp_path / "b.json").read_text()), "wrist_joint_offset": [0.01, 0.02]}
+    with pytest.raises(FormatError, match="'wrist_joint_offset' must be one finite number"):
+        read_body_dict(tmp_path, data)

@@ -82,6 +82,13 @@ _JOINT_SHARE = (
     (-0.008, -0.014, -0.003), (0.005, 0.003, -0.006), (0.006, 0.007, -0.016),  # left hip, knee, ankle
     (0.008, -0.014, -0.003), (-0.005, 0.003, -0.006), (-0.006, 0.007, -0.016),  # right hip, knee, ankle
 )
+# How far the reported wrist sits back from the forearm cylinder's end, along the forearm (a share of the height):
+# the cylinder reaches into the hand's voxels, and the fitted wrists overshot the true ones along the forearm by
+# 15-50 mm (median per sequence, 6 CMU sequences x 2 anny bodies; the routine 31 mm). Measured on dev copies at
+# 9fd5d23: 0.015 took 420 CMU frames 59.9 -> 59.0 mm, 84 dev 61.1 -> 60.3, the routine's 21 48.1 -> 47.7, cmu_55_01
+# on 4 + 8 cameras 52.2 -> 51.8 (0.01: 59.2 / 60.4 / 47.7 / 51.8; 0.02: 59.0 / 60.4 / 47.9 / 51.8; the elbows moved
+# back along the upper arm as well: no better, 59.1 / 60.5 / 48.7 / 51.4).
+_WRIST_SHARE = 0.015
 # Measured on the anny body (fit2, 11:20, improved fit, 3 CMU seqs x 10 frames + the sample): true hip joints
 # 204 mm apart, fitted 140-150 mm, the fitted pelvis 45-55 mm in front of the true one; yet hip x share
 # 0.062 made the sample worse (100.5 -> 105.9 mm). Body scale search by IoU (0.94..1.06) helped CMU
@@ -100,19 +107,20 @@ class BodyModel:
     hip_offset: np.ndarray  # (3,) right hip from the waist joint in the root frame
     hip_joint_offset: np.ndarray | None = None  # (3,) right hip joint centre from the thigh's top, root frame (None: the default share of the height)
     joint_offsets: np.ndarray | None = None  # (15, 3) each reported joint from its cylinder point, the joints' own frame (None: the default shares)
+    wrist_joint_offset: float | None = None  # m: each reported wrist this far back from its forearm's end, along the forearm (None: the default share)
     names: tuple[str, ...] = PART_NAMES
     parents: tuple[int, ...] = PARENTS
 
     def __post_init__(self) -> None:
-        defaults = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE}
+        defaults = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE, "wrist_joint_offset": _WRIST_SHARE}
         for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,)),
-                            ("hip_joint_offset", (3,)), ("joint_offsets", (15, 3))):
+                            ("hip_joint_offset", (3,)), ("joint_offsets", (15, 3)), ("wrist_joint_offset", ())):
             if attr in defaults and getattr(self, attr) is None:
                 object.__setattr__(self, attr, np.multiply(defaults[attr], self.height_of(self.lengths, self.hip_offset)))
             arr = np.array(getattr(self, attr), dtype=float)
             if arr.shape != shape or not np.all(np.isfinite(arr)):
-                what = " x ".join(map(str, shape))
-                raise FormatError(f"body '{attr}' must be {what} finite numbers, got {np.asarray(getattr(self, attr)).tolist()!r:.120}")
+                what = " x ".join(map(str, shape)) + " finite numbers" if shape else "one finite number"
+                raise FormatError(f"body '{attr}' must be {what}, got {np.asarray(getattr(self, attr)).tolist()!r:.120}")
             arr.setflags(write=False)
             object.__setattr__(self, attr, arr)
         if np.any(self.lengths <= 0) or np.any(self.radii <= 0):
@@ -133,7 +141,7 @@ class BodyModel:
 
     def scaled(self, factor: float) -> BodyModel:
         return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor,
-                         self.hip_joint_offset * factor, self.joint_offsets * factor)
+                         self.hip_joint_offset * factor, self.joint_offsets * factor, self.wrist_joint_offset * factor)
 
 
 def default_body(height: float = 1.75) -> BodyModel:
@@ -178,7 +186,8 @@ def body_to_dict(body: BodyModel) -> dict:
     return {"format": FORMAT, "version": 1, "parts": list(PART_NAMES), "parents": list(PARENTS),
             "lengths": body.lengths.tolist(), "radii": body.radii.tolist(),
             "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist(),
-            "hip_joint_offset": body.hip_joint_offset.tolist(), "joint_offsets": body.joint_offsets.tolist()}
+            "hip_joint_offset": body.hip_joint_offset.tolist(), "joint_offsets": body.joint_offsets.tolist(),
+            "wrist_joint_offset": float(body.wrist_joint_offset)}
 
 
 def body_from_dict(data: object, where: str = "body") -> BodyModel:
@@ -202,7 +211,7 @@ def body_from_dict(data: object, where: str = "body") -> BodyModel:
     try:
         return BodyModel(values["lengths"], values["radii"],
                          data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset),
-                         data.get("hip_joint_offset"), data.get("joint_offsets"))
+                         data.get("hip_joint_offset"), data.get("joint_offsets"), data.get("wrist_joint_offset"))
     except (FormatError, TypeError, ValueError) as exc:
         raise FormatError(f"{where}: {exc}") from exc
 
@@ -227,7 +236,7 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
     return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"), med("hip_joint_offset"),
-                     med("joint_offsets"))
+                     med("joint_offsets"), med("wrist_joint_offset"))
 
 
 def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:

@@ -176,11 +176,14 @@ class PoseState:
         return self.start(i) + self.R @ (self.body.hip_joint_offset * side)
 
     def joints(self) -> np.ndarray:
-        """(15, 3) in core.JOINT_NAMES order: the cylinders' joints moved by ``body.joint_offsets`` (``offset_joints``)."""
+        """(15, 3) in core.JOINT_NAMES order: the cylinders' joints, the wrists ``body.wrist_joint_offset`` back along
+        the forearms, moved by ``body.joint_offsets`` (``offset_joints``)."""
         s, e = self.start, self.end
         left, right = self.hip_joint(7), self.hip_joint(9)
         pelvis = (left + right) / 2  # formats.md: the midpoint of the hips
-        raw = np.array([pelvis, e(1), e(2), s(3), e(3), e(4), s(5), e(5), e(6), left, e(7), e(8), right, e(9), e(10)])
+        w = float(self.body.wrist_joint_offset)
+        wrists = [e(i) - w * self.dirs[i] for i in (4, 6)]
+        raw = np.array([pelvis, e(1), e(2), s(3), e(3), wrists[0], s(5), e(5), wrists[1], left, e(7), e(8), right, e(9), e(10)])
         return offset_joints(raw, self.body.joint_offsets)
 
     def cylinder(self, i: int) -> Cylinder:
