@@ -136,7 +136,7 @@ def test_joint_offsets_move_each_joint_in_the_bodys_own_frame(turn):
         assert np.all(np.einsum("ij,ij->j", F, R) > np.cos(np.radians(5)))  # x right, y forward, z up (the pelvis
         frames.append(F)  # joint sits behind the waist: z leans ~3 degrees)
     np.testing.assert_allclose(frames[1], R @ frames[0], atol=1e-12)  # turned with the body
-    assert np.abs(body.joint_offsets).max() == pytest.approx(0.017 * body.height)  # the head's: 3 cm back at 1.75 m
+    assert np.abs(body.joint_offsets).max() == pytest.approx(0.022 * body.height)  # the neck's: 3.9 cm lower at 1.75 m
     np.testing.assert_allclose(body.joint_offsets[0], (body.joint_offsets[9] + body.joint_offsets[12]) / 2, atol=1e-12)
     np.testing.assert_allclose(body.scaled(2.0).joint_offsets, 2 * body.joint_offsets)
 

@@ -75,12 +75,16 @@ _HIP_JOINT_SHARE = (0.0, -0.02, 0.0)
 # CMU frames gained 2 mm more but the routine lost 3-8 (the along-limb part only makes up for the limbs' lengths).
 # Measured again (the residual medians taken off) once the height came from the smoothed path, whose bodies sit
 # 1-2 cm higher in the hips and legs: 420 frames 65.3 -> 64.9 mm, 84 dev 59.7 -> 58.8, the routine 57.4 -> 56.2.
+# Measured again at 4f2f689 (the waist from the head, the wrists back along the forearms; 480 well-fitted frames of
+# the 420 + 84): the neck 0.6 % of the height lower, the wrists 0.7 % further forward, the hips 0.25 % forward and
+# 0.3 % lower: 420 frames 59.0 -> 58.5 mm, 84 dev 60.3 -> 59.6; held out: the routine's 21 47.7 -> 46.1, cmu_55_01
+# on 4 + 8 cameras 51.7 -> 50.3, colour-extracted + clean 44.0 -> 41.7.
 _JOINT_SHARE = (
-    (0.0, -0.014, -0.003), (0.0, 0.004, -0.016), (0.0, -0.017, -0.009),  # pelvis (the hips' midpoint), neck, head
-    (0.009, 0.01, -0.008), (-0.001, -0.007, 0.005), (0.001, -0.002, -0.002),  # left shoulder, elbow, wrist
-    (-0.009, 0.01, -0.008), (0.001, -0.007, 0.005), (-0.001, -0.002, -0.002),  # right shoulder, elbow, wrist
-    (-0.008, -0.014, -0.003), (0.005, 0.003, -0.006), (0.006, 0.007, -0.016),  # left hip, knee, ankle
-    (0.008, -0.014, -0.003), (-0.005, 0.003, -0.006), (-0.006, 0.007, -0.016),  # right hip, knee, ankle
+    (0.0, -0.011, -0.006), (0.0, 0.002, -0.022), (0.0, -0.016, -0.011),  # pelvis (the hips' midpoint), neck, head
+    (0.009, 0.009, -0.01), (-0.003, -0.007, 0.005), (0.0, 0.005, -0.003),  # left shoulder, elbow, wrist
+    (-0.009, 0.009, -0.01), (0.003, -0.007, 0.005), (0.0, 0.005, -0.003),  # right shoulder, elbow, wrist
+    (-0.009, -0.011, -0.006), (0.003, 0.002, -0.008), (0.006, 0.009, -0.018),  # left hip, knee, ankle
+    (0.009, -0.011, -0.006), (-0.003, 0.002, -0.008), (-0.006, 0.009, -0.018),  # right hip, knee, ankle
 )
 # How far the reported wrist sits back from the forearm cylinder's end, along the forearm (a share of the height):
 # the cylinder reaches into the hand's voxels, and the fitted wrists overshot the true ones along the forearm by
