@@ -147,7 +147,7 @@ class FitParams:
     root_search_up: float = 0.08  # m searched up the spine
     root_search_step: float = 0.02  # m: a 2 cm grid (the cells' size)
     second_pass: bool = True  # improved: after a big root move, fit the limbs again from the graph (not only locally)
-    refit_least_move: float = 0.015  # m: a smaller move of the fitted body is not followed by the local refit of every part (with the head anchored first the move is mostly the across-spine search's 0 or 3 cm): 106 -> 81 pattern searches per frame, 420 CMU frames 61.5 -> 60.9 mm (always tried, as above)
+    refit_least_move: float = 0.015  # m: a smaller move of the fitted body is not followed by the local refit of every part (with the head anchored first the move is mostly the across-spine search's 0 or 3 cm): with the waist-from-the-head hypothesis tried on every frame, 106 -> 99 pattern searches per frame and 420 CMU frames 61.5 -> 60.9 mm
     second_pass_move: float = 0.06  # m: a smaller move only needs the local refit
     baseline_half_angle_deg: float = 30.0  # baseline: each part searched within this cone of its previous direction
 
