@@ -359,7 +359,7 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
         if other_value > value:
             state, info, value = other, {**other_info, "waist_from_head": True}, other_value
     if u is not None and params.upside_down and not head:
-        value = overlap(cloud, state)
+        value = overlap(cloud, state) if value is None else value  # already the current state's after the waist's hypothesis
         if value < params.upside_down_below:
             tried.append("upside down")
             other, other_info = fit_once(graph, cloud, body, params, u, upside_down=True, head_node=node)
