@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -340,35 +342,31 @@ def test_a_head_like_leaf_below_the_waist_lets_the_upside_down_fit_win_by_less()
 
 
 def test_the_waist_from_the_head_lies_the_crown_to_waist_length_from_the_leaf_toward_the_graph_root():
-    from dataclasses import replace as _replace
-
     from reebpose.fit_improved import waist_from_head
     from reebpose.headleaf import head_leaf
 
-    _, graph, cloud, points = _stick_figure()
+    _, graph, cloud, _ = _stick_figure()
     node, body = head_leaf(graph, cloud), default_body(1.75)
     head = graph.positions[node]
-    high = _replace(graph, positions=graph.positions.copy())
+    high = replace(graph, positions=graph.positions.copy())
     high.positions[graph.root] = head - [0.05, 0.0, 0.2]  # a root band climbed to the neck (arms spread)
     start = waist_from_head(high, node, body)
     length = body.lengths[1] + body.lengths[2]
     assert np.linalg.norm(start - head) == pytest.approx(length)
     assert np.allclose(unit(start - head), unit(high.positions[graph.root] - head))
     assert waist_from_head(high, None, body) is None  # no head leaf
-    on_head = _replace(graph, positions=graph.positions.copy())
+    on_head = replace(graph, positions=graph.positions.copy())
     on_head.positions[graph.root] = head
     assert waist_from_head(on_head, node, body) is None  # no direction to go
 
 
 def test_a_graph_root_at_the_neck_is_rescued_by_the_waist_from_the_head():
-    from dataclasses import replace as _replace
-
     from reebpose.headleaf import head_leaf
 
     vox, graph, cloud, points = _stick_figure()
     node = head_leaf(graph, cloud)
     neckish = int(np.argmin(np.linalg.norm(graph.positions - points["neck"], axis=1)))
-    high = _replace(graph, root=neckish)  # the lowest-mu node where a spread of the arms can put it
+    high = replace(graph, root=neckish)  # the lowest-mu node where a spread of the arms can put it
     body, up = default_body(1.75), np.array([0, 0, 1.0])
     waist = lambda pose: pose.cylinders[1].start  # noqa: E731  the chest starts at the waist joint
     plain = fit_pose(high, vox, body, FitParams(waist_from_head=False), up=up)
