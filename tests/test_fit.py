@@ -369,8 +369,26 @@ def test_a_graph_root_at_the_neck_is_rescued_by_the_waist_from_the_head():
     high = replace(graph, root=neckish)  # the lowest-mu node where a spread of the arms can put it
     body, up = default_body(1.75), np.array([0, 0, 1.0])
     waist = lambda pose: pose.cylinders[1].start  # noqa: E731  the chest starts at the waist joint
-    plain = fit_pose(high, vox, body, FitParams(waist_from_head=False), up=up)
-    rescued = fit_pose(high, vox, body, FitParams(), up=up)
+    alone = FitParams(torso_core=False)  # the torso's core rescues it too (test_torsocore): this hypothesis alone
+    plain = fit_pose(high, vox, body, replace(alone, waist_from_head=False), up=up)
+    rescued = fit_pose(high, vox, body, alone, up=up)
     assert node is not None and rescued.extras.get("waist_from_head")
     assert np.linalg.norm(waist(rescued) - points["pelvis"]) < np.linalg.norm(waist(plain) - points["pelvis"])
     assert np.linalg.norm(waist(rescued) - points["pelvis"]) < 0.1
+
+
+def test_the_facing_cue_weighs_the_knees_as_asked():
+    from reebpose.facing import forward_cue
+
+    state = posed_state(default_body(1.75), "crouch")  # knees bent forward, toes forward of the ankles
+    cloud = VoxelCloud(figure_voxels(state, spacing=0.02), 0.02)
+    feet, both = forward_cue(cloud, state, knees=0.0), forward_cue(cloud, state)
+    knees = np.zeros(3)
+    for thigh, shank in ((7, 8), (9, 10)):
+        hip, knee, ankle = state.start(thigh), state.end(thigh), state.end(shank)
+        line = unit(ankle - hip)
+        knees += (knee - hip) - ((knee - hip) @ line) * line
+    fwd = state.R[:, 1]
+    assert np.allclose(both - feet, 5.0 * knees)
+    assert feet @ fwd > 0 and knees @ fwd > 0.05  # each says forward on their own
+    assert np.allclose(forward_cue(cloud, state, knees=0.5), feet + 2.5 * knees)

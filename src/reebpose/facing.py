@@ -69,8 +69,8 @@ def lateral_from_girdles(cloud: VoxelCloud, state: PoseState, steps: int = 36) -
     return unit(np.cos(phi[k]) * u + np.sin(phi[k]) * w)
 
 
-def forward_cue(cloud: VoxelCloud, state: PoseState) -> np.ndarray:
-    """(3,) a vector pointing roughly to the person's front: toes beyond the ankles, bent knees."""
+def forward_cue(cloud: VoxelCloud, state: PoseState, knees: float = 1.0) -> np.ndarray:
+    """(3,) a vector pointing roughly to the person's front: toes beyond the ankles, bent knees (weighted ``knees``)."""
     b = state.body
     total = np.zeros(3)
     for thigh, shank in ((7, 8), (9, 10)):
@@ -86,23 +86,23 @@ def forward_cue(cloud: VoxelCloud, state: PoseState) -> np.ndarray:
         hip, knee = state.start(thigh), state.end(thigh)
         line = unit(ankle - hip)
         off = (knee - hip) - ((knee - hip) @ line) * line
-        total += off * 5.0
+        total += off * (5.0 * knees)
     return total
 
 
-def lateral_from_feet(cloud: VoxelCloud, state: PoseState) -> np.ndarray | None:
+def lateral_from_feet(cloud: VoxelCloud, state: PoseState, knees: float = 1.0) -> np.ndarray | None:
     """(3,) the person's right from the feet and knees (``forward_cue``), or None when they say nothing."""
     up = unit(state.end(1) - state.root)
-    fwd = forward_cue(cloud, state)
+    fwd = forward_cue(cloud, state, knees)
     fwd = fwd - (fwd @ up) * up
     if np.linalg.norm(fwd) < 1e-6:
         return None
     return unit(np.cross(fwd, up))
 
 
-def facing_is_swapped(cloud: VoxelCloud, state: PoseState) -> bool:
-    """True if the state's 'right' is the person's left (by the forward cue)."""
-    right = lateral_from_feet(cloud, state)
+def facing_is_swapped(cloud: VoxelCloud, state: PoseState, knees: float = 1.0) -> bool:
+    """True if the state's 'right' is the person's left (by the forward cue, its knees weighted ``knees``)."""
+    right = lateral_from_feet(cloud, state, knees)
     return right is not None and bool(right @ state.R[:, 0] < 0)
 
 

@@ -32,6 +32,7 @@ from .headleaf import head_leaf
 from .kinematics import PoseState, frame_from, unit
 from .search import Score, fill, pattern_search
 from .subskeleton import WorkGraph
+from .torsocore import torso_core
 
 #: Limb chains in the order they are fitted: head, legs, then arms (the most ambiguous last).
 CHAINS: tuple[tuple[int, ...], ...] = ((2,), (7, 8), (9, 10), (3, 4), (5, 6))
@@ -340,39 +341,72 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     the chest pointing down (a cartwheel, a handstand) and the better one kept.
     When the head leaf is known and that fit overlaps the voxels less than ``params.waist_from_head_below``,
     the fit is also done with the waist started from the head leaf (``waist_from_head``), kept if better.
+    The fit is also done from the torso's core (``core_starts``: the voxels' thickest part, which the limbs
+    do not move): along its axis the way the fit's spine points, when that start lies over
+    ``params.torso_core_skip`` from the fit's waist and the fit overlaps less than ``params.torso_core_below``;
+    the other way too when it overlaps less than ``params.upside_down_below`` and no head leaf said which
+    way is up. Each hypothesis that overlaps more is kept, and the refits after it start where it did.
     When the feet say the person faces elsewhere than the fitted torso (more than
     ``params.facing_refit_deg``), the fit is done again turned to the feet's facing, kept if better.
     """
     u, head, node = torso_up(graph, cloud, body, params, up)
     cued = head == "below"
-    inverted = cued and bool(u @ unit(up) < 0)
-    state, info = fit_once(graph, cloud, body, params, u, inverted=inverted, head_node=node)
+    how: dict = {"up": u, "inverted": cued and bool(u @ unit(up) < 0)}  # the kept fit's start: fit_once's arguments
+    state, info = fit_once(graph, cloud, body, params, head_node=node, **how)
     tried = ["toward the head leaf" if cued else "upright" if u is not None else "as found"]
-    value, flipped = None, False  # overlap(cloud, state), once it is needed; the chest sent against u
+    value = None  # overlap(cloud, state), once it is needed
+
+    def attempt(name: str, flag: dict, margin: float = 0.0, **start) -> None:
+        """Fit again from ``start`` (fit_once's arguments); kept when it overlaps the voxels more (less ``margin``)."""
+        nonlocal state, info, value, how
+        tried.append(name)
+        other, other_info = fit_once(graph, cloud, body, params, head_node=node, **start)
+        other_value = overlap(cloud, other)
+        if other_value > value - margin:
+            state, info, value, how = other, {**other_info, **flag}, other_value, start
+
     start = waist_from_head(graph, node, body) if params.waist_from_head else None
     if start is not None and np.linalg.norm(start - state.root) > params.waist_from_head_skip:
         value = overlap(cloud, state)
-    if value is not None and value < params.waist_from_head_below:
-        tried.append("waist from the head")
-        other, other_info = fit_once(graph, cloud, body, params, u, inverted=inverted, head_node=node, root=start)
-        other_value = overlap(cloud, other)
-        if other_value > value:
-            state, info, value = other, {**other_info, "waist_from_head": True}, other_value
+        if value < params.waist_from_head_below:
+            attempt("waist from the head", {"waist_from_head": True}, **how, root=start)
     if u is not None and params.upside_down and not head:
-        value = overlap(cloud, state) if value is None else value  # already the current state's after the waist's hypothesis
+        value = overlap(cloud, state) if value is None else value
         if value < params.upside_down_below:
-            tried.append("upside down")
-            other, other_info = fit_once(graph, cloud, body, params, u, upside_down=True, head_node=node)
-            other_value = overlap(cloud, other)
-            if other_value > value - flip_margin(graph, cloud, body, params, u):
-                state, info, value, flipped = other, other_info, other_value, True
-    lateral = lateral_from_feet(cloud, state)
+            attempt("upside down", {}, flip_margin(graph, cloud, body, params, u), up=u, upside_down=True)
+    if params.torso_core:  # the waist from the torso's core: its way along the spine, and the other when the fit is poor
+        spine = unit(state.end(1) - state.root)
+        poor = None  # the fit so far overlaps the voxels less than upside_down_below (once it is needed)
+        for a, start in sorted(core_starts(cloud, body, params), key=lambda s: -float(s[0] @ spine)):
+            same = bool(a @ spine >= 0)
+            if same and np.linalg.norm(start - state.root) <= params.torso_core_skip:
+                continue
+            if not (same or head == ""):  # the head leaf said which way up (as for the upside-down hypothesis)
+                continue
+            value = overlap(cloud, state) if value is None else value
+            poor = value < params.upside_down_below if poor is None else poor
+            if (same and value < params.torso_core_below) or poor:
+                attempt("from the torso's core" if same else "from the torso's core, turned over", {"torso_core": True},
+                        up=a, inverted=up is not None and bool(a @ unit(up) < 0), root=start)
+    down = bool(how.get("upside_down") or how.get("inverted"))
+    lateral = lateral_from_feet(cloud, state, params.inverted_knees if down else 1.0)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
-        turned, other_info = fit_once(graph, cloud, body, params, u, flipped, lateral, inverted, node)
+        turned, other_info = fit_once(graph, cloud, body, params, lateral=lateral, head_node=node, **how)
         if params.facing_refit == "always" or overlap(cloud, turned) > (overlap(cloud, state) if value is None else value):
             state, info = turned, {**other_info, "turned_by_feet": True}
-    return state, {**info, **({"upside_down": True} if flipped or inverted else {}), "hypotheses": tried}
+    return state, {**info, **({"upside_down": True} if down else {}), "hypotheses": tried}
+
+
+def core_starts(cloud: VoxelCloud, body: BodyModel, params: FitParams) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The whole fit's starts from the torso's core (``torsocore.torso_core``): for each way along its axis
+    (unit (3,), the chest's first direction), the waist ``params.torso_core_waist`` of the height below the
+    core's centroid (3,); none when the voxels have no core."""
+    core = torso_core(cloud, params.torso_core_depth * body.radii[1])
+    if core is None:
+        return []
+    centre, axis = core
+    return [(a, centre - params.torso_core_waist * body.height * a) for a in (axis, -axis)]
 
 
 def waist_from_head(graph: ReebGraph, node: int | None, body: BodyModel) -> np.ndarray | None:
@@ -418,6 +452,6 @@ def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitPa
             f.state.root = f.state.root + move
             if np.linalg.norm(move) >= params.refit_least_move:
                 refit_limbs(f)
-    if facing_is_swapped(cloud, f.state):
+    if facing_is_swapped(cloud, f.state, params.inverted_knees if f.inverted else 1.0):
         f.state.swap_sides()
     return f.state, {"failed_parts": f.failed, "root_move": move.tolist()}
