@@ -392,3 +392,23 @@ def test_the_facing_cue_weighs_the_knees_as_asked():
     assert np.allclose(both - feet, 5.0 * knees)
     assert feet @ fwd > 0 and knees @ fwd > 0.05  # each says forward on their own
     assert np.allclose(forward_cue(cloud, state, knees=0.5), feet + 2.5 * knees)
+
+
+def test_the_pelvis_follows_its_voxels_only_within_its_cone_of_the_chest():
+    import reebpose.fit_improved as fi
+    from figure import _rot
+
+    # a pelvis bent 45 deg sideways from the chest (a cartwheel's pelvis cylinder falls into a spread thigh)
+    state = posed_state(default_body(1.75), "standing")
+    state.set_root_rotation(_rot(state.R[:, 1], 45.0) @ state.R)
+    state.dirs[0] = -state.R[:, 2]
+    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(state)
+    for cone, low, high in ((60.0, 40.0, 50.0), (35.0, 0.0, 35.5)):
+        f = fi.Fitter(graph, VoxelCloud(vox, 0.02), state.body, FitParams(pelvis_cone_deg=cone))
+        f.torso(np.array([0, 0, 1.0]))
+        tilt = np.degrees(np.arccos(np.clip(-f.state.dirs[0] @ f.state.dirs[1], -1, 1)))
+        assert low <= tilt <= high, (cone, tilt)
+        for chain in fi.CHAINS:
+            f.limb(chain)
+        fi.refit_limbs(f)
+        assert np.degrees(np.arccos(np.clip(-f.state.dirs[0] @ f.state.dirs[1], -1, 1))) <= cone + 0.5
