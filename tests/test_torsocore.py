@@ -3,6 +3,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from figure import _rot
 from reebpose import shapes
 from reebpose.body import default_body
 from reebpose.config import FitParams
@@ -10,13 +11,6 @@ from reebpose.core import Voxels
 from reebpose.cylinders import VoxelCloud
 from reebpose.fit import fit_pose
 from reebpose.torsocore import torso_core
-
-
-def _rotation(axis, deg):
-    a = np.asarray(axis, float) / np.linalg.norm(axis)
-    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    t = np.radians(deg)
-    return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * k @ k
 
 
 def _figure(rotation, spacing):
@@ -32,7 +26,7 @@ def _figure(rotation, spacing):
 @pytest.mark.parametrize("spacing", [0.01, 0.02])
 @pytest.mark.parametrize("axis,deg", [((1, 0, 0), 0.0), ((1, 0, 0), 135.0), ((0, 1, 1), 70.0), ((0, 1, 0), 180.0)])
 def test_the_core_is_the_trunk_whichever_way_the_body_is_turned(spacing, axis, deg):
-    vox, p = _figure(_rotation(axis, deg), spacing)
+    vox, p = _figure(_rot(axis, deg), spacing)
     centre, spine = torso_core(VoxelCloud(vox, 0.02), depth=0.11)  # deeper than the head (10 cm) and every limb
     trunk = p["neck"] - p["pelvis"]
     assert abs(spine @ trunk) / np.linalg.norm(trunk) > np.cos(np.radians(4))

@@ -111,9 +111,10 @@ class VoxelCloud:
         self.points = voxels.origin + voxels.spacing * sums / self.weights[:, None]  # (M, 3) cell centroids
         self.cell = k * voxels.spacing
         self.unit = voxels.spacing**3  # m^3 per voxel
-        cells = np.array(np.unravel_index(used, dims)).T
+        self.per_cell = k  # voxels to a cell's side
+        self.cells = np.array(np.unravel_index(used, dims)).T.astype(np.int64)  # (M, 3) each row's cell on the grid
         self.shape = dims.astype(np.int64)  # the coarse cell grid; rows are sorted by flat cell index
-        self.cell_z = cells[:, 2].astype(np.int64)  # each row's z cell
+        self.cell_z = self.cells[:, 2]  # each row's z cell
         self.colptr = np.searchsorted(used // dims[2], np.arange(dims[0] * dims[1] + 1))  # (x, y) column -> first row
         self.lookup_origin = voxels.origin + voxels.spacing * (k - 1) / 2
         self.explained = np.zeros(len(self.points))  # share of each cell already inside a fitted part

@@ -375,19 +375,16 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
         if value < params.upside_down_below:
             attempt("upside down", {}, flip_margin(graph, cloud, body, params, u), up=u, upside_down=True)
     if params.torso_core:  # the waist from the torso's core: its way along the spine, and the other when the fit is poor
-        spine = unit(state.end(1) - state.root)
-        poor = None  # the fit so far overlaps the voxels less than upside_down_below (once it is needed)
-        for a, start in sorted(core_starts(cloud, body, params), key=lambda s: -float(s[0] @ spine)):
-            same = bool(a @ spine >= 0)
-            if same and np.linalg.norm(start - state.root) <= params.torso_core_skip:
-                continue
-            if not (same or head == ""):  # the head leaf said which way up (as for the upside-down hypothesis)
-                continue
-            value = overlap(cloud, state) if value is None else value
-            poor = value < params.upside_down_below if poor is None else poor
-            if (same and value < params.torso_core_below) or poor:
-                attempt("from the torso's core" if same else "from the torso's core, turned over", {"torso_core": True},
-                        up=a, inverted=up is not None and bool(a @ unit(up) < 0), root=start)
+        value = overlap(cloud, state) if value is None else value
+        before, spine = value, unit(state.end(1) - state.root)
+        if before < max(params.torso_core_below, params.upside_down_below):  # else neither is tried: no core needed
+            for a, start in sorted(core_starts(cloud, body, params), key=lambda s: -float(s[0] @ spine)):
+                down = up is not None and bool(a @ unit(up) < 0)
+                if a @ spine >= 0:  # the way the fit points, unless its start lies near the fit's waist
+                    if before < params.torso_core_below and np.linalg.norm(start - state.root) > params.torso_core_skip:
+                        attempt("from the torso's core", {"torso_core": True}, up=a, inverted=down, root=start)
+                elif head == "" and before < params.upside_down_below:  # no head leaf said which way is up
+                    attempt("from the torso's core, turned over", {"torso_core": True}, up=a, inverted=down, root=start)
     down = bool(how.get("upside_down") or how.get("inverted"))
     lateral = lateral_from_feet(cloud, state, params.inverted_knees if down else 1.0)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):

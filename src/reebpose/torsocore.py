@@ -37,12 +37,8 @@ def torso_core(cloud: VoxelCloud, depth: float, coarsen: int = 2, least: int = 1
     -------
     (centre (3,), axis (3,) unit, its sign arbitrary), or None.
     """
-    vox = cloud.voxels
-    k = max(1, int(round(cloud.cell / vox.spacing)))
-    if not len(cloud.points):
-        return None
-    cells = np.floor(((cloud.points - vox.origin) / vox.spacing + 0.5) / k).astype(np.int64)
-    full = cells[cloud.weights * 2 >= k**3]
+    vox, k = cloud.voxels, cloud.per_cell
+    full = cloud.cells[cloud.weights * 2 >= k**3]
     if not len(full):
         return None
     n = max(1, int(coarsen))
