@@ -394,6 +394,32 @@ def test_the_facing_cue_weighs_the_knees_as_asked():
     assert np.allclose(forward_cue(cloud, state, knees=0.5), feet + 2.5 * knees)
 
 
+def test_a_knee_counts_in_the_facing_only_beyond_a_bend_of_least():
+    from reebpose.facing import facing_is_swapped, forward_cue
+
+    body = default_body(1.75)
+    state = posed_state(body, "stand")  # straight legs, each knee 5 cm behind its hip-ankle line: fit scatter
+    fwd, down = state.R[:, 1], np.array([0, 0, -1.0])
+    for thigh, shank in ((7, 8), (9, 10)):
+        state.dirs[thigh], state.dirs[shank] = unit(down - 0.12 * fwd), unit(down + 0.12 * fwd)
+    cloud = VoxelCloud(figure_voxels(state, spacing=0.02), 0.02)
+    feet = forward_cue(cloud, state, knees=0.0)
+    assert feet @ fwd > 0.2  # the toes say forward
+    assert facing_is_swapped(cloud, state)  # every bend counted: the knees outweigh the feet
+    assert np.allclose(forward_cue(cloud, state, least=0.045), feet)  # a bend of 0.028 x the height: nothing
+    assert not facing_is_swapped(cloud, state, least=0.045)
+    crouch = posed_state(body, "crouch")  # bends far beyond 0.045: each counts by its excess
+    cloud = VoxelCloud(figure_voxels(crouch, spacing=0.02), 0.02)
+    excess = np.zeros(3)
+    for thigh, shank in ((7, 8), (9, 10)):
+        hip, knee, ankle = crouch.start(thigh), crouch.end(thigh), crouch.end(shank)
+        line = unit(ankle - hip)
+        off = (knee - hip) - ((knee - hip) @ line) * line
+        assert np.linalg.norm(off) > 0.045 * body.height
+        excess += off * (1 - 0.045 * body.height / np.linalg.norm(off))
+    assert np.allclose(forward_cue(cloud, crouch, least=0.045), forward_cue(cloud, crouch, knees=0.0) + 5.0 * excess)
+
+
 def test_the_pelvis_follows_its_voxels_only_within_its_cone_of_the_chest():
     import reebpose.fit_improved as fi
     from figure import _rot

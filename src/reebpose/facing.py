@@ -69,8 +69,10 @@ def lateral_from_girdles(cloud: VoxelCloud, state: PoseState, steps: int = 36) -
     return unit(np.cos(phi[k]) * u + np.sin(phi[k]) * w)
 
 
-def forward_cue(cloud: VoxelCloud, state: PoseState, knees: float = 1.0) -> np.ndarray:
-    """(3,) a vector pointing roughly to the person's front: toes beyond the ankles, bent knees (weighted ``knees``)."""
+def forward_cue(cloud: VoxelCloud, state: PoseState, knees: float = 1.0, least: float = 0.0) -> np.ndarray:
+    """(3,) a vector pointing roughly to the person's front: toes beyond the ankles, bent knees (weighted
+    ``knees``); a knee counts only by how far its bend (its offset off the hip-ankle line) exceeds ``least``
+    x the height: on straight legs the fitted knee's offset is the fit's scatter, not a bend."""
     b = state.body
     total = np.zeros(3)
     for thigh, shank in ((7, 8), (9, 10)):
@@ -86,23 +88,26 @@ def forward_cue(cloud: VoxelCloud, state: PoseState, knees: float = 1.0) -> np.n
         hip, knee = state.start(thigh), state.end(thigh)
         line = unit(ankle - hip)
         off = (knee - hip) - ((knee - hip) @ line) * line
-        total += off * (5.0 * knees)
+        bend = float(np.linalg.norm(off))
+        if bend > least * b.height:
+            total += off * (5.0 * knees * (1.0 - least * b.height / bend))
     return total
 
 
-def lateral_from_feet(cloud: VoxelCloud, state: PoseState, knees: float = 1.0) -> np.ndarray | None:
+def lateral_from_feet(cloud: VoxelCloud, state: PoseState, knees: float = 1.0, least: float = 0.0) -> np.ndarray | None:
     """(3,) the person's right from the feet and knees (``forward_cue``), or None when they say nothing."""
     up = unit(state.end(1) - state.root)
-    fwd = forward_cue(cloud, state, knees)
+    fwd = forward_cue(cloud, state, knees, least)
     fwd = fwd - (fwd @ up) * up
     if np.linalg.norm(fwd) < 1e-6:
         return None
     return unit(np.cross(fwd, up))
 
 
-def facing_is_swapped(cloud: VoxelCloud, state: PoseState, knees: float = 1.0) -> bool:
-    """True if the state's 'right' is the person's left (by the forward cue, its knees weighted ``knees``)."""
-    right = lateral_from_feet(cloud, state, knees)
+def facing_is_swapped(cloud: VoxelCloud, state: PoseState, knees: float = 1.0, least: float = 0.0) -> bool:
+    """True if the state's 'right' is the person's left (by the forward cue, its knees weighted ``knees``
+    beyond a bend of ``least`` x the height)."""
+    right = lateral_from_feet(cloud, state, knees, least)
     return right is not None and bool(right @ state.R[:, 0] < 0)
 
 

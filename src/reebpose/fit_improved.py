@@ -386,7 +386,7 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
                 elif head == "" and before < params.upside_down_below:  # no head leaf said which way is up
                     attempt("from the torso's core, turned over", {"torso_core": True}, up=a, inverted=down, root=start)
     down = bool(how.get("upside_down") or how.get("inverted"))
-    lateral = lateral_from_feet(cloud, state, params.inverted_knees if down else 1.0)
+    lateral = lateral_from_feet(cloud, state, params.inverted_knees if down else 1.0, params.knee_cue_least)
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
         turned, other_info = fit_once(graph, cloud, body, params, lateral=lateral, head_node=node, **how)
@@ -449,6 +449,6 @@ def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitPa
             f.state.root = f.state.root + move
             if np.linalg.norm(move) >= params.refit_least_move:
                 refit_limbs(f)
-    if facing_is_swapped(cloud, f.state, params.inverted_knees if f.inverted else 1.0):
+    if facing_is_swapped(cloud, f.state, params.inverted_knees if f.inverted else 1.0, params.knee_cue_least):
         f.state.swap_sides()
     return f.state, {"failed_parts": f.failed, "root_move": move.tolist()}
