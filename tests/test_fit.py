@@ -420,6 +420,47 @@ def test_a_knee_counts_in_the_facing_only_beyond_a_bend_of_least():
     assert np.allclose(forward_cue(cloud, crouch, least=0.045), forward_cue(cloud, crouch, knees=0.0) + 5.0 * excess)
 
 
+def _legs_posed(kind: str):
+    """A standing figure with its legs in a split (the right one raised past the horizontal) or truly crossed;
+    returns the state, its graph and cloud, and the same state with the legs exchanged (each thigh toward the
+    other's knee, each shank toward the other's ankle)."""
+    state = posed_state(default_body(1.75), "standing")
+    right, fwd, down = state.R[:, 0], state.R[:, 1], np.array([0, 0, -1.0])
+    left_leg, right_leg = ((unit(down - 0.9 * right), unit(1.3 * right - 0.3 * down)) if kind == "split"
+                           else (unit(down + 0.3 * right + 0.2 * fwd), unit(down - 0.3 * right)))
+    state.dirs[7] = state.dirs[8] = left_leg
+    state.dirs[9] = state.dirs[10] = right_leg
+    other = state.copy()
+    knees, ankles = (state.end(7), state.end(9)), (state.end(8), state.end(10))
+    other.dirs[7], other.dirs[9] = unit(knees[1] - other.start(7)), unit(knees[0] - other.start(9))
+    other.dirs[8], other.dirs[10] = unit(ankles[1] - other.end(7)), unit(ankles[0] - other.end(9))
+    return state, figure_graph(state), VoxelCloud(figure_voxels(state, spacing=0.02), 0.02), other
+
+
+def test_legs_fitted_crossed_in_a_split_are_uncrossed():
+    import reebpose.fit_improved as fi
+
+    truth, graph, cloud, crossed = _legs_posed("split")
+    assert not fi.legs_crossed(truth) and fi.legs_crossed(crossed)
+    f = fi.Fitter(graph, cloud, truth.body, FitParams())
+    f.state = crossed
+    assert fi.uncross_legs(f)
+    assert not fi.legs_crossed(f.state)
+    assert max(np.linalg.norm(f.state.end(i) - truth.end(i)) for i in (7, 8, 9, 10)) < 0.03  # knees, ankles
+    assert fi.overlap(cloud, f.state) > fi.overlap(cloud, crossed) + 0.05
+
+
+def test_legs_truly_crossed_stay_crossed():
+    import reebpose.fit_improved as fi
+
+    truth, graph, cloud, _ = _legs_posed("crossed")
+    assert fi.legs_crossed(truth)
+    f = fi.Fitter(graph, cloud, truth.body, FitParams())
+    f.state = truth.copy()
+    assert not fi.uncross_legs(f)  # refitted uncrossed they overlap the voxels less
+    assert np.array_equal(f.state.dirs, truth.dirs)
+
+
 def test_the_pelvis_follows_its_voxels_only_within_its_cone_of_the_chest():
     import reebpose.fit_improved as fi
     from figure import _rot

@@ -274,6 +274,31 @@ def refit_limbs(f: Fitter) -> None:
         f.cloud.explain(f.state.start(i), f.state.end(i), f.body.radii[i])
 
 
+def legs_crossed(state: PoseState) -> bool:
+    """True when the knees lie the other way round along the root's lateral axis than the hips do."""
+    return bool((state.end(9) - state.end(7)) @ state.R[:, 0] < 0)
+
+
+def uncross_legs(f: Fitter) -> bool:
+    """Each thigh refitted toward the other's knee and each shank toward the other's ankle (then every part's
+    axis searched again, ``refit_limbs``); kept, returning True, when the cylinders overlap the voxels more.
+
+    The legs are fitted one after the other: in a cartwheel the first thigh can take the other leg, raised
+    past the horizontal, when it holds more voxels, and the second is left the first's. Uncrossed, the two
+    cover the same legs without each thigh passing in front of the other hip."""
+    before = f.state
+    s = before.copy()
+    knees, ankles = (before.end(7), before.end(9)), (before.end(8), before.end(10))
+    s.dirs[7], s.dirs[9] = unit(knees[1] - s.start(7)), unit(knees[0] - s.start(9))
+    s.dirs[8], s.dirs[10] = unit(ankles[1] - s.end(7)), unit(ankles[0] - s.end(9))
+    f.state = s
+    refit_limbs(f)
+    if overlap(f.cloud, f.state) > overlap(f.cloud, before):
+        return True
+    f.state = before
+    return False
+
+
 def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray,
                 chains: tuple[tuple[int, ...], ...] = CHAINS) -> Fitter:
     """Fit the limbs (``chains``) again from scratch (graph candidates, backtracking) on the moved torso, on a
@@ -449,6 +474,7 @@ def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitPa
             f.state.root = f.state.root + move
             if np.linalg.norm(move) >= params.refit_least_move:
                 refit_limbs(f)
+    uncrossed = params.uncross_legs and legs_crossed(f.state) and uncross_legs(f)
     if facing_is_swapped(cloud, f.state, params.inverted_knees if f.inverted else 1.0, params.knee_cue_least):
         f.state.swap_sides()
-    return f.state, {"failed_parts": f.failed, "root_move": move.tolist()}
+    return f.state, {"failed_parts": f.failed, "root_move": move.tolist(), **({"uncrossed": True} if uncrossed else {})}
