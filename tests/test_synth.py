@@ -109,11 +109,11 @@ def bodies():
     pytest.importorskip("anny")
     from reebpose.synth.body import load_body
 
-    return {name: load_body(name) for name in ("default", "tall_heavy")}
+    return {name: load_body(name) for name in ("default", "tall_heavy", "short_slim", "heavy")}
 
 
 @anny
-def test_two_clearly_different_bodies(bodies):
+def test_clearly_different_bodies(bodies):
     import trimesh
 
     heights = {n: np.ptp(b.rest_vertices[:, 2]) for n, b in bodies.items()}
@@ -121,6 +121,9 @@ def test_two_clearly_different_bodies(bodies):
     assert 1.55 < heights["default"] < 1.7 and heights["tall_heavy"] > heights["default"] + 0.15
     assert volumes["tall_heavy"] > 1.3 * volumes["default"]
     assert all(trimesh.Trimesh(b.rest_vertices, b.faces, process=False).is_watertight for b in bodies.values())
+    # the two held out of the fit's tuning: a short slim one and a heavy one (kg at 1000 kg/m3; BMI = kg / m^2)
+    assert 1.35 < heights["short_slim"] < 1.45 and 1000 * volumes["short_slim"] < 45
+    assert 1.68 < heights["heavy"] < 1.8 and 1000 * volumes["heavy"] / heights["heavy"] ** 2 > 26
 
 
 @anny

@@ -23,6 +23,8 @@ from ..errors import InputError, require
 BODIES: dict[str, dict[str, float]] = {
     "default": {},  # anny's average adult: 1.63 m, 51 kg
     "tall_heavy": {"gender": 0.8, "height": 0.75, "weight": 0.9},  # 1.85 m, 72 kg (volume x 1000 kg/m3)
+    "short_slim": {"gender": 0.2, "height": 0.25, "weight": 0.25},  # 1.41 m, 37 kg: held out (the fit was tuned on the two above)
+    "heavy": {"gender": 0.6, "age": 0.6, "weight": 0.9, "muscle": 0.2},  # 1.74 m, 84 kg: held out too
 }
 RIG = "cmu_mb"  # CMU-style bone names (Hips, LeftUpLeg, ...), what the mocap retarget maps to
 TOPOLOGY = "anny-noeyes-notongue"  # one closed genus-0 surface (with eyes it is 4 bodies)
