@@ -424,17 +424,15 @@ def _legs_posed(kind: str):
     """A standing figure with its legs in a split (the right one raised past the horizontal) or truly crossed;
     returns the state, its graph and cloud, and the same state with the legs exchanged (each thigh toward the
     other's knee, each shank toward the other's ankle)."""
+    from reebpose.fit_improved import exchanged_legs
+
     state = posed_state(default_body(1.75), "standing")
     right, fwd, down = state.R[:, 0], state.R[:, 1], np.array([0, 0, -1.0])
     left_leg, right_leg = ((unit(down - 0.9 * right), unit(1.3 * right - 0.3 * down)) if kind == "split"
                            else (unit(down + 0.3 * right + 0.2 * fwd), unit(down - 0.3 * right)))
     state.dirs[7] = state.dirs[8] = left_leg
     state.dirs[9] = state.dirs[10] = right_leg
-    other = state.copy()
-    knees, ankles = (state.end(7), state.end(9)), (state.end(8), state.end(10))
-    other.dirs[7], other.dirs[9] = unit(knees[1] - other.start(7)), unit(knees[0] - other.start(9))
-    other.dirs[8], other.dirs[10] = unit(ankles[1] - other.end(7)), unit(ankles[0] - other.end(9))
-    return state, figure_graph(state), VoxelCloud(figure_voxels(state, spacing=0.02), 0.02), other
+    return state, figure_graph(state), VoxelCloud(figure_voxels(state, spacing=0.02), 0.02), exchanged_legs(state)
 
 
 def test_legs_fitted_crossed_in_a_split_are_uncrossed():

@@ -274,24 +274,35 @@ def refit_limbs(f: Fitter) -> None:
         f.cloud.explain(f.state.start(i), f.state.end(i), f.body.radii[i])
 
 
+def knee_cue(params: FitParams, inverted: bool) -> tuple[float, float]:
+    """The facing cue's knee weight and least bend (``facing.forward_cue``): ``params.inverted_knees`` with the
+    chest pointing down, 1 otherwise."""
+    return (params.inverted_knees if inverted else 1.0), params.knee_cue_least
+
+
 def legs_crossed(state: PoseState) -> bool:
     """True when the knees lie the other way round along the root's lateral axis than the hips do."""
     return bool((state.end(9) - state.end(7)) @ state.R[:, 0] < 0)
 
 
+def exchanged_legs(state: PoseState) -> PoseState:
+    """A copy of ``state`` with each thigh pointing toward the other's knee and each shank toward the other's ankle."""
+    s = state.copy()
+    knees, ankles = (state.end(7), state.end(9)), (state.end(8), state.end(10))
+    s.dirs[7], s.dirs[9] = unit(knees[1] - s.start(7)), unit(knees[0] - s.start(9))
+    s.dirs[8], s.dirs[10] = unit(ankles[1] - s.end(7)), unit(ankles[0] - s.end(9))
+    return s
+
+
 def uncross_legs(f: Fitter) -> bool:
-    """Each thigh refitted toward the other's knee and each shank toward the other's ankle (then every part's
-    axis searched again, ``refit_limbs``); kept, returning True, when the cylinders overlap the voxels more.
+    """The legs exchanged (``exchanged_legs``), then every part's axis searched again (``refit_limbs``); kept,
+    returning True, when the cylinders overlap the voxels more.
 
     The legs are fitted one after the other: in a cartwheel the first thigh can take the other leg, raised
     past the horizontal, when it holds more voxels, and the second is left the first's. Uncrossed, the two
     cover the same legs without each thigh passing in front of the other hip."""
     before = f.state
-    s = before.copy()
-    knees, ankles = (before.end(7), before.end(9)), (before.end(8), before.end(10))
-    s.dirs[7], s.dirs[9] = unit(knees[1] - s.start(7)), unit(knees[0] - s.start(9))
-    s.dirs[8], s.dirs[10] = unit(ankles[1] - s.end(7)), unit(ankles[0] - s.end(9))
-    f.state = s
+    f.state = exchanged_legs(before)
     refit_limbs(f)
     if overlap(f.cloud, f.state) > overlap(f.cloud, before):
         return True
@@ -411,7 +422,7 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
                 elif head == "" and before < params.upside_down_below:  # no head leaf said which way is up
                     attempt("from the torso's core, turned over", {"torso_core": True}, up=a, inverted=down, root=start)
     down = bool(how.get("upside_down") or how.get("inverted"))
-    lateral = lateral_from_feet(cloud, state, params.inverted_knees if down else 1.0, params.knee_cue_least)
+    lateral = lateral_from_feet(cloud, state, *knee_cue(params, down))
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
         turned, other_info = fit_once(graph, cloud, body, params, lateral=lateral, head_node=node, **how)
@@ -475,6 +486,6 @@ def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitPa
             if np.linalg.norm(move) >= params.refit_least_move:
                 refit_limbs(f)
     uncrossed = params.uncross_legs and legs_crossed(f.state) and uncross_legs(f)
-    if facing_is_swapped(cloud, f.state, params.inverted_knees if f.inverted else 1.0, params.knee_cue_least):
+    if facing_is_swapped(cloud, f.state, *knee_cue(params, f.inverted)):
         f.state.swap_sides()
     return f.state, {"failed_parts": f.failed, "root_move": move.tolist(), **({"uncrossed": True} if uncrossed else {})}
