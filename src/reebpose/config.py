@@ -189,6 +189,7 @@ class SequenceParams:
     retries: int = 1  # a frame whose worker died is retried this many times
     start_method: str = "forkserver"  # local workers start from a clean server process: safe when the parent has threads, unlike fork
     assemble_every: float = 30.0  # seconds between rewrites of poses.json/csv/bvh during a run, so they can be read mid-run (0 = at the end only)
+    suspect_drop: float = 0.05  # a frame whose fit overlaps the voxels (IoU) this much less than the sequence's median is marked "suspect" in poses.json (quality.mark_suspect: 0.05 marked 20 of 630 CMU frames, 15 of them fitted over 100 mm off; 0 = none)
 
 
 # --- bench ----------------------------------------------------------------

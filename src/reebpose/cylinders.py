@@ -91,6 +91,15 @@ def coverage(voxels: Voxels, cylinders: Sequence[Cylinder]) -> float:
     return float(np.count_nonzero(covered_grid(voxels, cylinders, occupied_only=True)) / voxels.count)
 
 
+def cylinder_overlap(cloud: VoxelCloud, cylinders: Sequence[Cylinder]) -> float:
+    """Intersection over union of ``cylinders`` and the voxels of ``cloud`` (its cells, weighted by their voxels;
+    the cylinders' volumes summed, as voxels): 1 when the cylinders are exactly the voxels."""
+    inside = covered_mask(cloud.points, cylinders, near=cloud.near)
+    volume = sum(np.pi * c.radius ** 2 * c.length for c in cylinders)
+    hit = float(cloud.weights[inside].sum())
+    return hit / max(cloud.total + volume / cloud.voxels.spacing ** 3 - hit, 1e-9)
+
+
 class VoxelCloud:
     """One frame's voxels pooled into coarse weighted cells, for fast cylinder scores.
 

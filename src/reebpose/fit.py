@@ -16,7 +16,7 @@ import numpy as np
 from .body import BodyModel
 from .config import FitParams
 from .core import Pose, ReebGraph, Voxels
-from .cylinders import VoxelCloud, coverage, covered_mask, cylinder_mask
+from .cylinders import VoxelCloud, coverage, covered_mask, cylinder_mask, cylinder_overlap
 from .errors import EstimationError, InputError
 
 METHODS: tuple[str, ...] = ("paper", "improved", "baseline")
@@ -39,7 +39,9 @@ def fit_pose(graph: ReebGraph | None, voxels: Voxels, body: BodyModel, params: F
     Returns
     -------
     Pose : 15 joints (core.JOINT_NAMES), 11 cylinders, coverage E_f (eq. 11); ``extras`` holds
-        ``status`` ("ok", or "partial" when a part found no sub-skeleton), ``method``, ``fit_seconds``.
+        ``status`` ("ok", or "partial" when a part found no sub-skeleton), ``method``, ``fit_seconds``,
+        ``overlap`` (the cylinders' intersection over union with the voxels, ``cylinders.cylinder_overlap``:
+        what ``quality.mark_suspect`` compares over a sequence).
     """
     if params.method not in METHODS:
         raise InputError(f"fit method must be one of {list(METHODS)}, got {params.method!r}")
@@ -59,6 +61,8 @@ def fit_pose(graph: ReebGraph | None, voxels: Voxels, body: BodyModel, params: F
             from .fit_improved import fit_pose_improved as run
         state, info = run(graph, cloud, body, params) if params.method == "paper" else run(graph, cloud, body, params, up)
     seconds = time.perf_counter() - t0
-    cov = coverage(voxels, state.cylinders())
+    cylinders = state.cylinders()
+    cov = coverage(voxels, cylinders)
     status = "partial" if info.get("failed_parts") else "ok"
-    return state.to_pose(cov, {"status": status, "method": params.method, "fit_seconds": seconds, **info})
+    return state.to_pose(cov, {"status": status, "method": params.method, "fit_seconds": seconds,
+                               "overlap": cylinder_overlap(cloud, cylinders), **info})

@@ -25,7 +25,7 @@ import numpy as np
 from .body import BodyModel
 from .config import FitParams
 from .core import ReebGraph
-from .cylinders import VoxelCloud, covered_mask
+from .cylinders import VoxelCloud, cylinder_overlap
 from .facing import facing_is_swapped, lateral_from_feet, lateral_from_girdles, lateral_from_limbs, lateral_from_torso
 from .fit_paper import candidates, place_end
 from .headleaf import head_leaf
@@ -329,12 +329,8 @@ def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray,
 
 
 def overlap(cloud: VoxelCloud, state: PoseState) -> float:
-    """Intersection over union of the fitted cylinders and the voxels (cells; the cylinders' volumes summed)."""
-    cylinders = state.cylinders()
-    inside = covered_mask(cloud.points, cylinders, near=cloud.near)
-    volume = sum(np.pi * c.radius ** 2 * c.length for c in cylinders)
-    hit = float(cloud.weights[inside].sum())
-    return hit / max(cloud.total + volume / cloud.voxels.spacing ** 3 - hit, 1e-9)
+    """Intersection over union of the state's cylinders and the voxels (``cylinders.cylinder_overlap``)."""
+    return cylinder_overlap(cloud, state.cylinders())
 
 
 def torso_up(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,

@@ -7,6 +7,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from ..metrics import LIMB_NAMES, Evaluation, evaluate_results
 
 NAME = "evaluate"
@@ -60,6 +62,19 @@ def format_table(ev: Evaluation) -> str:
     return "\n".join(lines)
 
 
+def suspect_line(results, ev: Evaluation) -> str:
+    """How the frames poses.json marks suspect (``quality.mark_suspect``) compare with the others."""
+    from ..quality import is_suspect
+
+    marked = np.array([is_suspect(r) for r in results], bool)
+    errors = np.array([np.nan if e is None else e for e in ev.frame_error_mm], float)
+    if not marked.any():
+        return "suspect frames: none marked"
+    mean = lambda m: f"{np.nanmean(errors[m]):.1f} mm" if np.isfinite(errors[m]).any() else "n/a"  # noqa: E731
+    return (f"suspect frames: {int(marked.sum())} marked, mean frame error {mean(marked)}; "
+            f"the other {int((~marked).sum())} frames {mean(~marked)}")
+
+
 def run(args: argparse.Namespace) -> int:
     from ..io.ground_truth import read_ground_truth
     from ..io.poses import read_poses_json
@@ -70,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
     truth = read_ground_truth(_resolve(args.ground_truth, "ground_truth.json"))
     ev = evaluate_results(results, truth, worst=args.worst)
     print(format_table(ev))
+    print(suspect_line(results, ev))
     if args.json:
         from ..io.atomic import atomic_write_text
 

@@ -14,12 +14,13 @@ import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from ..config import BvhParams
+from ..config import BvhParams, SequenceParams
 from ..core import FrameResult, SequenceInfo
 from ..errors import EstimationError, FormatError, InputError
 from ..io.atomic import atomic_write_text
 from ..io.bvh_export import mark_filled, write_poses_bvh
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
+from ..quality import is_suspect, mark_suspect
 
 MANIFEST = "run.json"
 
@@ -84,14 +85,22 @@ class FrameStore:
             results.append(result)
         return results
 
-    def assemble(self, indices: Sequence[int], info: SequenceInfo, bvh: BvhParams = BvhParams()) -> tuple[list[Path], list[str]]:
+    def assemble(self, indices: Sequence[int], info: SequenceInfo, bvh: BvhParams = BvhParams(),
+                 suspect_drop: float = SequenceParams().suspect_drop) -> tuple[list[Path], list[str]]:
         """Write poses.bvh, poses.json and poses.csv from the frame files; return (written, notes).
 
         poses.bvh fills a failed frame with the nearest good pose; poses.json marks those
         frames (``bvh_filled_from``). With no good frame at all there is no poses.bvh, and a note says why.
+        poses.json also marks the frames whose fit overlaps the voxels least (``quality.mark_suspect``
+        with ``suspect_drop``), and a note names them.
         """
-        results = self.collect(indices)
+        results = mark_suspect(self.collect(indices), suspect_drop)
         written, notes = [], []
+        suspect = [r.index for r in results if is_suspect(r)]
+        if suspect:
+            shown = ", ".join(map(str, suspect[:20])) + (", ..." if len(suspect) > 20 else "")
+            notes.append(f"{len(suspect)} frame{'s' if len(suspect) != 1 else ''} marked suspect in poses.json (the fit overlaps the voxels "
+                         f"over {suspect_drop:g} less than the sequence's median): {shown}")
         try:
             export = write_poses_bvh(results, self.out_dir / "poses.bvh", info.fps, world_up=info.up, params=bvh)
         except EstimationError as exc:

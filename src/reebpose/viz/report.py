@@ -16,6 +16,7 @@ import numpy as np
 
 from ..core import FrameResult, GroundTruth, Voxels
 from ..metrics import Evaluation, evaluate_results, stack_results
+from ..quality import frame_overlap, is_suspect
 from . import plots
 
 _STYLE = """body{font-family:system-ui,sans-serif;max-width:960px;margin:2em auto;color:#222}
@@ -44,7 +45,9 @@ def summary_rows(results: Sequence[FrameResult], fps: float, ev: Evaluation | No
     _, cov = stack_results(results)
     finite = cov[np.isfinite(cov)]
     failed = sum(not r.ok for r in results)
+    suspect = sum(is_suspect(r) for r in results)
     rows = [("frames", str(len(results))), ("frame rate", f"{fps:g} fps"), ("failed frames", str(failed)),
+            ("suspect frames (fit overlaps the voxels least)", str(suspect)),
             ("coverage E_f min", _fmt(finite.min() if finite.size else np.nan, 3)),
             ("coverage E_f median", _fmt(np.median(finite) if finite.size else np.nan, 3))]
     if ev is not None:
@@ -123,6 +126,11 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
         parts += ["<h2>Fitted frames (paper Fig. 10)</h2>",
                   "<p>Grey: voxels; orange: fitted cylinders; red: joints" + ("; blue: ground truth" if truth else "") + ".</p>",
                   _img(_png(lambda f: plots.plot_frames(items, f, up=up)), "fitted frames")]
+    suspect = [r for r in results if is_suspect(r)]
+    if suspect:
+        parts += ["<h2>Suspect frames</h2><p>Their fit overlaps the voxels clearly less than the sequence's other frames "
+                  "do (<code>quality.mark_suspect</code>): check them before use.</p><ul>"] + [
+            f"<li>frame {r.index}: overlap {_fmt(frame_overlap(r), 3)}</li>" for r in suspect] + ["</ul>"]
     failed = [r for r in results if not r.ok]
     if failed:
         parts += ["<h2>Failed frames</h2><ul>"] + [
