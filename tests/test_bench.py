@@ -121,7 +121,8 @@ def test_fit_bench_pools_sequences_and_tables_hard_frames():
     truth[:, :, 2] += 1.0
     truth[:, 1] = truth[:, 0] + [0, 0, 0.5]  # upright spines
     raw = lambda off: {"joints": truth + [off, 0, 0], "coverage": np.array([0.9, 0.7, 0.85, 0.95]),  # noqa: E731
-                       "cpu": np.array([0.01, 0.02, 0.03, 0.04]), "status": ["ok"] * 4}
+                       "cpu": np.array([0.01, 0.02, 0.03, 0.04]), "status": ["ok"] * 4,
+                       "overlap": np.array([0.6, 0.6, 0.4, 0.6])}
     report = {"methods": ["a", "b"], "sequences": {
         "s1": {"label": "one", "_raw": {"truth": truth, "up": np.array([0, 0, 1.0]), "a": raw(0.02), "b": raw(0.2)}},
         "s2": {"label": "two", "_raw": {"truth": truth, "up": np.array([0, 0, 1.0]), "a": raw(0.04), "b": raw(0.2)}}}}
@@ -132,3 +133,16 @@ def test_fit_bench_pools_sequences_and_tables_hard_frames():
     text = markdown(report, "reebpose bench --suite fit -- x")
     assert "| a | 8 | 30.0 |" in text and "| one | 20 mm / 100% | 200 mm / 0% |" in text
     assert "| none of these |" in text and "| upside down | 0 | - | - |" in text
+    assert "| a | 0 | 0 | 0 |" in text and "| b | 0 | 8 | 0 |" in text  # 4 frames a sequence: too few to mark any
+
+
+def test_fit_bench_counts_the_suspect_frames_among_the_wrong_ones():
+    from reebpose.bench_fit import suspect_table
+
+    truth = np.zeros((6, 15, 3))
+    truth[:, 1] = [0, 0, 0.5]
+    joints = truth + np.array([0.02, 0.02, 0.02, 0.02, 0.3, 0.3])[:, None, None] * [1.0, 0, 0]  # frames 4, 5: 300 mm off
+    fit = {"joints": joints, "coverage": np.full(6, 0.8), "cpu": np.full(6, 0.02), "status": ["ok"] * 6,
+           "overlap": np.array([0.6, 0.61, 0.59, 0.6, 0.45, 0.6])}  # frame 4 far below the median 0.6, frame 5 not
+    report = {"methods": ["a"], "sequences": {"s": {"label": "s", "_raw": {"truth": truth, "up": None, "a": fit}}}}
+    assert suspect_table(report, ["a"])[2] == "| a | 1 | 2 | 1 |"

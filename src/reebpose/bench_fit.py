@@ -53,13 +53,15 @@ def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
 
 def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, method: str,
                  up: np.ndarray | None, params: FitParams = FitParams()) -> dict:
-    """Fit every frame with ``method``: joints (F, 15, 3) (nan = failed), coverage, status, CPU seconds."""
+    """Fit every frame with ``method``: joints (F, 15, 3) (nan = failed), coverage, status, CPU seconds, the fit's
+    overlap with the voxels."""
     from .baseline import fit_from_previous
     from .fit import fit_pose
 
     p = FitParams(**{**params.__dict__, "method": method})
     joints = np.full((len(voxels), len(JOINT_NAMES), 3), np.nan)
     cov, cpu, status, previous = np.full(len(voxels), np.nan), np.full(len(voxels), np.nan), [], None
+    overlap = np.full(len(voxels), np.nan)
     for i, (v, g) in enumerate(zip(voxels, graphs)):
         t0 = time.process_time()
         try:
@@ -69,9 +71,9 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
             continue
         cpu[i] = time.process_time() - t0
         previous = pose
-        joints[i], cov[i] = pose.joints, pose.coverage
+        joints[i], cov[i], overlap[i] = pose.joints, pose.coverage, pose.extras.get("overlap", np.nan)
         status.append(pose.extras.get("status", "ok"))
-    return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status}
+    return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap}
 
 
 HARD: tuple[str, ...] = ("hands_on_hips", "arms_crossed", "feet_together", "crouch", "upside_down")
@@ -223,8 +225,21 @@ def markdown(report: dict, command: str) -> str:
     for key, e in report["sequences"].items():
         cells = [f"{r['mpjpe_mm']:.0f} mm / {r['pck100']:.0%}" for r in (pooled(report, m, [key]) for m in methods)]
         lines.append(f"| {e['label']} | " + " | ".join(cells) + " |")
-    lines += ["", *hard_table(report, methods), ""]
+    lines += ["", *hard_table(report, methods), "", *suspect_table(report, methods), ""]
     return "\n".join(lines) + "\n"
+
+
+def suspect_table(report: dict, methods: Sequence[str]) -> list[str]:
+    """Markdown rows: how many frames ``quality.suspect_mask`` marks (per sequence, as poses.json does) and how
+    many of the frames fitted over 100 mm off are among them, per method."""
+    from .quality import suspect_mask
+
+    rows = ["| method | frames marked suspect | frames over 100 mm | both |", "|---|---|---|---|"]
+    for m in methods:
+        marked = np.concatenate([suspect_mask(e["_raw"][m]["overlap"]) for e in report["sequences"].values()])
+        bad = pooled(report, m)["frame_error_mm"] > 100  # nan (failed) counts as neither
+        rows.append(f"| {m} | {int(marked.sum())} | {int(bad.sum())} | {int((marked & bad).sum())} |")
+    return rows
 
 
 def clip_sequences(clips: str, bodies: str, spread: str) -> list[tuple[str, Path]]:

@@ -26,15 +26,20 @@ def frame_overlap(result: FrameResult) -> float:
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else float("nan")
 
 
-def mark_suspect(results: Sequence[FrameResult], drop: float = SequenceParams().suspect_drop) -> list[FrameResult]:
-    """The results with ``extras["suspect"] = True`` on each frame whose overlap lies more than ``drop``
-    below the median of the sequence's frames (needs 5 frames with an overlap; ``drop`` <= 0: none marked)."""
-    values = np.array([frame_overlap(r) for r in results])
+def suspect_mask(overlaps: Sequence[float] | np.ndarray, drop: float = SequenceParams().suspect_drop) -> np.ndarray:
+    """(F,) True where a frame's overlap (nan: unknown) lies more than ``drop`` below the median of the known
+    ones; all False with fewer than 5 known or ``drop`` <= 0."""
+    values = np.asarray(overlaps, dtype=float)
     known = values[np.isfinite(values)]
     if drop <= 0 or known.size < 5:
-        return list(results)
-    floor = float(np.median(known)) - drop
-    return [replace(r, extras={**r.extras, "suspect": True}) if values[k] < floor else r for k, r in enumerate(results)]
+        return np.zeros(values.shape, dtype=bool)
+    return values < float(np.median(known)) - drop  # nan compares False: never suspect
+
+
+def mark_suspect(results: Sequence[FrameResult], drop: float = SequenceParams().suspect_drop) -> list[FrameResult]:
+    """The results with ``extras["suspect"] = True`` on each frame ``suspect_mask`` picks from their overlaps."""
+    mask = suspect_mask([frame_overlap(r) for r in results], drop)
+    return [replace(r, extras={**r.extras, "suspect": True}) if mask[k] else r for k, r in enumerate(results)]
 
 
 def is_suspect(result: FrameResult) -> bool:
