@@ -199,6 +199,19 @@ def test_scene_params_limit_what_is_written(tmp_path):
     assert back.mesh.vertices[:, 2].min() == pytest.approx(0.08 - 0.055, abs=3 * voxels.spacing)
 
 
+def test_viewer_data_carries_each_frames_overlap_and_suspect_mark(tmp_path):
+    from dataclasses import replace
+
+    from reebpose.quality import mark_suspect
+
+    results = [FrameResult(i, "ok", pose=replace(stick_pose(0.5), extras={"overlap": v}))
+               for i, v in enumerate([0.6, 0.61, 0.59, 0.4, 0.6, 0.6])]
+    write_poses_json(mark_suspect(results, drop=0.05), tmp_path / "poses.json", fps=10.0)
+    frames = viewer_data(tmp_path)["frames"]
+    assert [f["suspect"] for f in frames] == [False, False, False, True, False, False]
+    assert frames[3]["overlap"] == pytest.approx(0.4) and frames[0]["overlap"] == pytest.approx(0.6)
+
+
 # --- the page -------------------------------------------------------------------------------
 _DATA_BLOCK = re.compile(r'<script id="reebpose-data" type="application/json">(.*?)</script>', re.S)
 

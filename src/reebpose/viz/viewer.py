@@ -32,6 +32,7 @@ from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES, FrameResult, GroundTruth
 from ..errors import InputError, ReebposeError
 from ..io.poses import read_poses_json
 from ..metrics import frame_errors, joint_errors
+from ..quality import frame_overlap, is_suspect
 from .scene import SceneFrame, graph_record, read_scene_dir
 
 _PLACEHOLDER = re.compile(r"@@(TITLE|CSS|DATA|THREE|VIEWER)@@")
@@ -54,7 +55,8 @@ def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | 
     Returns
     -------
     data : {"title", "fps", "up", "joint_names", "bounds" ([[min xyz], [max xyz]] of everything
-        drawn, or None), "frames": [...]}. Per frame: index, status, error, coverage, joints
+        drawn, or None), "frames": [...]}. Per frame: index, status, error, coverage, overlap (the fit's,
+        or None) and suspect (``quality.mark_suspect``'s mark in poses.json), joints
         (15 x 3), cylinders, and (from the scene file) voxels {origin, size, count, ijk: packed},
         mesh {lo, step, vertices: packed (uint16 steps from lo), faces: packed}, graph {nodes
         (flat xyz), mu, edges (flat pairs), root, leaves}. "Packed" arrays are
@@ -85,8 +87,10 @@ def _frame_data(result: FrameResult, scene: SceneFrame | None) -> dict:
     if result.ok and scene is not None and scene.pose is not None and (pose is None or not pose.cylinders):
         pose = scene.pose  # poses.json without cylinders: the scene file may have them
     coverage = float(pose.coverage) if pose is not None else float("nan")
+    overlap = frame_overlap(result)
     frame = {"index": int(result.index), "status": result.status, "error": result.error,
              "coverage": coverage if np.isfinite(coverage) else None,
+             "overlap": overlap if np.isfinite(overlap) else None, "suspect": is_suspect(result),
              "joints": np.round(pose.joints, 4).tolist() if pose is not None else None,
              "cylinders": [{"name": c.name, "start": _flat(c.start), "end": _flat(c.end), "radius": round(float(c.radius), 4)}
                            for c in (pose.cylinders if pose is not None else ())],

@@ -269,7 +269,9 @@
     const parts = [`index ${f.index}`];
     if (f.status !== 'ok') return parts.concat([`FAILED: ${f.error || 'no reason given'}`]);
     parts.push('ok');
+    if (f.suspect) parts.push('SUSPECT: the fit overlaps the voxels clearly less than the other frames do');
     if (f.coverage !== null && f.coverage !== undefined) parts.push(`coverage ${f.coverage.toFixed(3)}`);
+    if (f.overlap !== null && f.overlap !== undefined) parts.push(`overlap ${f.overlap.toFixed(3)}`);
     if (f.error_mm !== null && f.error_mm !== undefined) parts.push(`joint error ${f.error_mm.toFixed(0)} mm`);
     if (f.cylinders && f.cylinders.length) parts.push(`${f.cylinders.length} cylinders`);
     if (f.voxels) parts.push(`${f.voxels.ijk.length / 3} shell voxels (${(f.voxels.size * 100).toFixed(1)} cm)`);
