@@ -18,8 +18,9 @@ import numpy as np
 from .body import BodyModel
 from .config import FitParams
 from .core import Pose, Voxels
-from .cylinders import VoxelCloud, coverage, cylinder_mask
+from .cylinders import VoxelCloud, cylinder_mask
 from .facing import facing_is_swapped, lateral_from_torso
+from .fit import pose_of
 from .kinematics import PoseState, frame_from, rotation_between, state_from_pose, unit
 from .search import Score, grid_search
 
@@ -100,8 +101,7 @@ def fit_from_previous(voxels: Voxels, body: BodyModel, previous: Pose | None, pa
     prev = None if previous is None else state_from_pose(body, previous)
     state, info = fit_state_from_previous(cloud, body, prev, params, up)
     seconds = time.perf_counter() - t0
-    return state.to_pose(coverage(voxels, state.cylinders()),
-                         {"status": "ok", "method": "baseline", "fit_seconds": seconds, **info})
+    return pose_of(state, voxels, cloud, {"status": "ok", "method": "baseline", "fit_seconds": seconds, **info})
 
 
 def track(frames: Iterable[Voxels], body: BodyModel, params: FitParams = FitParams(),

@@ -61,8 +61,12 @@ def fit_pose(graph: ReebGraph | None, voxels: Voxels, body: BodyModel, params: F
             from .fit_improved import fit_pose_improved as run
         state, info = run(graph, cloud, body, params) if params.method == "paper" else run(graph, cloud, body, params, up)
     seconds = time.perf_counter() - t0
-    cylinders = state.cylinders()
-    cov = coverage(voxels, cylinders)
     status = "partial" if info.get("failed_parts") else "ok"
-    return state.to_pose(cov, {"status": status, "method": params.method, "fit_seconds": seconds,
-                               "overlap": cylinder_overlap(cloud, cylinders), **info})
+    return pose_of(state, voxels, cloud, {"status": status, "method": params.method, "fit_seconds": seconds, **info})
+
+
+def pose_of(state, voxels: Voxels, cloud: VoxelCloud, extras: dict) -> Pose:
+    """A fitted ``kinematics.PoseState`` as a Pose: its coverage E_f (eq. 11), and its ``overlap`` with the voxels
+    (``cylinders.cylinder_overlap``) added to ``extras``."""
+    cylinders = state.cylinders()
+    return state.to_pose(coverage(voxels, cylinders), {**extras, "overlap": cylinder_overlap(cloud, cylinders)})
