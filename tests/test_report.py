@@ -64,3 +64,19 @@ def test_report_without_ground_truth_shows_coverage_only(tmp_path):
 def test_error_plot_is_written_to_a_path(tmp_path):
     path = plots.plot_error_per_frame([12.0, None, 30.0], tmp_path / "sub" / "err.png", indices=[5, 6, 7])
     assert Image.open(path).size == (800, 320)
+
+
+def test_report_counts_lists_and_shades_the_suspect_frames(tmp_path):
+    from dataclasses import replace
+
+    from reebpose.quality import mark_suspect
+
+    results = _results(moving_poses(6))
+    results = [replace(r, pose=replace(r.pose, extras={"overlap": v})) for r, v in zip(results, [0.6, 0.6, 0.6, 0.42, 0.6, 0.6])]
+    page = write_report(tmp_path, mark_suspect(results, drop=0.05), 30.0).read_text()
+    assert "<td>suspect frames (fit overlaps the voxels least)</td><td>1</td>" in page
+    assert "<h2>Suspect frames</h2>" in page and "<li>frame 3: overlap 0.420</li>" in page
+    plain = write_report(tmp_path / "plain", results, 30.0).read_text()
+    assert "<td>suspect frames (fit overlaps the voxels least)</td><td>0</td>" in plain and "Suspect frames</h2>" not in plain
+    shaded, unshaded = (np.asarray(_images(p)[0].convert("RGB"), float) for p in (page, plain))
+    assert np.abs(shaded - unshaded).sum() > 0  # the band over frame 3 is drawn

@@ -42,6 +42,13 @@ def _save(fig, path):
     return path
 
 
+def _suspect_bands(ax, suspect: Sequence[int]) -> None:
+    """A light band over each suspect frame (one legend entry for all)."""
+    for k, index in enumerate(sorted(set(int(i) for i in suspect))):
+        ax.axvspan(index - 0.5, index + 0.5, color="tab:orange", alpha=0.25, zorder=0,
+                   label="suspect (fit overlaps the voxels least)" if k == 0 else None)
+
+
 def _failed_marks(ax, x: np.ndarray, failed: np.ndarray, top: float) -> None:
     if failed.any():
         ax.scatter(x[failed], np.full(int(failed.sum()), top), marker="x", color="tab:red",
@@ -49,10 +56,11 @@ def _failed_marks(ax, x: np.ndarray, failed: np.ndarray, top: float) -> None:
 
 
 def plot_error_per_frame(frame_error_mm: Sequence[float | None] | dict[str, Sequence[float | None]], path: str | Path,
-                         indices: Sequence[int] | None = None, title: str = "") -> Path:
+                         indices: Sequence[int] | None = None, title: str = "", suspect: Sequence[int] = ()) -> Path:
     """Mean joint error (mm) of each frame; failed frames (None or NaN) as red crosses at the top.
 
-    ``frame_error_mm`` is one series, or a dict of labelled series drawn together.
+    ``frame_error_mm`` is one series, or a dict of labelled series drawn together; the frames ``suspect``
+    (indices, ``quality.mark_suspect``) are shaded.
     """
     plt = _pyplot()
     series = frame_error_mm if isinstance(frame_error_mm, dict) else {"mean joint error": frame_error_mm}
@@ -64,6 +72,7 @@ def plot_error_per_frame(frame_error_mm: Sequence[float | None] | dict[str, Sequ
         x = np.arange(len(err)) if indices is None else np.asarray(indices)
         ax.plot(x, err, marker=".", label=label)
         _failed_marks(ax, x, ~np.isfinite(err), top)
+    _suspect_bands(ax, suspect)
     ax.set(xlabel="frame", ylabel="error (mm)", title=title or "Error per frame", ylim=(0, top * 1.08))
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
@@ -72,11 +81,11 @@ def plot_error_per_frame(frame_error_mm: Sequence[float | None] | dict[str, Sequ
 
 
 def plot_coverage_per_frame(coverage: Sequence[float] | dict[str, Sequence[float]], path: str | Path,
-                            indices: Sequence[int] | None = None, title: str = "") -> Path:
+                            indices: Sequence[int] | None = None, title: str = "", suspect: Sequence[int] = ()) -> Path:
     """E_f = V_f / V of each frame (paper eq. 11, Fig. 11); failed frames (NaN) as red crosses.
 
     ``coverage`` is one series, or a dict of labelled series drawn together (e.g. our method
-    against the baseline, as in the paper's Fig. 11).
+    against the baseline, as in the paper's Fig. 11); the frames ``suspect`` (indices) are shaded.
     """
     plt = _pyplot()
     series = coverage if isinstance(coverage, dict) else {"E_f": coverage}
@@ -88,6 +97,7 @@ def plot_coverage_per_frame(coverage: Sequence[float] | dict[str, Sequence[float
         x = np.arange(len(cov)) if indices is None else np.asarray(indices)
         ax.plot(x, cov, marker=next(markers, "."), linestyle="-", linewidth=0.8, label=label)
         _failed_marks(ax, x, ~np.isfinite(cov), 1.0)
+    _suspect_bands(ax, suspect)
     ax.set(xlabel="frame", ylabel="E_f = V_f / V", title=title or "Coverage per frame", ylim=(0, 1.05))
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)

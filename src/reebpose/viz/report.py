@@ -110,13 +110,15 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
     ev = evs[label]
     indices = [r.index for r in results]
     covs = {k: stack_results(v)[1] for k, v in runs.items()}
+    suspect = [r for r in results if is_suspect(r)]
+    marked = [r.index for r in suspect]
     parts = [f"<h1>{html.escape(title)}</h1>", "<h2>Summary</h2>", _summary_table(runs, fps, evs),
              "<h2>Coverage per frame (paper Fig. 11)</h2>",
-             _img(_png(lambda f: plots.plot_coverage_per_frame(covs, f, indices=indices)), "coverage per frame")]
+             _img(_png(lambda f: plots.plot_coverage_per_frame(covs, f, indices=indices, suspect=marked)), "coverage per frame")]
     if ev is not None:
         errors = {k: e.frame_error_mm for k, e in evs.items()}
         parts += ["<h2>Error per frame</h2>",
-                  _img(_png(lambda f: plots.plot_error_per_frame(errors, f, indices=indices)), "error per frame"),
+                  _img(_png(lambda f: plots.plot_error_per_frame(errors, f, indices=indices, suspect=marked)), "error per frame"),
                   "<h3>Worst frames</h3>",
                   "<table><tr><th>frame</th><th>mean joint error</th></tr>" + "".join(
                       f"<tr><td>{w['index']}</td><td>{_fmt(w['error_mm'], 1, ' mm', missing='failed')}</td></tr>"
@@ -126,7 +128,6 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
         parts += ["<h2>Fitted frames (paper Fig. 10)</h2>",
                   "<p>Grey: voxels; orange: fitted cylinders; red: joints" + ("; blue: ground truth" if truth else "") + ".</p>",
                   _img(_png(lambda f: plots.plot_frames(items, f, up=up)), "fitted frames")]
-    suspect = [r for r in results if is_suspect(r)]
     if suspect:
         parts += ["<h2>Suspect frames</h2><p>Their fit overlaps the voxels clearly less than the sequence's other frames "
                   "do (<code>quality.mark_suspect</code>): check them before use.</p><ul>"] + [
