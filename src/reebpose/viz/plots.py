@@ -43,9 +43,16 @@ def _save(fig, path):
 
 
 def _suspect_bands(ax, suspect: Sequence[int]) -> None:
-    """A light band over each suspect frame (one legend entry for all)."""
-    for k, index in enumerate(sorted(set(int(i) for i in suspect))):
-        ax.axvspan(index - 0.5, index + 0.5, color="tab:orange", alpha=0.25, zorder=0,
+    """A light band over each run of consecutive suspect frames (one legend entry for all)."""
+    frames = sorted(set(int(i) for i in suspect))
+    runs = [[f, f] for f in frames[:1]]
+    for f in frames[1:]:
+        if f == runs[-1][1] + 1:
+            runs[-1][1] = f
+        else:
+            runs.append([f, f])
+    for k, (first, last) in enumerate(runs):
+        ax.axvspan(first - 0.5, last + 0.5, color="tab:orange", alpha=0.25, linewidth=0, zorder=0,
                    label="suspect (fit overlaps the voxels least)" if k == 0 else None)
 
 
