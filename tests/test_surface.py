@@ -92,3 +92,24 @@ def test_cells_coarser_than_the_voxels_by_a_fraction_are_interpolated():
     assert 0.5 < len(coarse.vertices) / len(fine.vertices) < 0.75  # (2 / 2.5)^2 = 0.64
     assert signed_volume(coarse) == pytest.approx(signed_volume(fine), rel=0.05)
     assert np.allclose(coarse.vertices.mean(axis=0), fine.vertices.mean(axis=0), atol=0.005)
+
+
+def test_cavities_are_filled_exactly_as_scipy_fills_holes():
+    from scipy import ndimage
+
+    from reebpose.surface import fill_cavities
+
+    shell = np.zeros((12, 12, 12), bool)
+    shell[2:10, 2:10, 2:10] = True
+    shell[4:8, 4:8, 4:8] = False  # a closed cavity of 64 voxels
+    notch = shell.copy()
+    notch[5:7, 5:7, 0:4] = False  # a tunnel from the border to the cavity: nothing to fill
+    assert fill_cavities(shell).sum() == 8**3 and np.array_equal(fill_cavities(notch), notch)
+    edge = np.zeros((6, 6, 6), bool)
+    edge[0:3, 0:3, 0:3] = True
+    edge[1, 1, 1] = False  # a cavity in a block touching the grid's corner: the border is empty space
+    assert fill_cavities(edge).sum() == 27
+    rng = np.random.default_rng(3)
+    for density in (0.5, 0.7, 0.85):
+        occ = ndimage.binary_opening(rng.random((20, 17, 23)) < density)
+        assert np.array_equal(fill_cavities(occ), ndimage.binary_fill_holes(occ))

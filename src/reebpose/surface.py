@@ -79,8 +79,17 @@ def person_occupancy(occupancy: np.ndarray, params: SurfaceParams) -> tuple[np.n
     crop = labels[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
     occ = np.isin(crop, np.flatnonzero(keep) + 1) if n > 1 else crop > 0
     if params.fill_cavities:
-        occ = ndimage.binary_fill_holes(occ)
+        occ = fill_cavities(occ)
     return np.pad(occ, 1), lo - 1
+
+
+def fill_cavities(occ: np.ndarray) -> np.ndarray:
+    """``occ`` with every empty region that does not reach the grid's border filled (face-connected, as
+    ``ndimage.binary_fill_holes``, which gives the same voxels: one labelling of the empty space instead of
+    its growth from the border, 13 instead of 50 ms on a 1 cm person's grid)."""
+    empty, _ = ndimage.label(~np.pad(occ, 1))
+    inner = (slice(1, -1),) * occ.ndim
+    return (empty != empty[(0,) * occ.ndim])[inner]
 
 
 def _block_mean(occ: np.ndarray, factor: int) -> tuple[np.ndarray, int]:
