@@ -113,3 +113,19 @@ def test_cavities_are_filled_exactly_as_scipy_fills_holes():
     for density in (0.5, 0.7, 0.85):
         occ = ndimage.binary_opening(rng.random((20, 17, 23)) < density)
         assert np.array_equal(fill_cavities(occ), ndimage.binary_fill_holes(occ))
+
+
+@pytest.mark.parametrize("factor", [2, 3, 7])
+def test_block_mean_is_each_blocks_share_of_occupied_voxels(factor):
+    from reebpose.surface import _block_mean
+
+    rng = np.random.default_rng(factor)
+    occ = rng.random((23, 15, 31)) < 0.6
+    occ[:factor, :factor, :factor] = True  # one whole block: field[1, 1, 1]
+    field, start = _block_mean(occ, factor)
+    shape = [(-(-s // factor) + 2) * factor for s in occ.shape]
+    padded = np.zeros(shape, np.float32)
+    padded[factor:factor + 23, factor:factor + 15, factor:factor + 31] = occ
+    expected = padded.reshape(shape[0] // factor, factor, shape[1] // factor, factor, shape[2] // factor, factor).mean(axis=(1, 3, 5))
+    assert start == factor and field.dtype == np.float32 and np.array_equal(field, expected)  # 7^3 = 343 counts: no overflow
+    assert field[0].max() == 0 and field[-1].max() == 0 and field[1, 1, 1] == 1.0  # an empty block all round

@@ -101,10 +101,12 @@ def _block_mean(occ: np.ndarray, factor: int) -> tuple[np.ndarray, int]:
         return occ.astype(np.float32), 0
     # whole blocks plus one empty block all round, so the coarse surface stays closed
     shape = [(-(-s // factor) + 2) * factor for s in occ.shape]
-    padded = np.zeros(shape, dtype=np.float32)
-    padded[factor:factor + occ.shape[0], factor:factor + occ.shape[1], factor:factor + occ.shape[2]] = occ
-    blocks = padded.reshape(shape[0] // factor, factor, shape[1] // factor, factor, shape[2] // factor, factor)
-    return blocks.mean(axis=(1, 3, 5)), factor
+    counts = np.zeros(shape, dtype=np.uint8 if factor ** 3 <= 255 else np.uint32)
+    counts[factor:factor + occ.shape[0], factor:factor + occ.shape[1], factor:factor + occ.shape[2]] = occ
+    for axis in range(3):  # each block's count, one axis at a time: its factor strided slices added
+        step = [(slice(None),) * axis + (slice(k, None, factor),) for k in range(factor)]
+        counts = sum((counts[s] for s in step[1:]), counts[step[0]].copy())
+    return counts.astype(np.float32) / np.float32(factor ** 3), factor  # exactly the blocks' float32 means
 
 
 def marching_cubes(field: np.ndarray, origin: np.ndarray, spacing, level: float = 0.5) -> Mesh:
