@@ -70,7 +70,7 @@ def person_occupancy(occupancy: np.ndarray, params: SurfaceParams) -> tuple[np.n
     offset : (3,) index of occ[0, 0, 0] in the input grid (may be -1: the padding).
     """
     labels, n = ndimage.label(occupancy)
-    sizes = np.bincount(labels.ravel())[1:]
+    sizes = np.bincount(labels[labels > 0], minlength=n + 1)[1:]  # only the occupied voxels counted: a tenth of the grid
     keep = sizes >= params.min_component_share * sizes.max() if params.min_component_share > 0 else sizes < 0
     keep[np.argmax(sizes)] = True
     box = ndimage.find_objects(labels)
