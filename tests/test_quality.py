@@ -73,3 +73,13 @@ def test_evaluate_compares_the_suspect_frames_with_the_others():
     ev = SimpleNamespace(frame_error_mm=[40.0, 50.0, 300.0, None, 30.0, 200.0])  # frame 3 failed
     assert suspect_line(marked, ev) == "suspect frames: 2 marked, mean frame error 250.0 mm; the other 4 frames 40.0 mm"
     assert suspect_line(marked[:2], SimpleNamespace(frame_error_mm=[1.0, 2.0])) == "suspect frames: none marked"
+
+
+def test_evaluate_json_holds_the_suspect_frames_and_their_errors():
+    from types import SimpleNamespace
+
+    from reebpose.commands.evaluate import suspect_summary
+
+    marked = mark_suspect([_result(i, v) for i, v in enumerate([0.6, 0.6, 0.4, 0.6, 0.6, 0.45])], drop=0.05)
+    summary = suspect_summary(marked, SimpleNamespace(frame_error_mm=[40.0, 50.0, 300.0, None, 30.0, 200.0]))
+    assert summary == {"frames": [2, 5], "mean_frame_error_mm": {"marked": 250.0, "others": 40.0}}

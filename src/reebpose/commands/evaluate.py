@@ -62,17 +62,27 @@ def format_table(ev: Evaluation) -> str:
     return "\n".join(lines)
 
 
-def suspect_line(results, ev: Evaluation) -> str:
-    """How the frames poses.json marks suspect (``quality.mark_suspect``) compare with the others."""
+def suspect_summary(results, ev: Evaluation) -> dict:
+    """The frames poses.json marks suspect (``quality.mark_suspect``) against the others: {"frames": their
+    indices, "mean_frame_error_mm": {"marked": ..., "others": ...}} (None where no frame has a pose)."""
     from ..quality import is_suspect
 
     marked = np.array([is_suspect(r) for r in results], bool)
     errors = np.array([np.nan if e is None else e for e in ev.frame_error_mm], float)
-    if not marked.any():
+    mean = lambda m: float(np.nanmean(errors[m])) if np.isfinite(errors[m]).any() else None  # noqa: E731
+    return {"frames": [r.index for r, m in zip(results, marked) if m],
+            "mean_frame_error_mm": {"marked": mean(marked), "others": mean(~marked)}}
+
+
+def suspect_line(results, ev: Evaluation) -> str:
+    """``suspect_summary`` as one line."""
+    summary = suspect_summary(results, ev)
+    if not summary["frames"]:
         return "suspect frames: none marked"
-    mean = lambda m: f"{np.nanmean(errors[m]):.1f} mm" if np.isfinite(errors[m]).any() else "n/a"  # noqa: E731
-    return (f"suspect frames: {int(marked.sum())} marked, mean frame error {mean(marked)}; "
-            f"the other {int((~marked).sum())} frames {mean(~marked)}")
+    fmt = lambda v: "n/a" if v is None else f"{v:.1f} mm"  # noqa: E731
+    errors = summary["mean_frame_error_mm"]
+    return (f"suspect frames: {len(summary['frames'])} marked, mean frame error {fmt(errors['marked'])}; "
+            f"the other {len(results) - len(summary['frames'])} frames {fmt(errors['others'])}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,11 +99,11 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         from ..io.atomic import atomic_write_text
 
-        atomic_write_text(args.json, json.dumps(ev.to_dict(), indent=1) + "\n")
+        atomic_write_text(args.json, json.dumps({**ev.to_dict(), "suspect": suspect_summary(results, ev)}, indent=1) + "\n")
         print(f"wrote {args.json}")
     if not args.no_plot:
         plot = Path(args.plot) if args.plot else poses_path.with_name("error_per_frame.png")
         plot_error_per_frame(ev.frame_error_mm, plot, indices=[r.index for r in results],
-                             title=f"Error per frame: {poses_path}")
+                             title=f"Error per frame: {poses_path}", suspect=suspect_summary(results, ev)["frames"])
         print(f"wrote {plot}")
     return 0
