@@ -67,12 +67,14 @@ def test_assembled_poses_json_marks_and_the_notes_name_suspect_frames(tmp_path):
 def test_evaluate_compares_the_suspect_frames_with_the_others():
     from types import SimpleNamespace
 
-    from reebpose.commands.evaluate import suspect_line
+    from reebpose.commands.evaluate import suspect_line, suspect_summary
 
     marked = mark_suspect([_result(i, v) for i, v in enumerate([0.6, 0.6, 0.4, 0.6, 0.6, 0.45])], drop=0.05)
     ev = SimpleNamespace(frame_error_mm=[40.0, 50.0, 300.0, None, 30.0, 200.0])  # frame 3 failed
-    assert suspect_line(marked, ev) == "suspect frames: 2 marked, mean frame error 250.0 mm; the other 4 frames 40.0 mm"
-    assert suspect_line(marked[:2], SimpleNamespace(frame_error_mm=[1.0, 2.0])) == "suspect frames: none marked"
+    line = suspect_line(suspect_summary(marked, ev), len(marked))
+    assert line == "suspect frames: 2 marked, mean frame error 250.0 mm; the other 4 frames 40.0 mm"
+    none = suspect_summary(marked[:2], SimpleNamespace(frame_error_mm=[1.0, 2.0]))
+    assert suspect_line(none, 2) == "suspect frames: none marked"
 
 
 def test_evaluate_json_holds_the_suspect_frames_and_their_errors():

@@ -150,7 +150,7 @@ class Fitter:
         fallback = np.array([0, 0, 1.0]) if up is None else -up if upside_down else up
         self.accept(1, root, chest[0] if chest else None, fallback)
         c = self.state.dirs[1]
-        pelvis = self.options(0, root, score=Score(), away_from=c, limit=(-c, np.radians(self.params.pelvis_cone_deg)))
+        pelvis = self.options(0, root, score=Score(), away_from=c, limit=self.limit(0))
         self.state.dirs[0] = pelvis[0][1] if pelvis else -c
         self.cloud.explain(self.state.start(0), self.state.end(0), self.body.radii[0])
         self.state.set_root_rotation(frame_from(-self.state.dirs[0], self.lateral() if lateral is None else lateral))
@@ -168,9 +168,12 @@ class Fitter:
         return lateral_from_limbs(coarse, self.state)
 
     def limit(self, i: int) -> tuple[np.ndarray, float] | None:
-        """The head stays within ``head_cone_deg`` of the chest's axis (a neck bends, it does not fold)."""
+        """The head stays within ``head_cone_deg`` of the chest's axis (a neck bends, it does not fold), the pelvis
+        within ``pelvis_cone_deg`` of the chest's axis turned down."""
         if i == 2:
             return self.state.dirs[1], np.radians(self.params.head_cone_deg)
+        if i == 0:
+            return -self.state.dirs[1], np.radians(self.params.pelvis_cone_deg)
         return None
 
     def start_node(self, i: int) -> int:
@@ -265,8 +268,7 @@ def refit_limbs(f: Fitter) -> None:
     f.cloud.reset()
     for i in (1, 0, 2, 7, 8, 9, 10, 3, 4, 5, 6):
         if i == 0:
-            c = f.state.dirs[1]
-            d, _ = f.search(0, f.state.dirs[0], score=Score(), limit=(-c, np.radians(f.params.pelvis_cone_deg)), first=10.0)
+            d, _ = f.search(0, f.state.dirs[0], score=Score(), limit=f.limit(0), first=10.0)
             f.state.set_root_rotation(frame_from(-d, f.state.R[:, 0]))
         else:
             d, _ = f.search(i, f.state.dirs[i], score=Score() if i == 1 else None, first=10.0, limit=f.limit(i))

@@ -74,15 +74,14 @@ def suspect_summary(results, ev: Evaluation) -> dict:
             "mean_frame_error_mm": {"marked": mean(marked), "others": mean(~marked)}}
 
 
-def suspect_line(results, ev: Evaluation) -> str:
-    """``suspect_summary`` as one line."""
-    summary = suspect_summary(results, ev)
+def suspect_line(summary: dict, frames: int) -> str:
+    """``suspect_summary`` (of ``frames`` frames) as one line."""
     if not summary["frames"]:
         return "suspect frames: none marked"
     fmt = lambda v: "n/a" if v is None else f"{v:.1f} mm"  # noqa: E731
     errors = summary["mean_frame_error_mm"]
     return (f"suspect frames: {len(summary['frames'])} marked, mean frame error {fmt(errors['marked'])}; "
-            f"the other {len(results) - len(summary['frames'])} frames {fmt(errors['others'])}")
+            f"the other {frames - len(summary['frames'])} frames {fmt(errors['others'])}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -94,16 +93,17 @@ def run(args: argparse.Namespace) -> int:
     _fps, results = read_poses_json(poses_path)
     truth = read_ground_truth(_resolve(args.ground_truth, "ground_truth.json"))
     ev = evaluate_results(results, truth, worst=args.worst)
+    suspect = suspect_summary(results, ev)
     print(format_table(ev))
-    print(suspect_line(results, ev))
+    print(suspect_line(suspect, len(results)))
     if args.json:
         from ..io.atomic import atomic_write_text
 
-        atomic_write_text(args.json, json.dumps({**ev.to_dict(), "suspect": suspect_summary(results, ev)}, indent=1) + "\n")
+        atomic_write_text(args.json, json.dumps({**ev.to_dict(), "suspect": suspect}, indent=1) + "\n")
         print(f"wrote {args.json}")
     if not args.no_plot:
         plot = Path(args.plot) if args.plot else poses_path.with_name("error_per_frame.png")
         plot_error_per_frame(ev.frame_error_mm, plot, indices=[r.index for r in results],
-                             title=f"Error per frame: {poses_path}", suspect=suspect_summary(results, ev)["frames"])
+                             title=f"Error per frame: {poses_path}", suspect=suspect["frames"])
         print(f"wrote {plot}")
     return 0
