@@ -133,3 +133,16 @@ def test_blender_imports_poses_bvh_upright_and_agrees_on_every_frame(tmp_path):
     for f, bones in enumerate(got["frames"]):
         err = np.linalg.norm(_blender_joints(bones) - expected[f], axis=1)
         assert err.max() < 0.01, f"frame {f}: Blender's joints are {err.max() * 1000:.1f} mm off"
+
+
+def test_the_root_turns_the_rest_axes_onto_the_joints_own_frame_and_stays_put_when_degenerate():
+    rest = np.eye(3)  # rows left, up, forward
+    j = TRUTH.copy()
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90 deg about z
+    R = bx._root_frame(j @ turn.T, rest)
+    left = j[JOINT_INDEX["left_hip"]] - j[JOINT_INDEX["right_hip"]]
+    assert R[:, 0] == pytest.approx(turn @ (left / np.linalg.norm(left)))  # the rest's left onto the turned hips' left
+    assert np.linalg.det(R) == pytest.approx(1.0) and R.T @ R == pytest.approx(np.eye(3))
+    same_hips = j.copy()
+    same_hips[JOINT_INDEX["right_hip"]] = same_hips[JOINT_INDEX["left_hip"]]
+    assert bx._root_frame(same_hips, rest) == pytest.approx(np.eye(3))

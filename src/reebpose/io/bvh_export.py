@@ -112,16 +112,18 @@ def rest_lengths(joints: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Columns (right, forward, up) of ``kinematics.joints_frame`` to the BVH root's (left, up, forward).
+_TO_LEFT_UP_FORWARD = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+
+
 def _root_frame(j: np.ndarray, rest: np.ndarray) -> np.ndarray:
-    """(3, 3) the root's rotation: rest axes (left, up, forward) onto the pelvis's current ones."""
-    left = j[JOINT_INDEX["left_hip"]] - j[JOINT_INDEX["right_hip"]]
-    up = j[JOINT_INDEX["neck"]] - j[JOINT_INDEX["pelvis"]]
-    if np.linalg.norm(left) < 1e-9:
+    """(3, 3) the root's rotation: rest axes (left, up, forward) onto the pelvis's current ones (the joints' own
+    frame, ``kinematics.joints_frame``); no turn when the hips coincide or the spine lies along the hip line."""
+    from ..kinematics import joints_frame
+
+    current = joints_frame(j) @ _TO_LEFT_UP_FORWARD
+    if abs(np.linalg.det(current)) < 0.5:  # degenerate: a zero axis leaves the frame singular
         return np.eye(3)
-    x = left / np.linalg.norm(left)
-    y = up - np.dot(up, x) * x
-    y = y / np.linalg.norm(y) if np.linalg.norm(y) > 1e-9 else rest[1]
-    current = np.stack([x, y, np.cross(x, y)], axis=1)
     return current @ rest  # takes each rest axis (a row of rest) to the current one (a column of current)
 
 
