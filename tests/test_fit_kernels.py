@@ -24,32 +24,39 @@ def _numpy_near(cloud, centre, reach):
     return np.flatnonzero(np.einsum("ij,ij->i", d, d) <= reach * reach)
 
 
-def _numpy_scores(p, w, w_all, dirs, length, radius, outer, shell):
-    """The numpy ``Around.scores`` of main (without its cone pre-filter, which changes no count)."""
+def _numpy_scores(p, w, w_all, dirs, length, radius, outer, shell, edge=0.0):
+    """The numpy ``Around.scores`` of main (without its cone pre-filter, which changes no count); with ``edge``
+    each cell's share inside falls linearly in d^2 from radius - edge to radius + edge, in 64ths."""
     t = p @ dirs.T
     d2 = np.einsum("ij,ij->i", p, p)[:, None] - t * t
     along = (t >= 0) & (t <= length)
+    if edge > 0:
+        lo2, hi2 = (radius - edge) ** 2, (radius + edge) ** 2
+        share = np.floor(np.clip((hi2 - d2) * (64 / (hi2 - lo2)), 0, 64) + 0.5) / 64
+        inside = along * share
+        ring = along * (d2 <= outer * outer) * (1 - share)
+        return w @ inside - (shell * (w_all @ ring) if shell > 0 else 0.0)
     score = w @ (along & (d2 <= radius * radius))
     if shell > 0:
         score = score - shell * (w_all @ (along & (d2 > radius * radius) & (d2 <= outer * outer)))
     return score
 
 
-def _numpy_pattern_search(cloud, start, v_t, length, radius, exclusive, shell, first, last, limit=None):
+def _numpy_pattern_search(cloud, start, v_t, length, radius, exclusive, shell, first, last, limit=None, edge=0.0):
     """main's ``search.pattern_search`` on main's numpy scores."""
     outer = radius * (1.5 if shell > 0 else 1.0)
-    idx = _numpy_near(cloud, start, np.hypot(length, outer))
+    idx = _numpy_near(cloud, start, np.hypot(length, max(outer, radius + edge)))
     w_all = cloud.weights[idx]
     w = w_all * (1 - cloud.explained[idx]) if exclusive else w_all
     p = cloud.points[idx] - start
     best = unit(v_t)
-    best_s = float(_numpy_scores(p, w, w_all, best[None], length, radius, outer, shell)[0])
+    best_s = float(_numpy_scores(p, w, w_all, best[None], length, radius, outer, shell, edge)[0])
     step = first
     for _ in range(40):
         cand = ring_directions(best, step, 8)[1:]
         if limit is not None:
             cand = cand[cand @ unit(limit[0]) >= np.cos(limit[1])]
-        s = _numpy_scores(p, w, w_all, cand, length, radius, outer, shell) if len(cand) else np.zeros(0)
+        s = _numpy_scores(p, w, w_all, cand, length, radius, outer, shell, edge) if len(cand) else np.zeros(0)
         if len(s) and s.max() > best_s + 1e-9:
             k = int(np.argmax(s))
             best, best_s = cand[k], float(s[k])
@@ -95,13 +102,34 @@ def test_score_dirs_count_the_bar_and_match_numpy():
     rng = np.random.default_rng(2)
     dirs = unit(rng.normal(size=(40, 3)))
     cloud.explain(start, start + np.array([0.1, 0, 0]), 0.05)
-    for exclusive, shell in [(False, 0.0), (True, 0.0), (True, 0.5), (False, 0.5)]:
+    for exclusive, shell, edge in [(False, 0.0, 0.0), (True, 0.0, 0.0), (True, 0.5, 0.0), (False, 0.5, 0.0),
+                                   (False, 0.0, 0.02), (True, 0.5, 0.02), (True, 0.5, 0.01)]:
         outer = 0.05 * (1.5 if shell > 0 else 1.0)
-        idx = _numpy_near(cloud, start, np.hypot(0.3, outer))
+        idx = _numpy_near(cloud, start, np.hypot(0.3, max(outer, 0.05 + edge)))
         w_all = cloud.weights[idx]
         w = w_all * (1 - cloud.explained[idx]) if exclusive else w_all
-        want = _numpy_scores(cloud.points[idx] - start, w, w_all, dirs, 0.3, 0.05, outer, shell)
-        np.testing.assert_array_equal(cloud.scores(start, dirs, 0.3, 0.05, exclusive, shell), want)
+        want = _numpy_scores(cloud.points[idx] - start, w, w_all, dirs, 0.3, 0.05, outer, shell, edge)
+        np.testing.assert_allclose(cloud.scores(start, dirs, 0.3, 0.05, exclusive, shell, edge), want, rtol=0, atol=1e-9)
+
+
+def test_a_soft_edge_counts_each_cell_by_its_share_across_the_radius():
+    # one voxel per cell at distances 0, r - h, r, r + h/2 and r + h from the axis (x): shares 1, 1, ~1/2, ~1/4, 0
+    r, h = 0.05, 0.02
+    ys = [0.0, r - h, r, r + h / 2, r + h]
+    pts = np.array([[0.1, y, 0.0] for y in ys])  # relative to the fixed joint, 10 cm along the axis
+    lo2, hi2 = (r - h) ** 2, (r + h) ** 2
+    cells = np.vstack([pts.T, (pts ** 2).sum(1), np.linalg.norm(pts, axis=1)])
+    counts = np.ones((2, len(ys)), np.int64)
+    got = fit_kernels.score_dirs(cells, counts, np.array([[1.0, 0, 0]]), 0.3, r * r, (1.5 * r) ** 2, 0.0, lo2, hi2)[0]
+    share = [1.0, 1.0, round(((r + h) ** 2 - r * r) / (hi2 - lo2) * 64) / 64,
+             round(((r + h) ** 2 - (r + h / 2) ** 2) / (hi2 - lo2) * 64) / 64, 0.0]
+    assert got == pytest.approx(sum(share))
+    assert 0.5 < share[2] < 0.6 and 0.2 < share[3] < 0.35  # linear in d^2: a little past half at the radius
+    hard = fit_kernels.score_dirs(cells, counts, np.array([[1.0, 0, 0]]), 0.3, r * r, (1.5 * r) ** 2, 0.0)[0]
+    assert hard == 3  # without the edge the cells at 0, r - h and r count whole, the others not
+    # the ring takes the rest of each share: with a shell the score is inside - shell x (ring out to 1.5 r)
+    shelled = fit_kernels.score_dirs(cells, counts, np.array([[1.0, 0, 0]]), 0.3, r * r, (1.5 * r) ** 2, 0.5, lo2, hi2)[0]
+    assert shelled == pytest.approx(sum(share) - 0.5 * sum(1 - s for s in share))
 
 
 def test_explain_marks_the_cells_inside_the_cylinder():
@@ -116,17 +144,18 @@ def test_explain_marks_the_cells_inside_the_cylinder():
     assert not cloud.explained.any()
 
 
-@pytest.mark.parametrize("exclusive,shell,limit", [(False, 0.0, None), (True, 0.5, None), (True, 0.5, 40.0)])
-def test_pattern_search_finds_the_bar_exactly_as_numpy(exclusive, shell, limit):
+@pytest.mark.parametrize("exclusive,shell,limit,edge", [(False, 0.0, None, 0.0), (True, 0.5, None, 0.0), (True, 0.5, 40.0, 0.0),
+                                                         (False, 0.0, None, 0.02), (True, 0.5, 40.0, 0.02)])
+def test_pattern_search_finds_the_bar_exactly_as_numpy(exclusive, shell, limit, edge):
     cloud = VoxelCloud(_bar_voxels(), 0.02)
     start = np.array([0.0, 0.0, 0.0])
     cloud.explain(np.array([0.1, -0.1, 0.1]), np.array([0.1, -0.05, 0.1]), 0.05)  # some cells explained
     lim = None if limit is None else (np.array([1.0, 0.3, 0]), np.radians(limit))
     for v_t in ([0.8, 0.5, 0.2], [0.3, -0.9, 0.4], [1.0, 0, 0]):
-        got = pattern_search(cloud, Score(exclusive, shell), start, np.array(v_t), 0.35, 0.04,
+        got = pattern_search(cloud, Score(exclusive, shell, edge), start, np.array(v_t), 0.35, 0.04,
                              np.radians(20), np.radians(1.5), limit=lim)
         want = _numpy_pattern_search(cloud, start, np.array(v_t), 0.35, 0.04, exclusive, shell,
-                                     np.radians(20), np.radians(1.5), lim)
+                                     np.radians(20), np.radians(1.5), lim, edge)
         np.testing.assert_array_equal(got[0], want[0])
         assert got[1] == want[1]
         if v_t != [0.3, -0.9, 0.4]:

@@ -114,6 +114,7 @@ class FitParams:
     downstream_slack: float = 0.05  # m: a child's far node may lie this much closer to the root than its near node (graph noise)
     exclusive: bool = True  # improved: score only voxels no fitted part explains yet (parts stop sharing voxels)
     shell_weight: float = 0.5  # improved: minus this x voxels in the ring r..1.5r (an axis buried in the torso has a full ring)
+    soft_edge: float = 1.0  # improved: every score's radius soft over this many scoring cells each way (search.Score.edge; 0 = each cell in or out by its centroid, eq. 2)
     first_step_deg: float = 20.0  # improved: the pattern search's first ring; wide, so a far-off v_t still converges
     last_step_deg: float = 1.5  # improved: stop when the ring is this small (1.5 deg x 0.45 m = 1 cm at the wrist)
     candidates: int = 4  # improved: sphere intersections kept per part, for backtracking (3 -> 4 with the two below, measured: dev set 84 CMU frames 111.4 -> 103.6 mm, the sample routine 82.4 -> 62.8 mm)

@@ -143,7 +143,7 @@ class VoxelCloud:
         return fit_kernels.near_rows(*self._grid, self.points, _vec(centre), float(reach))
 
     def scores(self, start: np.ndarray, dirs: np.ndarray, length: float, radius: float,
-               exclusive: bool = False, shell: float = 0.0) -> np.ndarray:
+               exclusive: bool = False, shell: float = 0.0, edge: float = 0.0) -> np.ndarray:
         """Voxel counts inside the cylinders from ``start`` along each of ``dirs`` (eq. 2, vectorised).
 
         Parameters
@@ -153,28 +153,29 @@ class VoxelCloud:
         exclusive : count only voxels not yet explained by parts marked with ``explain``.
         shell : > 0 subtracts this weight times the voxels in the ring radius..1.5 radius around the
             cylinder (a limb in free space has an empty ring; an axis buried in the torso has a full one).
+        edge : > 0 (m): the radius soft by this much each way (``Around``).
 
         Returns
         -------
         scores : (K,) float, in voxels.
         """
-        return self.around(start, length, radius, exclusive, shell).scores(dirs)
+        return self.around(start, length, radius, exclusive, shell, edge).scores(dirs)
 
     def around(self, start: np.ndarray, length: float, radius: float, exclusive: bool = False,
-               shell: float = 0.0) -> Around:
+               shell: float = 0.0, edge: float = 0.0) -> Around:
         """The cells any cylinder from ``start`` can reach, ready to score many directions.
 
-        Gathered once per (start, length, radius, exclusive, shell) until ``explain`` or ``reset``
+        Gathered once per (start, length, radius, exclusive, shell, edge) until ``explain`` or ``reset``
         change what is explained (a part's candidates and its searches share one).
         """
         start = _vec(start)
-        key = (start.tobytes(), float(length), float(radius), bool(exclusive), float(shell))
+        key = (start.tobytes(), float(length), float(radius), bool(exclusive), float(shell), float(edge))
         near = self._arounds.get(key)
         if near is None:
             outer = radius * (1.5 if shell > 0 else 1.0)
-            rows = self.near(start, np.hypot(length, outer))
+            rows = self.near(start, np.hypot(length, max(outer, radius + edge)))
             cells, counts = fit_kernels.gather(self.points, self.weights, self.explained, rows, start, bool(exclusive))
-            near = self._arounds[key] = Around(cells, counts, length, radius, outer, shell)
+            near = self._arounds[key] = Around(cells, counts, length, radius, outer, shell, edge)
         return near
 
     def best_scores(self, starts: np.ndarray, dirs: np.ndarray, lengths: np.ndarray, radii: np.ndarray,
@@ -230,19 +231,24 @@ class Around:
     """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes.
 
     ``cells`` (5, M) rows x, y, z relative to the joint, squared distance, distance; ``counts``
-    (2, M) int rows the voxels to count, all the voxels (for the shell).
+    (2, M) int rows the voxels to count, all the voxels (for the shell). ``edge`` (m) > 0: a soft radius,
+    a cell's share inside falling linearly in d^2 from 1 at ``radius - edge`` to 0 at ``radius + edge``
+    (``fit_kernels._count``); ``span``: how far from the axis the cells count at all (the ring's ``outer`` or
+    the soft edge's reach, the larger).
     """
 
     def __init__(self, cells: np.ndarray, counts: np.ndarray, length: float, radius: float, outer: float,
-                 shell: float) -> None:
+                 shell: float, edge: float = 0.0) -> None:
         self.cells, self.counts = cells, counts
         self.length, self.radius, self.outer, self.shell = float(length), float(radius), float(outer), float(shell)
         self.r2, self.o2 = radius * radius, outer * outer
+        self.lo2, self.hi2 = (max(radius - edge, 0.0) ** 2, (radius + edge) ** 2) if edge > 0 else (0.0, 0.0)
+        self.span = max(self.outer, self.radius + float(edge))
 
     def scores(self, dirs: np.ndarray) -> np.ndarray:
         dirs = np.ascontiguousarray(np.atleast_2d(dirs), dtype=float)
         return fit_kernels.score_dirs(self.cells, self.counts, dirs, self.length, float(self.r2), float(self.o2),
-                                      self.shell)
+                                      self.shell, self.lo2, self.hi2)
 
 
 def _vec(x: np.ndarray) -> np.ndarray:

@@ -77,7 +77,9 @@ class Fitter:
             self.wg.root = self.wg.attach(root)
         self.state = PoseState(body, centred(cloud, self.wg.pos[self.wg.root], params.root_centring_reach * body.radii[1], params.root_centring,
                                                    params.root_centring_across, params.root_centring_least * body.height / 1.75))
-        self.score = Score(exclusive=params.exclusive, shell=params.shell_weight)
+        edge = params.soft_edge * cloud.cell  # every improved score's radius soft over a cell each way
+        self.score = Score(exclusive=params.exclusive, shell=params.shell_weight, edge=edge)
+        self.plain = Score(edge=edge)  # every voxel counted, explained or not (the torso)
         self.ends: dict[int, int] = {}
         self.failed: list[str] = []
         self.inverted = False  # the chest sought pointing down (upside down, or toward a head leaf below the waist)
@@ -139,18 +141,18 @@ class Fitter:
         """Chest, pelvis and the facing; ``upside_down`` (with ``up``): the chest hypothesis pointing down;
         ``lateral``: the person's right, when known (else searched)."""
         root = self.wg.root
-        chest = self.options(1, root, score=Score())
+        chest = self.options(1, root, score=self.plain)
         if up is not None:  # a "chest" pointing down from the waist is usually the legs (and the phantom between them)
             sign = -1.0 if upside_down else 1.0
             chest = [o for o in chest if sign * (o[1] @ up) > np.cos(np.radians(self.params.chest_max_tilt_deg))]
         if up is not None and self.params.up_prior > 0:  # a weak prior: people are mostly upright
-            d, sc = self.search(1, up, score=Score())  # and a candidate for when no branch goes up
+            d, sc = self.search(1, up, score=self.plain)  # and a candidate for when no branch goes up
             chest.append((sc, d, None))
             chest = sorted(((s * (1 + self.params.up_prior * float(d @ up)), d, h) for s, d, h in chest), key=lambda o: -o[0])
         fallback = np.array([0, 0, 1.0]) if up is None else -up if upside_down else up
         self.accept(1, root, chest[0] if chest else None, fallback)
         c = self.state.dirs[1]
-        pelvis = self.options(0, root, score=Score(), away_from=c, limit=self.limit(0))
+        pelvis = self.options(0, root, score=self.plain, away_from=c, limit=self.limit(0))
         self.state.dirs[0] = pelvis[0][1] if pelvis else -c
         self.cloud.explain(self.state.start(0), self.state.end(0), self.body.radii[0])
         self.state.set_root_rotation(frame_from(-self.state.dirs[0], self.lateral() if lateral is None else lateral))
@@ -268,10 +270,10 @@ def refit_limbs(f: Fitter) -> None:
     f.cloud.reset()
     for i in (1, 0, 2, 7, 8, 9, 10, 3, 4, 5, 6):
         if i == 0:
-            d, _ = f.search(0, f.state.dirs[0], score=Score(), limit=f.limit(0), first=10.0)
+            d, _ = f.search(0, f.state.dirs[0], score=f.plain, limit=f.limit(0), first=10.0)
             f.state.set_root_rotation(frame_from(-d, f.state.R[:, 0]))
         else:
-            d, _ = f.search(i, f.state.dirs[i], score=Score() if i == 1 else None, first=10.0, limit=f.limit(i))
+            d, _ = f.search(i, f.state.dirs[i], score=f.plain if i == 1 else None, first=10.0, limit=f.limit(i))
             f.state.dirs[i] = d
         f.cloud.explain(f.state.start(i), f.state.end(i), f.body.radii[i])
 

@@ -140,37 +140,54 @@ def gather(points, weights, explained, rows, start, exclusive):
     return cells, counts
 
 
-@njit(cache=True, nogil=True)
-def _count(x, y, z, pp, w, w_all, n, dx, dy, dz, length, r2, o2):
-    """(voxels inside, voxels in the ring) of the cylinder along unit (dx, dy, dz), first ``n`` cells.
+#: Fixed-point steps of a cell's share inside a soft-edged cylinder: integer sums stay exact in any order.
+SHARE_STEPS = 64
 
-    Branch-free so that it runs on vector lanes; integer sums, so the order does not matter.
+
+@njit(cache=True, nogil=True)
+def _count(x, y, z, pp, w, w_all, n, dx, dy, dz, length, r2, o2, lo2, hi2):
+    """(voxels inside, voxels in the ring out to d^2 <= o2) of the cylinder along unit (dx, dy, dz), first
+    ``n`` cells, both in ``SHARE_STEPS`` of a voxel.
+
+    With ``hi2 > lo2`` the edge is soft: a cell whose squared distance from the axis lies between ``lo2`` and
+    ``hi2`` counts inside by the share its distance leaves (linear in the squared distance, rounded to
+    1 / SHARE_STEPS) and in the ring (out to o2) by the rest; otherwise a cell is inside when d^2 <= r2
+    (eq. 2).
+    Branch-free over the cells so that it runs on vector lanes; integer sums, so the order does not matter.
     """
     inside = 0
     ring = 0
+    soft = hi2 > lo2
+    scale = SHARE_STEPS / (hi2 - lo2) if soft else 0.0
     for i in range(n):
         t = _dot(x[i], y[i], z[i], dx, dy, dz)
         along = (t >= 0.0) & (t <= length)
         d2 = pp[i] - t * t
-        inside += w[i] * (along & (d2 <= r2))
-        ring += w_all[i] * (along & (d2 > r2) & (d2 <= o2))
+        if soft:
+            share = int(min(max((hi2 - d2) * scale, 0.0), float(SHARE_STEPS)) + 0.5)
+        else:
+            share = SHARE_STEPS * (d2 <= r2)
+        inside += w[i] * along * share
+        ring += w_all[i] * (along & (d2 <= o2)) * (SHARE_STEPS - share)
     return inside, ring
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _value(inside, ring, shell):
-    return inside - shell * ring if shell > 0 else float(inside)
+    """The score in voxels of ``_count``'s sums: inside minus ``shell`` x the ring."""
+    return (inside - shell * ring if shell > 0 else float(inside)) / SHARE_STEPS
 
 
 @njit(cache=True, nogil=True)
-def score_dirs(cells, counts, dirs, length, r2, o2, shell):
+def score_dirs(cells, counts, dirs, length, r2, o2, shell, lo2=0.0, hi2=0.0):
     """(K,) voxels inside the cylinder from the origin along each of ``dirs`` minus ``shell`` x those in the
-    ring r2 < d^2 <= o2 (``cylinders.Around.scores``), on gathered ``cells`` / ``counts``."""
+    ring out to d^2 <= o2 (``cylinders.Around.scores``; the edge soft between ``lo2`` and ``hi2``, ``_count``),
+    on gathered ``cells`` / ``counts``."""
     out = np.empty(dirs.shape[0])
     n = cells.shape[1]
     for j in range(dirs.shape[0]):
         inside, ring = _count(cells[0], cells[1], cells[2], cells[3], counts[0], counts[1], n,
-                              dirs[j, 0], dirs[j, 1], dirs[j, 2], length, r2, o2)
+                              dirs[j, 0], dirs[j, 1], dirs[j, 2], length, r2, o2, lo2, hi2)
         out[j] = _value(float(inside), float(ring), shell)
     return out
 
@@ -232,19 +249,21 @@ def _select(cells, counts, n_cells, cx, cy, cz, step, length, outer, out, out_co
 
 @njit(cache=True, nogil=True)
 def pattern_search(cells, counts, best0, length, radius, outer, shell, cos_steps, sin_steps, steps,
-                   ring_cos, ring_sin, limit_axis, cos_limit, has_limit, max_iter):
+                   ring_cos, ring_sin, limit_axis, cos_limit, has_limit, max_iter, lo2=0.0, hi2=0.0, span=0.0):
     """``search.pattern_search`` on gathered cells: (best direction (3,), its score).
 
     ``steps`` (L,) the ring angles in the order they are tried (each half the last), with their
     cosines and sines as numpy computes them; ``limit_axis`` / ``cos_limit``: ring directions
     with a smaller cosine to the axis are not taken (when ``has_limit``). Each ring is scored on
     the cells ``_select`` keeps for it; when the step halves around the same centre, they are
-    picked from the last ring's.
+    picked from the last ring's. ``lo2`` / ``hi2``: the soft edge (``_count``); ``span``: how far from the
+    axis cells count at all when the soft edge reaches past ``outer``.
     """
     r2, o2 = radius * radius, outer * outer
+    bound = max(outer, span)
     M = cells.shape[1]
     best = best0.copy()
-    best_s = score_dirs(cells, counts, best.reshape(1, 3), length, r2, o2, shell)[0]
+    best_s = score_dirs(cells, counts, best.reshape(1, 3), length, r2, o2, shell, lo2, hi2)[0]
     K = ring_cos.shape[0]
     cand = np.empty((K, 3))
     ok = np.ones(K, np.bool_)
@@ -264,14 +283,14 @@ def pattern_search(cells, counts, best0, length, radius, outer, shell, cos_steps
         k = -1
         if n_ok:
             if n < 0:
-                n = _select(cells, counts, M, cx, cy, cz, steps[level], length, outer, pick, pick_counts)
+                n = _select(cells, counts, M, cx, cy, cz, steps[level], length, bound, pick, pick_counts)
             else:  # the same centre, a smaller step: the last pick holds every cell this ring can reach
-                n = _select(pick, pick_counts, n, cx, cy, cz, steps[level], length, outer, spare, spare_counts)
+                n = _select(pick, pick_counts, n, cx, cy, cz, steps[level], length, bound, spare, spare_counts)
                 pick, spare, pick_counts, spare_counts = spare, pick, spare_counts, pick_counts
             for j in range(K):
                 if ok[j]:
                     inside, ring = _count(pick[0], pick[1], pick[2], pick[3], pick_counts[0], pick_counts[1], n,
-                                          cand[j, 0], cand[j, 1], cand[j, 2], length, r2, o2)
+                                          cand[j, 0], cand[j, 1], cand[j, 2], length, r2, o2, lo2, hi2)
                     s[j] = _value(float(inside), float(ring), shell)
                     if k < 0 or s[j] > s[k]:
                         k = j

@@ -25,12 +25,13 @@ class Score:
 
     exclusive: bool = False  # count only voxels no fitted part explains yet
     shell: float = 0.0  # weight of the voxels in the ring around the cylinder, subtracted
+    edge: float = 0.0  # m: > 0, the radius soft by this much each way (cylinders.Around)
 
     def __call__(self, cloud: VoxelCloud, start: np.ndarray, dirs: np.ndarray, length: float, radius: float) -> np.ndarray:
-        return cloud.scores(start, dirs, length, radius, exclusive=self.exclusive, shell=self.shell)
+        return cloud.scores(start, dirs, length, radius, exclusive=self.exclusive, shell=self.shell, edge=self.edge)
 
     def around(self, cloud: VoxelCloud, start: np.ndarray, length: float, radius: float):
-        return cloud.around(start, length, radius, exclusive=self.exclusive, shell=self.shell)
+        return cloud.around(start, length, radius, exclusive=self.exclusive, shell=self.shell, edge=self.edge)
 
 
 def grid_search(cloud: VoxelCloud, score: Score, start: np.ndarray, v_t: np.ndarray, length: float, radius: float,
@@ -57,7 +58,7 @@ def pattern_search(cloud: VoxelCloud, score: Score, start: np.ndarray, v_t: np.n
     cos_limit = float(np.cos(limit[1])) if limit is not None else -2.0
     best, best_s = fit_kernels.pattern_search(near.cells, near.counts, unit(v_t), near.length, near.radius, near.outer,
                                               near.shell, cos_steps, sin_steps, steps, ring_cos, ring_sin, axis,
-                                              cos_limit, limit is not None, max_iter)
+                                              cos_limit, limit is not None, max_iter, near.lo2, near.hi2, near.span)
     return best, float(best_s)
 
 
