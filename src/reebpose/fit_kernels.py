@@ -153,7 +153,8 @@ def _count(x, y, z, pp, w, w_all, n, dx, dy, dz, length, r2, o2, lo2, hi2):
     ``hi2`` counts inside by the share its distance leaves (linear in the squared distance, rounded to
     1 / SHARE_STEPS) and in the ring (out to o2) by the rest; otherwise a cell is inside when d^2 <= r2
     (eq. 2).
-    Branch-free over the cells so that it runs on vector lanes; integer sums, so the order does not matter.
+    The one branch, ``soft``, is the same for every cell, so the loop stays free of per-cell branches and runs
+    on vector lanes; integer sums, so the order does not matter.
     """
     inside = 0
     ring = 0

@@ -23,6 +23,7 @@ import numpy as np
 from ..config import BvhParams
 from ..core import JOINT_INDEX, UP_AXES, FrameResult
 from ..errors import EstimationError, FormatError
+from ..kinematics import joints_frame
 from .atomic import atomic_write_text
 
 #: BVH joints: (name, parent, the body joint it sits on, the body joint its bone aims at, rest direction).
@@ -119,8 +120,6 @@ _TO_LEFT_UP_FORWARD = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.
 def _root_frame(j: np.ndarray, rest: np.ndarray) -> np.ndarray:
     """(3, 3) the root's rotation: rest axes (left, up, forward) onto the pelvis's current ones (the joints' own
     frame, ``kinematics.joints_frame``); no turn when the hips coincide or the spine lies along the hip line."""
-    from ..kinematics import joints_frame
-
     current = joints_frame(j) @ _TO_LEFT_UP_FORWARD
     if abs(np.linalg.det(current)) < 0.5:  # degenerate: a zero axis leaves the frame singular
         return np.eye(3)
