@@ -59,6 +59,22 @@ def test_hole_filling_is_relative_to_the_silhouette_and_keeps_real_gaps():
     assert np.array_equal(repair_silhouette(edge, hole_share=0.5), edge | _gap_filled(clean))
 
 
+def test_the_default_repair_fills_enclosed_holes_and_keeps_the_bodys_corners():
+    clean = np.zeros((80, 100), bool)
+    clean[10:70, 20:60] = True  # the body
+    clean[10:18, 60:95] = True  # an arm held out along its top: a concave corner at (18, 60)
+    noisy = _holed(clean, [(40, 32), (14, 75), (55, 48)])  # two holes in the body, one in the 8 px arm: all enclosed
+    assert np.count_nonzero(clean & ~noisy) == 3 * 21  # each hole 21 px, under 0.01 of the 2617 px left
+    p = HullParams()
+    out = repair_silhouette(noisy, p.close_radius, p.hole_share)
+    assert np.array_equal(out, clean)  # the holes filled, nothing added (a 3 x 3 square keeps a right angle)
+    wide = repair_silhouette(noisy, close_radius=3)
+    assert set(map(tuple, np.argwhere(wide & ~clean))) == {(18, 60), (18, 61), (19, 60)}  # a disc of 3 fills the corner
+    cracked = clean.copy()
+    cracked[40, 45:60] = False  # a 1 px crack cut 15 px into the body from its edge
+    assert np.array_equal(repair_silhouette(cracked, p.close_radius, p.hole_share), clean)
+
+
 def _gap_filled(mask: np.ndarray) -> np.ndarray:
     out = mask.copy()
     out[30:40, 28:38] = True
@@ -143,7 +159,7 @@ def test_default_carving_repairs_only_noisy_silhouettes(scene):
 
 
 def test_hull_agreement_of_a_sequence_with_itself_and_with_its_noisy_copy(tmp_path):
-    from reebpose.bench_hard import hull_agreement
+    from reebpose.bench_hard import STRICT, hull_agreement
     from reebpose.config import DegradeParams
     from reebpose.synth.degraded import degrade_sequence
     from reebpose.synth.sequence import sample_dir
@@ -152,6 +168,9 @@ def test_hull_agreement_of_a_sequence_with_itself_and_with_its_noisy_copy(tmp_pa
     clean = _two_frames(sample_dir(), tmp_path / "clean")
     assert hull_agreement(clean, clean, HullParams()) == {"kept": 1.0, "volume": 1.0}
     noisy = degrade_sequence(clean, tmp_path / "noisy", DegradeParams(noise=0.05))
-    strict, repaired = hull_agreement(noisy, clean, HullParams(close_radius=0)), hull_agreement(noisy, clean, HullParams())
+    strict, repaired = hull_agreement(noisy, clean, STRICT), hull_agreement(noisy, clean, HullParams())
     assert strict["kept"] < 0.8 and strict["volume"] - strict["kept"] < 0.001  # holes carve; specks add next to nothing
-    assert repaired["kept"] > 0.97 and 1.0 < repaired["volume"] < 1.1
+    # measured: the default repair keeps 0.933 (edge notches stay), the closing of 3 px 0.988 with 7 % more volume
+    assert repaired["kept"] > 0.9 and 0.9 < repaired["volume"] < 1.0
+    closed = hull_agreement(noisy, clean, HullParams(close_radius=3, hole_share=0.0))
+    assert closed["kept"] > 0.97 and 1.0 < closed["volume"] < 1.1

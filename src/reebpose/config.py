@@ -15,8 +15,8 @@ from dataclasses import dataclass
 class HullParams:
     min_cameras: int = 0  # a voxel is kept when seen inside by all cameras but this many (0 = strict visual hull)
     speck_area: int = 0  # pixels: silhouette specks and enclosed holes this small are removed / filled before carving (0 = off; a 5 px hole of `degrade --noise` is 21 px)
-    close_radius: int = 3  # pixels: a noisy silhouette is closed with a disc this size before carving; 3 bridges 5 px holes (0 = off; measured at 5% noise: MPJPE x2.3 -> x1.05 of clean)
-    hole_share: float = 0.0  # a noisy silhouette's enclosed holes up to this share of its area are filled too (0 = off; measured: no gain on top of the closing at 5% noise)
+    close_radius: int = 1  # pixels: a noisy silhouette is closed with a disc this size before carving (0 = off); 3 bridges 5 px holes on the edge too but fills the body's own corners (neck, armpits): measured at 5% noise over 20 frames, MPJPE 35.0 / 42.0 mm at 3, 35.8 / 37.6 at 1 with hole_share (cmu_05_06 / cmu_55_01; clean 32.7 / 37.3); strict hull x2.3-8.9
+    hole_share: float = 0.01  # a noisy silhouette's enclosed holes up to this share of its area are filled too (0 = off); 0.005 / 0.02 measured the same on the fit, but 0.005 misses a 5 px hole (21 px) in the demo's 4000 px silhouettes
     noise_evidence: int = 10  # a silhouette is noisy (repaired) with this many specks + small holes (repair.noise_evidence): clean renders <= 5, 0.1% noise ~10, 0.5% >= 44 (0 = repair every one)
     crop: bool = True  # return only the grid block around the hull (+1 empty voxel): same voxels, 20 MB less per 1 cm frame
 

@@ -11,8 +11,9 @@ camera, so a studio whose cameras crop the person carves the cropped parts away.
 
 Before carving, a silhouette that shows noise (``repair.noise_evidence``: isolated specks
 and small enclosed holes, at least ``HullParams.noise_evidence`` of them) is repaired
-(``repair.repair_silhouette``: closed with a disc of ``close_radius`` pixels): one camera's
-hole would carve a tunnel through the whole hull. Clean masks are carved as they come.
+(``repair.repair_silhouette``: closed with a disc of ``close_radius`` pixels, its enclosed holes
+up to ``hole_share`` of its area filled): one camera's hole would carve a tunnel through the
+whole hull. Clean masks are carved as they come.
 
 ``carve`` gives exactly the voxels of ``carve_naive`` (which projects every voxel
 centre), but fast: an octree of cells is carved coarse to fine. A cell's voxel
