@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from reebpose import degrade, studio
+from reebpose.bench_hard import STRICT
 from reebpose.config import HullParams
 from reebpose.core import Grid
 from reebpose.hull import carve, carve_naive
@@ -96,7 +99,7 @@ def test_one_cameras_hole_on_a_limb_carves_it_and_the_closing_keeps_it(scene):
     uv, _ = rig[0].project(((forearm[0] + forearm[1]) / 2)[None])
     masks = list(clean)
     masks[0] = _holed(clean[0], [(int(round(uv[0, 1])), int(round(uv[0, 0])))])  # a 5 px hole cuts it through
-    strict, fixed = HullParams(close_radius=0, crop=False), HullParams(close_radius=3, noise_evidence=0, crop=False)
+    strict, fixed = replace(STRICT, crop=False), HullParams(close_radius=3, noise_evidence=0, crop=False)
     truth, holed = carve(rig, clean, grid, strict).occupancy, carve(rig, masks, grid, strict).occupancy
     repaired = carve(rig, masks, grid, fixed).occupancy
     limb = truth & _inside_capsule(grid, forearm)
@@ -148,7 +151,7 @@ def test_noise_evidence_counts_isolated_specks_and_small_enclosed_holes():
 
 def test_default_carving_repairs_only_noisy_silhouettes(scene):
     rig, clean, grid = scene
-    default, strict = HullParams(crop=False), HullParams(close_radius=0, crop=False)
+    default, strict = HullParams(crop=False), replace(STRICT, crop=False)
     assert max(noise_evidence(m) for m in clean) < default.noise_evidence
     assert np.array_equal(carve(rig, clean, grid, default).occupancy, carve(rig, clean, grid, strict).occupancy)
     rng = np.random.default_rng(3)
@@ -159,7 +162,7 @@ def test_default_carving_repairs_only_noisy_silhouettes(scene):
 
 
 def test_hull_agreement_of_a_sequence_with_itself_and_with_its_noisy_copy(tmp_path):
-    from reebpose.bench_hard import STRICT, hull_agreement
+    from reebpose.bench_hard import hull_agreement
     from reebpose.config import DegradeParams
     from reebpose.synth.degraded import degrade_sequence
     from reebpose.synth.sequence import sample_dir
