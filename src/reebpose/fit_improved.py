@@ -109,6 +109,9 @@ class Fitter:
         if prior is not None and self.params.limb_prior:  # a hand on the body hides its branch: try the rest pose too
             d, s = self.search(i, prior, score, limit)
             out.append((s, d, None))
+            if i in (4, 6) and self.params.forearm_folded:  # and a hand at the face: the forearm folded back
+                d, s = self.search(i, -prior, score, limit)
+                out.append((s, d, None))
         return sorted(out, key=lambda o: -o[0])
 
     def prior(self, i: int) -> np.ndarray | None:
