@@ -477,3 +477,21 @@ def test_the_pelvis_follows_its_voxels_only_within_its_cone_of_the_chest():
             f.limb(chain)
         fi.refit_limbs(f)
         assert np.degrees(np.arccos(np.clip(-f.state.dirs[0] @ f.state.dirs[1], -1, 1))) <= cone + 0.5
+
+
+def test_a_forearm_folded_to_the_shoulder_without_a_graph_branch_is_found_folded():
+    body = default_body(1.75)
+    state = posed_state(body, "standing")
+    fwd, right, up = state.R[:, 1], state.R[:, 0], np.array([0, 0, 1.0])
+    state.dirs[5] = unit(-up + 0.5 * fwd + 0.2 * right)  # the right upper arm down and forward
+    state.dirs[6] = unit(up - 0.1 * fwd)  # its forearm folded back up (24 deg off the upper arm reversed): the hand at the shoulder
+    hanging = posed_state(body, "standing")  # the graph shows the arm hanging, where no voxel is (the hand's loop hid its branch)
+    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(hanging)
+    wrist = JOINT_INDEX["right_wrist"]
+    errors = {}
+    for folded in (False, True):
+        pose = fit_pose(graph, vox, state.body, FitParams(forearm_folded=folded))
+        errors[folded] = np.linalg.norm(pose.joints - state.joints(), axis=1)
+    # measured: folded, the wrist 1.0 cm off (every joint 1 cm, the capsules' fat); not, 43 cm (the forearm hangs)
+    assert errors[True][wrist] < 0.05 and errors[True].mean() < 0.03, errors[True].round(3)
+    assert errors[False][wrist] > 0.15, errors[False].round(3)  # no start points up: the forearm stays down
