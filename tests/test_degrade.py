@@ -128,7 +128,9 @@ def test_despeckle_undoes_small_holes_and_specks_exactly():
 
 
 def test_despeckled_carving_is_the_naive_hull_of_despeckled_masks(rig):
-    from reebpose.config import HullParams
+    from dataclasses import replace
+
+    from reebpose.config import STRICT_HULL
     from reebpose.core import Grid
     from reebpose.hull import carve, carve_naive
 
@@ -136,10 +138,10 @@ def test_despeckled_carving_is_the_naive_hull_of_despeckled_masks(rig):
     clean = [studio.render_capsules(c, person) for c in rig]
     masks = [degrade.noisy_mask(m, 0.03, np.random.default_rng(i), hole_radius=1) for i, m in enumerate(clean)]
     grid = Grid.from_bounds(np.array([[-0.6, -0.6, 0.0], [0.6, 0.6, 1.9]]), 0.02)
-    fixed = HullParams(speck_area=20, close_radius=0, hole_share=0.0)
+    fixed = replace(STRICT_HULL, speck_area=20)
     fast, slow = carve(rig, masks, grid, fixed), carve_naive(rig, masks, grid, fixed)
     assert np.array_equal(fast.occupancy, slow.occupancy)
-    raw = HullParams(speck_area=0, close_radius=0, hole_share=0.0)
+    raw = STRICT_HULL
     truth, noisy = carve(rig, clean, grid, raw).count, carve(rig, masks, grid, raw).count
     # holes on an edge are notches, not enclosed: measured 0.62 of the lost volume still lost at 160x120
     assert abs(fast.count - truth) < 0.7 * abs(noisy - truth), (truth, noisy, fast.count)

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from reebpose import degrade, studio
-from reebpose.bench_hard import STRICT
-from reebpose.config import HullParams
+from reebpose.config import STRICT_HULL, HullParams
 from reebpose.core import Grid
 from reebpose.hull import carve, carve_naive
 from reebpose.repair import close_mask, disc_rectangles, noise_evidence, repair_silhouette
@@ -99,7 +98,7 @@ def test_one_cameras_hole_on_a_limb_carves_it_and_the_closing_keeps_it(scene):
     uv, _ = rig[0].project(((forearm[0] + forearm[1]) / 2)[None])
     masks = list(clean)
     masks[0] = _holed(clean[0], [(int(round(uv[0, 1])), int(round(uv[0, 0])))])  # a 5 px hole cuts it through
-    strict, fixed = replace(STRICT, crop=False), HullParams(close_radius=3, noise_evidence=0, crop=False)
+    strict, fixed = replace(STRICT_HULL, crop=False), HullParams(close_radius=3, noise_evidence=0, crop=False)
     truth, holed = carve(rig, clean, grid, strict).occupancy, carve(rig, masks, grid, strict).occupancy
     repaired = carve(rig, masks, grid, fixed).occupancy
     limb = truth & _inside_capsule(grid, forearm)
@@ -151,7 +150,7 @@ def test_noise_evidence_counts_isolated_specks_and_small_enclosed_holes():
 
 def test_default_carving_repairs_only_noisy_silhouettes(scene):
     rig, clean, grid = scene
-    default, strict = HullParams(crop=False), replace(STRICT, crop=False)
+    default, strict = HullParams(crop=False), replace(STRICT_HULL, crop=False)
     assert max(noise_evidence(m) for m in clean) < default.noise_evidence
     assert np.array_equal(carve(rig, clean, grid, default).occupancy, carve(rig, clean, grid, strict).occupancy)
     rng = np.random.default_rng(3)
@@ -171,7 +170,7 @@ def test_hull_agreement_of_a_sequence_with_itself_and_with_its_noisy_copy(tmp_pa
     clean = _two_frames(sample_dir(), tmp_path / "clean")
     assert hull_agreement(clean, clean, HullParams()) == {"kept": 1.0, "volume": 1.0}
     noisy = degrade_sequence(clean, tmp_path / "noisy", DegradeParams(noise=0.05))
-    strict, repaired = hull_agreement(noisy, clean, STRICT), hull_agreement(noisy, clean, HullParams())
+    strict, repaired = hull_agreement(noisy, clean, STRICT_HULL), hull_agreement(noisy, clean, HullParams())
     assert strict["kept"] < 0.8 and strict["volume"] - strict["kept"] < 0.001  # holes carve; specks add next to nothing
     # measured: the default repair keeps 0.933 (edge notches stay), the closing of 3 px 0.988 with 7 % more volume
     assert repaired["kept"] > 0.9 and 0.9 < repaired["volume"] < 1.0

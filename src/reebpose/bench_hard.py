@@ -19,11 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import DegradeParams, HullParams
+from .config import STRICT_HULL, DegradeParams, HullParams
 from .pipeline import PipelineParams
-
-#: the hull with no repair: every mask carved as it comes
-STRICT = HullParams(close_radius=0, hole_share=0.0)
 
 #: condition -> (degradation, hull params used to carve it)
 CONDITIONS: dict[str, tuple[DegradeParams, HullParams]] = {
@@ -31,7 +28,7 @@ CONDITIONS: dict[str, tuple[DegradeParams, HullParams]] = {
     "clean, always repaired": (DegradeParams(), HullParams(noise_evidence=0)),
     "4 cameras": (DegradeParams(cameras=4), HullParams()),
     "noise 5%": (DegradeParams(noise=0.05), HullParams()),
-    "noise 5%, strict hull": (DegradeParams(noise=0.05), STRICT),
+    "noise 5%, strict hull": (DegradeParams(noise=0.05), STRICT_HULL),
     "4 cameras + noise 5%": (DegradeParams(cameras=4, noise=0.05), HullParams()),
     "calibration 1 deg / 1 cm": (DegradeParams(perturb_deg=1.0, perturb_cm=1.0, perturb_camera=2), HullParams()),
     "clutter ball": (DegradeParams(clutter=True), HullParams()),
@@ -41,9 +38,9 @@ CONDITIONS: dict[str, tuple[DegradeParams, HullParams]] = {
 #: more conditions for ``--hull`` only (no fit): the repair at other noise levels and hole sizes
 HULL_CONDITIONS = {**CONDITIONS,
                    "noise 1%": (DegradeParams(noise=0.01), HullParams()),
-                   "noise 1%, strict hull": (DegradeParams(noise=0.01), STRICT),
+                   "noise 1%, strict hull": (DegradeParams(noise=0.01), STRICT_HULL),
                    "noise 10%": (DegradeParams(noise=0.10), HullParams()),
-                   "noise 10%, strict hull": (DegradeParams(noise=0.10), STRICT),
+                   "noise 10%, strict hull": (DegradeParams(noise=0.10), STRICT_HULL),
                    "noise 5% 9 px holes": (DegradeParams(noise=0.05, hole_radius=4), HullParams()),
                    "noise 5% 9 px holes, close 5": (DegradeParams(noise=0.05, hole_radius=4), HullParams(close_radius=5))}
 
@@ -128,7 +125,7 @@ def hull_agreement(seq_dir: Path, clean_dir: Path, params) -> dict:
     for i in range(len(seq)):
         a, b = seq.frame(i), ref.frame(i)
         got = carve(a.cameras, a.silhouettes, grid, replace(params, crop=False)).occupancy
-        truth = carve(b.cameras, b.silhouettes, grid, replace(STRICT, crop=False)).occupancy
+        truth = carve(b.cameras, b.silhouettes, grid, replace(STRICT_HULL, crop=False)).occupancy
         kept.append(np.count_nonzero(got & truth) / max(np.count_nonzero(truth), 1))
         volume.append(np.count_nonzero(got) / max(np.count_nonzero(truth), 1))
     return {"kept": round(float(np.mean(kept)), 4), "volume": round(float(np.mean(volume)), 4)}

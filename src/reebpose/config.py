@@ -21,6 +21,9 @@ class HullParams:
     crop: bool = True  # return only the grid block around the hull (+1 empty voxel): same voxels, 20 MB less per 1 cm frame
 
 
+#: the hull with no repair: every mask carved as it comes (`estimate --close-radius 0 --hole-share 0`)
+STRICT_HULL = HullParams(close_radius=0, hole_share=0.0)
+
 @dataclass(frozen=True)
 class CalibCheckParams:
     voxel_size: float = 0.02  # metres; the check carves C + 1 hulls per frame, 2 cm keeps that about a second
