@@ -172,10 +172,33 @@ def test_the_wrists_are_reported_back_along_the_forearms():
     assert body.scaled(2.0).wrist_joint_offset == pytest.approx(2 * body.wrist_joint_offset)
 
 
-def test_the_wrist_offset_round_trips_and_a_bad_one_is_named(tmp_path):
-    body = BodyModel(*_sizes(default_body(1.6)), wrist_joint_offset=0.031)
+def test_the_neck_moves_with_the_heads_bend():
+    body = default_body(1.75)
+    assert body.neck_joint_offset == pytest.approx(0.045 * body.height)  # 7.9 cm at 1.75 m
+    bare = BodyModel(*_sizes(body), joint_offsets=body.joint_offsets, wrist_joint_offset=body.wrist_joint_offset,
+                     neck_joint_offset=0.0)
+    states = [PoseState(b, np.array([0.2, -0.1, 1.0])) for b in (body, bare)]
+    t = np.radians(30)
+    for s in states:
+        s.dirs[1:] = [0, 0, 1.0]
+        s.dirs[3:] = [0, 0, -1.0]
+    straight = states[0].joints() - states[1].joints()
+    assert not straight.any()  # the head along the chest: the cylinders' neck
+    for s in states:
+        s.dirs[2] = [0, np.sin(t), np.cos(t)]  # the head bent 30 degrees forward
+    moved = states[0].joints() - states[1].joints()
+    # the neck bends ~8 cm below the cylinders' junction: the reported neck follows the head forward and down
+    np.testing.assert_allclose(moved[1], body.neck_joint_offset * np.array([0, np.sin(t), np.cos(t) - 1]), atol=1e-12)
+    assert moved[1][1] == pytest.approx(0.0394, abs=1e-4) and moved[1][2] == pytest.approx(-0.0106, abs=1e-4)
+    assert not np.delete(moved, 1, axis=0).any()  # no other joint moves
+    assert body.scaled(2.0).neck_joint_offset == pytest.approx(2 * body.neck_joint_offset)
+
+
+@pytest.mark.parametrize("field", ["wrist_joint_offset", "neck_joint_offset"])
+def test_the_wrist_and_neck_offsets_round_trip_and_a_bad_one_is_named(tmp_path, field):
+    body = BodyModel(*_sizes(default_body(1.6)), **{field: 0.031})
     write_body(body, tmp_path / "b.json")
-    assert read_body(tmp_path / "b.json").wrist_joint_offset == pytest.approx(0.031)
-    data = {**json.loads((tmp_path / "b.json").read_text()), "wrist_joint_offset": [0.01, 0.02]}
-    with pytest.raises(FormatError, match="'wrist_joint_offset' must be one finite number"):
+    assert getattr(read_body(tmp_path / "b.json"), field) == pytest.approx(0.031)
+    data = {**json.loads((tmp_path / "b.json").read_text()), field: [0.01, 0.02]}
+    with pytest.raises(FormatError, match=f"'{field}' must be one finite number"):
         read_body_dict(tmp_path, data)

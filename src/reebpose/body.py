@@ -93,6 +93,15 @@ _JOINT_SHARE = (
 # on 4 + 8 cameras 52.2 -> 51.8 (0.01: 59.2 / 60.4 / 47.7 / 51.8; 0.02: 59.0 / 60.4 / 47.9 / 51.8; the elbows moved
 # back along the upper arm as well: no better, 59.1 / 60.5 / 48.7 / 51.4).
 _WRIST_SHARE = 0.015
+# How far the reported neck moves with the head's bend (a share of the height, times the head's axis less the
+# chest's): the true neck moves with the head as if the head bent ~8 cm below the chest cylinder's end, where the
+# head cylinder starts. Found by regressing the neck's error (joints' frame) on the fitted head's direction: the
+# gain came out 40-80 per mille per unit of direction on every axis, and across motions (a model fitted on two of
+# the three CMU clips, tested on the third: the neck 41.5 -> 41.6, 48.2 -> 37.9, 38.6 -> 28.0 mm, where the same
+# regression for the shoulders, elbows, hips and knees made the held-out clip worse). Measured on dev copies at
+# c7626ad (body estimated): 420 CMU frames 47.1 -> 46.3 mm (the neck 40 -> 27), held-out bodies 58.5 -> 57.5;
+# 0.03: 420 + 210 pooled 50.1 mm, 0.06: 50.2, 0.08: 50.9 (0.045: 50.0, without: 50.9).
+_NECK_SHARE = 0.045
 # Measured on the anny body (fit2, 11:20, improved fit, 3 CMU seqs x 10 frames + the sample): true hip joints
 # 204 mm apart, fitted 140-150 mm, the fitted pelvis 45-55 mm in front of the true one; yet hip x share
 # 0.062 made the sample worse (100.5 -> 105.9 mm). Body scale search by IoU (0.94..1.06) helped CMU
@@ -112,13 +121,16 @@ class BodyModel:
     hip_joint_offset: np.ndarray | None = None  # (3,) right hip joint centre from the thigh's top, root frame (None: the default share of the height)
     joint_offsets: np.ndarray | None = None  # (15, 3) each reported joint from its cylinder point, the joints' own frame (None: the default shares)
     wrist_joint_offset: float | None = None  # m: each reported wrist this far back from its forearm's end, along the forearm (None: the default share)
+    neck_joint_offset: float | None = None  # m: the reported neck moves this much times (head axis - chest axis) (None: the default share)
     names: tuple[str, ...] = PART_NAMES
     parents: tuple[int, ...] = PARENTS
 
     def __post_init__(self) -> None:
-        defaults = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE, "wrist_joint_offset": _WRIST_SHARE}
+        defaults = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE, "wrist_joint_offset": _WRIST_SHARE,
+                    "neck_joint_offset": _NECK_SHARE}
         for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,)),
-                            ("hip_joint_offset", (3,)), ("joint_offsets", (15, 3)), ("wrist_joint_offset", ())):
+                            ("hip_joint_offset", (3,)), ("joint_offsets", (15, 3)), ("wrist_joint_offset", ()),
+                            ("neck_joint_offset", ())):
             if attr in defaults and getattr(self, attr) is None:
                 object.__setattr__(self, attr, np.multiply(defaults[attr], self.height_of(self.lengths, self.hip_offset)))
             arr = np.array(getattr(self, attr), dtype=float)
@@ -145,7 +157,8 @@ class BodyModel:
 
     def scaled(self, factor: float) -> BodyModel:
         return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor,
-                         self.hip_joint_offset * factor, self.joint_offsets * factor, self.wrist_joint_offset * factor)
+                         self.hip_joint_offset * factor, self.joint_offsets * factor, self.wrist_joint_offset * factor,
+                         self.neck_joint_offset * factor)
 
 
 def default_body(height: float = 1.75) -> BodyModel:
@@ -191,7 +204,7 @@ def body_to_dict(body: BodyModel) -> dict:
             "lengths": body.lengths.tolist(), "radii": body.radii.tolist(),
             "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist(),
             "hip_joint_offset": body.hip_joint_offset.tolist(), "joint_offsets": body.joint_offsets.tolist(),
-            "wrist_joint_offset": float(body.wrist_joint_offset)}
+            "wrist_joint_offset": float(body.wrist_joint_offset), "neck_joint_offset": float(body.neck_joint_offset)}
 
 
 def body_from_dict(data: object, where: str = "body") -> BodyModel:
@@ -215,7 +228,8 @@ def body_from_dict(data: object, where: str = "body") -> BodyModel:
     try:
         return BodyModel(values["lengths"], values["radii"],
                          data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset),
-                         data.get("hip_joint_offset"), data.get("joint_offsets"), data.get("wrist_joint_offset"))
+                         data.get("hip_joint_offset"), data.get("joint_offsets"), data.get("wrist_joint_offset"),
+                         data.get("neck_joint_offset"))
     except (FormatError, TypeError, ValueError) as exc:
         raise FormatError(f"{where}: {exc}") from exc
 
@@ -240,7 +254,7 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
     return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"), med("hip_joint_offset"),
-                     med("joint_offsets"), med("wrist_joint_offset"))
+                     med("joint_offsets"), med("wrist_joint_offset"), med("neck_joint_offset"))
 
 
 def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:

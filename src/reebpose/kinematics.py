@@ -177,14 +177,17 @@ class PoseState:
 
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order: the cylinders' joints, the wrists ``body.wrist_joint_offset`` back along
-        the forearms, moved by ``body.joint_offsets`` (``offset_joints``)."""
+        the forearms, moved by ``body.joint_offsets`` (``offset_joints``); then the neck ``body.neck_joint_offset``
+        times the head's axis less the chest's (it moves with the head's bend)."""
         s, e = self.start, self.end
         left, right = self.hip_joint(7), self.hip_joint(9)
         pelvis = (left + right) / 2  # formats.md: the midpoint of the hips
         w = float(self.body.wrist_joint_offset)
         wrists = [e(i) - w * self.dirs[i] for i in (4, 6)]
         raw = np.array([pelvis, e(1), e(2), s(3), e(3), wrists[0], s(5), e(5), wrists[1], left, e(7), e(8), right, e(9), e(10)])
-        return offset_joints(raw, self.body.joint_offsets)
+        out = offset_joints(raw, self.body.joint_offsets)
+        out[1] += float(self.body.neck_joint_offset) * (self.dirs[2] - self.dirs[1])
+        return out
 
     def cylinder(self, i: int) -> Cylinder:
         return Cylinder(PART_NAMES[i], self.start(i), self.end(i), float(self.body.radii[i]))
