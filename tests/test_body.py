@@ -172,30 +172,36 @@ def test_the_wrists_are_reported_back_along_the_forearms():
     assert body.scaled(2.0).wrist_joint_offset == pytest.approx(2 * body.wrist_joint_offset)
 
 
-def test_the_neck_moves_with_the_heads_bend():
+def test_the_neck_and_the_hips_move_with_the_head_and_the_thighs():
     body = default_body(1.75)
-    assert body.neck_joint_offset == pytest.approx(0.045 * body.height)  # 7.9 cm at 1.75 m
+    assert body.neck_bend_offset == pytest.approx(0.045 * body.height)  # 7.9 cm at 1.75 m
+    assert body.hip_bend_offset == pytest.approx(0.02 * body.height)  # 3.5 cm
     bare = BodyModel(*_sizes(body), joint_offsets=body.joint_offsets, wrist_joint_offset=body.wrist_joint_offset,
-                     neck_joint_offset=0.0)
+                     neck_bend_offset=0.0, hip_bend_offset=0.0)
     states = [PoseState(b, np.array([0.2, -0.1, 1.0])) for b in (body, bare)]
     t = np.radians(30)
     for s in states:
         s.dirs[1:] = [0, 0, 1.0]
         s.dirs[3:] = [0, 0, -1.0]
     straight = states[0].joints() - states[1].joints()
-    assert not straight.any()  # the head along the chest: the cylinders' neck
+    assert not straight.any()  # the head along the chest, the thighs hanging: the cylinders' joints
     for s in states:
         s.dirs[2] = [0, np.sin(t), np.cos(t)]  # the head bent 30 degrees forward
+        s.dirs[9] = [0, 1.0, 0]  # the right thigh raised forward, level
     moved = states[0].joints() - states[1].joints()
     # the neck bends ~8 cm below the cylinders' junction: the reported neck follows the head forward and down
-    np.testing.assert_allclose(moved[1], body.neck_joint_offset * np.array([0, np.sin(t), np.cos(t) - 1]), atol=1e-12)
+    np.testing.assert_allclose(moved[1], body.neck_bend_offset * np.array([0, np.sin(t), np.cos(t) - 1]), atol=1e-12)
     assert moved[1][1] == pytest.approx(0.0394, abs=1e-4) and moved[1][2] == pytest.approx(-0.0106, abs=1e-4)
-    assert not np.delete(moved, 1, axis=0).any()  # no other joint moves
-    assert body.scaled(2.0).neck_joint_offset == pytest.approx(2 * body.neck_joint_offset)
+    # the raised thigh's hip forward and up by 3.5 cm each way, the pelvis (the hips' midpoint) by half that
+    np.testing.assert_allclose(moved[12], body.hip_bend_offset * np.array([0, 1.0, 1.0]), atol=1e-12)
+    np.testing.assert_allclose(moved[0], moved[12] / 2, atol=1e-12)
+    assert not np.delete(moved, [0, 1, 12], axis=0).any()  # no other joint moves (the left hip neither)
+    assert body.scaled(2.0).neck_bend_offset == pytest.approx(2 * body.neck_bend_offset)
+    assert body.scaled(2.0).hip_bend_offset == pytest.approx(2 * body.hip_bend_offset)
 
 
-@pytest.mark.parametrize("field", ["wrist_joint_offset", "neck_joint_offset"])
-def test_the_wrist_and_neck_offsets_round_trip_and_a_bad_one_is_named(tmp_path, field):
+@pytest.mark.parametrize("field", ["wrist_joint_offset", "neck_bend_offset", "hip_bend_offset"])
+def test_the_scalar_offsets_round_trip_and_a_bad_one_is_named(tmp_path, field):
     body = BodyModel(*_sizes(default_body(1.6)), **{field: 0.031})
     write_body(body, tmp_path / "b.json")
     assert getattr(read_body(tmp_path / "b.json"), field) == pytest.approx(0.031)

@@ -102,6 +102,14 @@ _WRIST_SHARE = 0.015
 # c7626ad (body estimated): 420 CMU frames 47.1 -> 46.3 mm (the neck 40 -> 27), held-out bodies 58.5 -> 57.5;
 # 0.03: 420 + 210 pooled 50.1 mm, 0.06: 50.2, 0.08: 50.9 (0.045: 50.0, without: 50.9).
 _NECK_SHARE = 0.045
+# The same for each reported hip with its thigh (times the thigh's axis less the way down the chest; the pelvis,
+# the hips' midpoint, moves with them): as if each thigh bent ~3.5 cm above the hip the cylinders give it. The
+# one-parameter gain fitted on two CMU clips and tested on the third came out 15-22 per mille each way (the hips'
+# error there 46.9 -> 44.7, 60.3 -> 56.5, 49.0 -> 48.0, 45.9 -> 46.1, 41.1 -> 37.0, 37.1 -> 35.7 mm); the same
+# model for the knees, elbows, shoulders and ankles made some held-out clip worse. Dev copies (after the neck's):
+# 420 + 210 held-out-body frames 50.0 -> 49.5 mm, each clip better (70.4 -> 69.5, 41.8 -> 41.5, 37.8 -> 37.4; the
+# pelvis 42 -> 39, the hips 49 / 52 -> 47 / 49); 0.03: 49.6, 0.012: 49.6.
+_HIP_BEND_SHARE = 0.02
 # Measured on the anny body (fit2, 11:20, improved fit, 3 CMU seqs x 10 frames + the sample): true hip joints
 # 204 mm apart, fitted 140-150 mm, the fitted pelvis 45-55 mm in front of the true one; yet hip x share
 # 0.062 made the sample worse (100.5 -> 105.9 mm). Body scale search by IoU (0.94..1.06) helped CMU
@@ -121,16 +129,17 @@ class BodyModel:
     hip_joint_offset: np.ndarray | None = None  # (3,) right hip joint centre from the thigh's top, root frame (None: the default share of the height)
     joint_offsets: np.ndarray | None = None  # (15, 3) each reported joint from its cylinder point, the joints' own frame (None: the default shares)
     wrist_joint_offset: float | None = None  # m: each reported wrist this far back from its forearm's end, along the forearm (None: the default share)
-    neck_joint_offset: float | None = None  # m: the reported neck moves this much times (head axis - chest axis) (None: the default share)
+    neck_bend_offset: float | None = None  # m: the reported neck moves this much times (head axis - chest axis) (None: the default share)
+    hip_bend_offset: float | None = None  # m: each reported hip moves this much times (its thigh's axis + the chest's) (None: the default share)
     names: tuple[str, ...] = PART_NAMES
     parents: tuple[int, ...] = PARENTS
 
     def __post_init__(self) -> None:
         defaults = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE, "wrist_joint_offset": _WRIST_SHARE,
-                    "neck_joint_offset": _NECK_SHARE}
+                    "neck_bend_offset": _NECK_SHARE, "hip_bend_offset": _HIP_BEND_SHARE}
         for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,)),
                             ("hip_joint_offset", (3,)), ("joint_offsets", (15, 3)), ("wrist_joint_offset", ()),
-                            ("neck_joint_offset", ())):
+                            ("neck_bend_offset", ()), ("hip_bend_offset", ())):
             if attr in defaults and getattr(self, attr) is None:
                 object.__setattr__(self, attr, np.multiply(defaults[attr], self.height_of(self.lengths, self.hip_offset)))
             arr = np.array(getattr(self, attr), dtype=float)
@@ -158,7 +167,7 @@ class BodyModel:
     def scaled(self, factor: float) -> BodyModel:
         return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor,
                          self.hip_joint_offset * factor, self.joint_offsets * factor, self.wrist_joint_offset * factor,
-                         self.neck_joint_offset * factor)
+                         self.neck_bend_offset * factor, self.hip_bend_offset * factor)
 
 
 def default_body(height: float = 1.75) -> BodyModel:
@@ -204,7 +213,8 @@ def body_to_dict(body: BodyModel) -> dict:
             "lengths": body.lengths.tolist(), "radii": body.radii.tolist(),
             "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist(),
             "hip_joint_offset": body.hip_joint_offset.tolist(), "joint_offsets": body.joint_offsets.tolist(),
-            "wrist_joint_offset": float(body.wrist_joint_offset), "neck_joint_offset": float(body.neck_joint_offset)}
+            "wrist_joint_offset": float(body.wrist_joint_offset), "neck_bend_offset": float(body.neck_bend_offset),
+            "hip_bend_offset": float(body.hip_bend_offset)}
 
 
 def body_from_dict(data: object, where: str = "body") -> BodyModel:
@@ -229,7 +239,7 @@ def body_from_dict(data: object, where: str = "body") -> BodyModel:
         return BodyModel(values["lengths"], values["radii"],
                          data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset),
                          data.get("hip_joint_offset"), data.get("joint_offsets"), data.get("wrist_joint_offset"),
-                         data.get("neck_joint_offset"))
+                         data.get("neck_bend_offset"), data.get("hip_bend_offset"))
     except (FormatError, TypeError, ValueError) as exc:
         raise FormatError(f"{where}: {exc}") from exc
 
@@ -254,7 +264,8 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
     return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"), med("hip_joint_offset"),
-                     med("joint_offsets"), med("wrist_joint_offset"), med("neck_joint_offset"))
+                     med("joint_offsets"), med("wrist_joint_offset"), med("neck_bend_offset"),
+                     med("hip_bend_offset"))
 
 
 def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:

@@ -177,8 +177,10 @@ class PoseState:
 
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order: the cylinders' joints, the wrists ``body.wrist_joint_offset`` back along
-        the forearms, moved by ``body.joint_offsets`` (``offset_joints``); then the neck ``body.neck_joint_offset``
-        times the head's axis less the chest's (it moves with the head's bend)."""
+        the forearms, moved by ``body.joint_offsets`` (``offset_joints``); then each joint where a limb bends below
+        or above the cylinders' junction follows it: the neck ``body.neck_bend_offset`` times the head's axis less the
+        chest's, each hip ``body.hip_bend_offset`` times its thigh's axis less the way down the chest (the pelvis
+        staying the hips' midpoint)."""
         s, e = self.start, self.end
         left, right = self.hip_joint(7), self.hip_joint(9)
         pelvis = (left + right) / 2  # formats.md: the midpoint of the hips
@@ -186,7 +188,12 @@ class PoseState:
         wrists = [e(i) - w * self.dirs[i] for i in (4, 6)]
         raw = np.array([pelvis, e(1), e(2), s(3), e(3), wrists[0], s(5), e(5), wrists[1], left, e(7), e(8), right, e(9), e(10)])
         out = offset_joints(raw, self.body.joint_offsets)
-        out[1] += float(self.body.neck_joint_offset) * (self.dirs[2] - self.dirs[1])
+        d = self.dirs
+        out[1] += float(self.body.neck_bend_offset) * (d[2] - d[1])
+        hip = float(self.body.hip_bend_offset)
+        out[9] += hip * (d[7] + d[1])
+        out[12] += hip * (d[9] + d[1])
+        out[0] = (out[9] + out[12]) / 2
         return out
 
     def cylinder(self, i: int) -> Cylinder:
