@@ -95,10 +95,11 @@ _JOINT_SHARE = (
 _WRIST_SHARE = 0.015
 # How far the reported neck moves with the head's bend (a share of the height, times the head's axis less the
 # chest's): the true neck moves with the head as if the head bent ~8 cm below the chest cylinder's end, where the
-# head cylinder starts. Found by regressing the neck's error (joints' frame) on the fitted head's direction: the
-# gain came out 40-80 per mille per unit of direction on every axis, and across motions (a model fitted on two of
-# the three CMU clips, tested on the third: the neck 41.5 -> 41.6, 48.2 -> 37.9, 38.6 -> 28.0 mm, where the same
-# regression for the shoulders, elbows, hips and knees made the held-out clip worse). Measured on dev copies at
+# head cylinder starts. Found by regressing the neck's error (joints' frame) on the fitted head's direction: a free
+# regression's gains came out 40-80 per mille per unit of direction on each axis and held across motions (fitted on
+# two of the three CMU clips, tested on the third: the neck 41.5 -> 41.6, 48.2 -> 37.9, 38.6 -> 28.0 mm, where the
+# same free regression for the shoulders, elbows, hips and knees made the left-out clip worse); as one gain on
+# (head axis - chest axis) it came out 29-52 per mille on the three splits. Measured on dev copies at
 # c7626ad (body estimated): 420 CMU frames 47.1 -> 46.3 mm (the neck 40 -> 27), held-out bodies 58.5 -> 57.5;
 # 0.03: 420 + 210 pooled 50.1 mm, 0.06: 50.2, 0.08: 50.9 (0.045: 50.0, without: 50.9).
 _NECK_SHARE = 0.045
