@@ -30,8 +30,7 @@ POSES = ("standing", "arms_up", "kick", "hands_on_hips", "t_pose", "crouch", "ar
 
 def posed_state(body: BodyModel, name: str, facing_deg: float = 30.0, root=(0.1, -0.2, 1.0)) -> PoseState:
     """A named pose; the person faces ``facing_deg`` from +y about +z (world up = +z)."""
-    body = replace(body, joint_offsets=np.zeros((15, 3)), wrist_joint_offset=0.0, elbow_joint_offset=0.0,
-                   neck_bend_offset=0.0,
+    body = replace(body, joint_offsets=np.zeros((15, 3)), wrist_joint_offset=0.0, neck_bend_offset=0.0,
                    hip_bend_offset=0.0)
     R = _rot([0, 0, 1], facing_deg) @ np.eye(3)
     down, up = np.array([0, 0, -1.0]), np.array([0, 0, 1.0])

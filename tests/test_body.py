@@ -156,25 +156,20 @@ def test_smoothed_length_drops_the_zig_zags_and_keeps_a_straight_path():
     assert 1.4 < smoothed_length(bend, 0.15) < 1.5
 
 
-def test_the_wrists_and_elbows_are_reported_back_along_their_parts():
+def test_the_wrists_are_reported_back_along_the_forearms():
     body = default_body(1.75)
     assert body.wrist_joint_offset == pytest.approx(0.015 * body.height)
-    assert body.elbow_joint_offset == pytest.approx(0.009 * body.height)  # 1.6 cm at 1.75 m
-    bare = BodyModel(*_sizes(body), joint_offsets=body.joint_offsets, wrist_joint_offset=0.0, elbow_joint_offset=0.0)
+    bare = BodyModel(*_sizes(body), joint_offsets=body.joint_offsets, wrist_joint_offset=0.0)
     states = [PoseState(b, np.array([0.2, -0.1, 1.0])) for b in (body, bare)]
     for s in states:
         s.dirs[1:] = [0, 0, 1.0]
         s.dirs[4] = np.array([1.0, 2.0, -2.0]) / 3  # a left forearm pointing anywhere
         s.dirs[6] = [0, 0, -1.0]
-        s.dirs[5] = np.array([2.0, -1.0, 2.0]) / 3  # a right upper arm pointing anywhere
     moved = states[0].joints() - states[1].joints()
     np.testing.assert_allclose(moved[5], -body.wrist_joint_offset * states[0].dirs[4], atol=1e-12)
     np.testing.assert_allclose(moved[8], [0, 0, body.wrist_joint_offset], atol=1e-12)
-    np.testing.assert_allclose(moved[4], [0, 0, -body.elbow_joint_offset], atol=1e-12)  # the left upper arm points up
-    np.testing.assert_allclose(moved[7], -body.elbow_joint_offset * states[0].dirs[5], atol=1e-12)
-    assert not np.delete(moved, [4, 5, 7, 8], axis=0).any()  # no other joint moves
+    assert not np.delete(moved, [5, 8], axis=0).any()  # no other joint moves
     assert body.scaled(2.0).wrist_joint_offset == pytest.approx(2 * body.wrist_joint_offset)
-    assert body.scaled(2.0).elbow_joint_offset == pytest.approx(2 * body.elbow_joint_offset)
 
 
 def test_the_neck_and_the_hips_move_with_the_head_and_the_thighs():
@@ -205,7 +200,7 @@ def test_the_neck_and_the_hips_move_with_the_head_and_the_thighs():
     assert body.scaled(2.0).hip_bend_offset == pytest.approx(2 * body.hip_bend_offset)
 
 
-@pytest.mark.parametrize("field", ["wrist_joint_offset", "elbow_joint_offset", "neck_bend_offset", "hip_bend_offset"])
+@pytest.mark.parametrize("field", ["wrist_joint_offset", "neck_bend_offset", "hip_bend_offset"])
 def test_the_scalar_offsets_round_trip_and_a_bad_one_is_named(tmp_path, field):
     body = BodyModel(*_sizes(default_body(1.6)), **{field: 0.031})
     write_body(body, tmp_path / "b.json")

@@ -93,15 +93,6 @@ _JOINT_SHARE = (
 # on 4 + 8 cameras 52.2 -> 51.8 (0.01: 59.2 / 60.4 / 47.7 / 51.8; 0.02: 59.0 / 60.4 / 47.9 / 51.8; the elbows moved
 # back along the upper arm as well: no better, 59.1 / 60.5 / 48.7 / 51.4).
 _WRIST_SHARE = 0.015
-# The same for each reported elbow, back from its upper arm's end along the upper arm (the forearm cylinder starts
-# where the upper arm's ends, past the joint's centre): the fitted elbows lay 1-2.5 cm past the true ones along the
-# upper arm on most of 12 CMU sequences x anny bodies at 2c73658 (mean -7 / -15 mm left / right), where making the
-# upper arms 3 % shorter or longer made the elbows worse (the fit follows the arm's voxels whatever its length).
-# Moved back by 1 cm after the fit, the elbows of every clip came closer (65.9 -> 64.8, 39.8 -> 38.3, 47.6 -> 44.2
-# mm). Dev copies at 2c73658: 420 CMU frames 45.6 -> 45.2 mm (the elbows 48.5 -> 45.4), 420 + 210 held-out-body
-# frames 49.5 -> 49.1, each clip better; 0.006: 49.2, 0.012: 49.2. (At 9fd5d23, with the wrists' share, elbows
-# moved back as well had been no better: the fit has changed since.)
-_ELBOW_SHARE = 0.009
 # How far the reported neck moves with the head's bend (a share of the height, times the head's axis less the
 # chest's): the true neck moves with the head as if the head bent ~8 cm below the chest cylinder's end, where the
 # head cylinder starts. Found by regressing the neck's error (joints' frame) on the fitted head's direction: a free
@@ -139,7 +130,6 @@ class BodyModel:
     hip_joint_offset: np.ndarray | None = None  # (3,) right hip joint centre from the thigh's top, root frame (None: the default share of the height)
     joint_offsets: np.ndarray | None = None  # (15, 3) each reported joint from its cylinder point, the joints' own frame (None: the default shares)
     wrist_joint_offset: float | None = None  # m: each reported wrist this far back from its forearm's end, along the forearm (None: the default share)
-    elbow_joint_offset: float | None = None  # m: each reported elbow this far back from its upper arm's end, along the upper arm (None: the default share)
     neck_bend_offset: float | None = None  # m: the reported neck moves this much times (head axis - chest axis) (None: the default share)
     hip_bend_offset: float | None = None  # m: each reported hip moves this much times (its thigh's axis + the chest's) (None: the default share)
     names: tuple[str, ...] = PART_NAMES
@@ -147,10 +137,10 @@ class BodyModel:
 
     def __post_init__(self) -> None:
         defaults = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE, "wrist_joint_offset": _WRIST_SHARE,
-                    "elbow_joint_offset": _ELBOW_SHARE, "neck_bend_offset": _NECK_SHARE, "hip_bend_offset": _HIP_BEND_SHARE}
+                    "neck_bend_offset": _NECK_SHARE, "hip_bend_offset": _HIP_BEND_SHARE}
         for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,)),
                             ("hip_joint_offset", (3,)), ("joint_offsets", (15, 3)), ("wrist_joint_offset", ()),
-                            ("elbow_joint_offset", ()), ("neck_bend_offset", ()), ("hip_bend_offset", ())):
+                            ("neck_bend_offset", ()), ("hip_bend_offset", ())):
             if attr in defaults and getattr(self, attr) is None:
                 object.__setattr__(self, attr, np.multiply(defaults[attr], self.height_of(self.lengths, self.hip_offset)))
             arr = np.array(getattr(self, attr), dtype=float)
@@ -178,7 +168,7 @@ class BodyModel:
     def scaled(self, factor: float) -> BodyModel:
         return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor,
                          self.hip_joint_offset * factor, self.joint_offsets * factor, self.wrist_joint_offset * factor,
-                         self.elbow_joint_offset * factor, self.neck_bend_offset * factor, self.hip_bend_offset * factor)
+                         self.neck_bend_offset * factor, self.hip_bend_offset * factor)
 
 
 def default_body(height: float = 1.75) -> BodyModel:
@@ -224,8 +214,7 @@ def body_to_dict(body: BodyModel) -> dict:
             "lengths": body.lengths.tolist(), "radii": body.radii.tolist(),
             "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist(),
             "hip_joint_offset": body.hip_joint_offset.tolist(), "joint_offsets": body.joint_offsets.tolist(),
-            "wrist_joint_offset": float(body.wrist_joint_offset),
-            "elbow_joint_offset": float(body.elbow_joint_offset), "neck_bend_offset": float(body.neck_bend_offset),
+            "wrist_joint_offset": float(body.wrist_joint_offset), "neck_bend_offset": float(body.neck_bend_offset),
             "hip_bend_offset": float(body.hip_bend_offset)}
 
 
@@ -251,7 +240,7 @@ def body_from_dict(data: object, where: str = "body") -> BodyModel:
         return BodyModel(values["lengths"], values["radii"],
                          data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset),
                          data.get("hip_joint_offset"), data.get("joint_offsets"), data.get("wrist_joint_offset"),
-                         data.get("elbow_joint_offset"), data.get("neck_bend_offset"), data.get("hip_bend_offset"))
+                         data.get("neck_bend_offset"), data.get("hip_bend_offset"))
     except (FormatError, TypeError, ValueError) as exc:
         raise FormatError(f"{where}: {exc}") from exc
 
@@ -276,7 +265,7 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
     return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"), med("hip_joint_offset"),
-                     med("joint_offsets"), med("wrist_joint_offset"), med("elbow_joint_offset"), med("neck_bend_offset"),
+                     med("joint_offsets"), med("wrist_joint_offset"), med("neck_bend_offset"),
                      med("hip_bend_offset"))
 
 

@@ -184,7 +184,7 @@ class PoseState:
 
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order: the cylinders' joints, the wrists ``body.wrist_joint_offset`` back along
-        the forearms and the elbows ``body.elbow_joint_offset`` back along the upper arms, moved by ``body.joint_offsets`` (``offset_joints``); then each joint where a limb bends below
+        the forearms, moved by ``body.joint_offsets`` (``offset_joints``); then each joint where a limb bends below
         or above the cylinders' junction follows it: the neck ``body.neck_bend_offset`` times the head's axis less the
         chest's, each hip ``body.hip_bend_offset`` times its thigh's axis less the way down the chest (the pelvis
         staying the hips' midpoint)."""
@@ -193,9 +193,7 @@ class PoseState:
         pelvis = (left + right) / 2  # formats.md: the midpoint of the hips
         w = float(self.body.wrist_joint_offset)
         wrists = [e(i) - w * self.dirs[i] for i in (4, 6)]
-        el = float(self.body.elbow_joint_offset)
-        elbows = [e(i) - el * self.dirs[i] for i in (3, 5)]
-        raw = np.array([pelvis, e(1), e(2), s(3), elbows[0], wrists[0], s(5), elbows[1], wrists[1], left, e(7), e(8), right, e(9), e(10)])
+        raw = np.array([pelvis, e(1), e(2), s(3), e(3), wrists[0], s(5), e(5), wrists[1], left, e(7), e(8), right, e(9), e(10)])
         out = offset_joints(raw, self.body.joint_offsets)
         d = self.dirs
         out[1] += float(self.body.neck_bend_offset) * (d[2] - d[1])
