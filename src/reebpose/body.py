@@ -118,6 +118,13 @@ _HIP_BEND_SHARE = 0.02
 
 FORMAT = "reebpose-body"
 
+#: Every size of a ``BodyModel`` and its shape, in field (and body file) order; each is in metres, so all scale alike.
+_SIZE_SHAPES = {"lengths": (11,), "radii": (11,), "shoulder_offset": (3,), "hip_offset": (3,), "hip_joint_offset": (3,),
+                "joint_offsets": (15, 3), "wrist_joint_offset": (), "neck_bend_offset": (), "hip_bend_offset": ()}
+#: The optional sizes and their defaults, as shares of the height.
+_DEFAULT_SHARES = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE, "wrist_joint_offset": _WRIST_SHARE,
+                   "neck_bend_offset": _NECK_SHARE, "hip_bend_offset": _HIP_BEND_SHARE}
+
 
 @dataclass(frozen=True, eq=False)
 class BodyModel:
@@ -136,13 +143,9 @@ class BodyModel:
     parents: tuple[int, ...] = PARENTS
 
     def __post_init__(self) -> None:
-        defaults = {"hip_joint_offset": _HIP_JOINT_SHARE, "joint_offsets": _JOINT_SHARE, "wrist_joint_offset": _WRIST_SHARE,
-                    "neck_bend_offset": _NECK_SHARE, "hip_bend_offset": _HIP_BEND_SHARE}
-        for attr, shape in (("lengths", (11,)), ("radii", (11,)), ("shoulder_offset", (3,)), ("hip_offset", (3,)),
-                            ("hip_joint_offset", (3,)), ("joint_offsets", (15, 3)), ("wrist_joint_offset", ()),
-                            ("neck_bend_offset", ()), ("hip_bend_offset", ())):
-            if attr in defaults and getattr(self, attr) is None:
-                object.__setattr__(self, attr, np.multiply(defaults[attr], self.height_of(self.lengths, self.hip_offset)))
+        for attr, shape in _SIZE_SHAPES.items():
+            if attr in _DEFAULT_SHARES and getattr(self, attr) is None:
+                object.__setattr__(self, attr, np.multiply(_DEFAULT_SHARES[attr], self.height_of(self.lengths, self.hip_offset)))
             arr = np.array(getattr(self, attr), dtype=float)
             if arr.shape != shape or not np.all(np.isfinite(arr)):
                 what = " x ".join(map(str, shape)) + " finite numbers" if shape else "one finite number"
@@ -166,9 +169,7 @@ class BodyModel:
         return float(legs + lengths[1] + lengths[2] - hip_offset[2] + 0.045 * legs / 0.475)
 
     def scaled(self, factor: float) -> BodyModel:
-        return BodyModel(self.lengths * factor, self.radii * factor, self.shoulder_offset * factor, self.hip_offset * factor,
-                         self.hip_joint_offset * factor, self.joint_offsets * factor, self.wrist_joint_offset * factor,
-                         self.neck_bend_offset * factor, self.hip_bend_offset * factor)
+        return BodyModel(**{attr: getattr(self, attr) * factor for attr in _SIZE_SHAPES})
 
 
 def default_body(height: float = 1.75) -> BodyModel:
@@ -211,11 +212,7 @@ def body_from_joints(joints: np.ndarray, radii: np.ndarray | None = None) -> Bod
 
 def body_to_dict(body: BodyModel) -> dict:
     return {"format": FORMAT, "version": 1, "parts": list(PART_NAMES), "parents": list(PARENTS),
-            "lengths": body.lengths.tolist(), "radii": body.radii.tolist(),
-            "shoulder_offset": body.shoulder_offset.tolist(), "hip_offset": body.hip_offset.tolist(),
-            "hip_joint_offset": body.hip_joint_offset.tolist(), "joint_offsets": body.joint_offsets.tolist(),
-            "wrist_joint_offset": float(body.wrist_joint_offset), "neck_bend_offset": float(body.neck_bend_offset),
-            "hip_bend_offset": float(body.hip_bend_offset)}
+            **{attr: getattr(body, attr).tolist() for attr in _SIZE_SHAPES}}
 
 
 def body_from_dict(data: object, where: str = "body") -> BodyModel:
@@ -239,8 +236,7 @@ def body_from_dict(data: object, where: str = "body") -> BodyModel:
     try:
         return BodyModel(values["lengths"], values["radii"],
                          data.get("shoulder_offset", base.shoulder_offset), data.get("hip_offset", base.hip_offset),
-                         data.get("hip_joint_offset"), data.get("joint_offsets"), data.get("wrist_joint_offset"),
-                         data.get("neck_bend_offset"), data.get("hip_bend_offset"))
+                         **{attr: data.get(attr) for attr in _DEFAULT_SHARES})
     except (FormatError, TypeError, ValueError) as exc:
         raise FormatError(f"{where}: {exc}") from exc
 
@@ -264,9 +260,7 @@ def robust_body(bodies: Sequence[BodyModel]) -> BodyModel:
     if not bodies:
         raise InputError("robust_body: no per-frame body estimates given")
     med = lambda a: np.median(np.stack([getattr(b, a) for b in bodies]), axis=0)  # noqa: E731
-    return BodyModel(med("lengths"), med("radii"), med("shoulder_offset"), med("hip_offset"), med("hip_joint_offset"),
-                     med("joint_offsets"), med("wrist_joint_offset"), med("neck_bend_offset"),
-                     med("hip_bend_offset"))
+    return BodyModel(**{attr: med(attr) for attr in _SIZE_SHAPES})
 
 
 def voxel_extent(points: np.ndarray, up: np.ndarray | None = None) -> float:
