@@ -50,6 +50,7 @@ def test_the_overlap_of_a_figure_with_its_own_cylinders_and_with_them_moved():
 
 
 def test_assembled_poses_json_marks_and_the_notes_name_suspect_frames(tmp_path):
+    from reebpose.config import SequenceParams
     from reebpose.core import SequenceInfo
     from reebpose.io.poses import read_poses_json
     from reebpose.sequence.store import FrameStore
@@ -58,7 +59,7 @@ def test_assembled_poses_json_marks_and_the_notes_name_suspect_frames(tmp_path):
     store.start("seq", 6, resume=False)
     for i, v in enumerate([0.6, 0.61, 0.45, 0.6, 0.59, 0.6]):
         store.write(_result(i, v))
-    _, notes = store.assemble(range(6), SequenceInfo(frames=6), suspect_drop=0.05)
+    _, notes = store.assemble(range(6), SequenceInfo(frames=6), sequence=SequenceParams(suspect_drop=0.05))
     _, results = read_poses_json(tmp_path / "poses.json")
     assert [r.index for r in results if is_suspect(r)] == [2]
     assert any("1 frame marked suspect" in n and n.endswith(": 2") for n in notes)

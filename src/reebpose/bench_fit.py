@@ -25,8 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from .body import BodyModel, estimate_body, read_body
-from .config import FitParams
+from .config import FitParams, SequenceParams
 from .core import JOINT_NAMES, Voxels
+from .quality import suspect_mask
+from .relabel import NAMINGS, side_namings
 
 
 def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
@@ -52,9 +54,11 @@ def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
 
 
 def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, method: str,
-                 up: np.ndarray | None, params: FitParams = FitParams()) -> dict:
+                 up: np.ndarray | None, params: FitParams = FitParams(), sequence: SequenceParams = SequenceParams()) -> dict:
     """Fit every frame with ``method``: joints (F, 15, 3) (nan = failed), coverage, status, CPU seconds, the fit's
-    overlap with the voxels."""
+    overlap with the voxels, and each frame's left/right naming (``relabel``): with ``sequence.relabel_sides`` the
+    joints are named as poses.json names them (the suspect frames' sides made to agree with the frames around them),
+    "" where the fit's names are kept."""
     from .baseline import fit_from_previous
     from .fit import fit_pose
 
@@ -73,7 +77,11 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
         previous = pose
         joints[i], cov[i], overlap[i] = pose.joints, pose.coverage, pose.extras.get("overlap", np.nan)
         status.append(pose.extras.get("status", "ok"))
-    return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap}
+    namings = [""] * len(voxels)
+    if sequence.relabel_sides:
+        namings = side_namings(joints, suspect_mask(overlap, sequence.suspect_drop), sequence.relabel_margin)
+        joints = np.stack([j[NAMINGS[n]] for j, n in zip(joints, namings)]) if len(joints) else joints
+    return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings}
 
 
 HARD: tuple[str, ...] = ("hands_on_hips", "arms_crossed", "feet_together", "crouch", "upside_down")
@@ -232,8 +240,6 @@ def markdown(report: dict, command: str) -> str:
 def suspect_table(report: dict, methods: Sequence[str]) -> list[str]:
     """Markdown rows: how many frames ``quality.suspect_mask`` marks (per sequence, as poses.json does) and how
     many of the frames fitted over 100 mm off are among them, per method."""
-    from .quality import suspect_mask
-
     rows = ["| method | frames marked suspect | frames over 100 mm | both |", "|---|---|---|---|"]
     for m in methods:
         marked = np.concatenate([suspect_mask(e["_raw"][m]["overlap"]) for e in report["sequences"].values()])

@@ -195,6 +195,8 @@ class SequenceParams:
     start_method: str = "forkserver"  # local workers start from a clean server process: safe when the parent has threads, unlike fork
     assemble_every: float = 30.0  # seconds between rewrites of poses.json/csv/bvh during a run, so they can be read mid-run (0 = at the end only)
     suspect_drop: float = 0.05  # a frame whose fit overlaps the voxels (IoU) this much less than the sequence's median is marked "suspect" in poses.json (quality.mark_suspect: 0.05 marked 20 of 630 CMU frames, 15 of them fitted over 100 mm off; 0 = none)
+    relabel_sides: bool = True  # the suspect frames' left/right names made to agree with the frames around them in poses.json/csv/bvh (relabel.relabel_sides; the frame files keep the fit's)
+    relabel_margin: float = 0.02  # m: what renaming a suspect frame costs against how far its side joints move from the frames around it (relabel.side_namings; 630 CMU frames: 0.02 renamed 9, none worse; 0: 11, 2 worse)
 
 
 # --- bench ----------------------------------------------------------------

@@ -93,7 +93,7 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
     write_body(body, out / "body.json")
     task = EstimateTask(body=body, params=params, out_dir=str(out), scene=scene, frame_source=frame_source)
     if params.fit.method == "baseline":
-        summary = _track_sequence(source, out, task, resume, progress, bvh, sequence.suspect_drop)
+        summary = _track_sequence(source, out, task, resume, progress, bvh, sequence)
     else:
         summary = run_sequence(source, out, task, sequence, scheduler=scheduler, resume=resume, progress=progress,
                                bvh=bvh)
@@ -119,7 +119,7 @@ def write_run_report(source: str, out: Path, method: str) -> Path:
 
 
 def _track_sequence(source: str, out: Path, inner: EstimateTask, resume: bool, progress: bool,
-                    bvh: BvhParams, suspect_drop: float) -> RunSummary:
+                    bvh: BvhParams, sequence: SequenceParams) -> RunSummary:
     """The baseline is a tracker: frames in order, each from the previous pose, so one process."""
     import sys
     import time
@@ -138,7 +138,7 @@ def _track_sequence(source: str, out: Path, inner: EstimateTask, resume: bool, p
         store.write(result)
         if not result.ok:
             failures[i] = result.error
-    outputs, notes = store.assemble(range(seq.info.frames), seq.info, bvh, suspect_drop)
+    outputs, notes = store.assemble(range(seq.info.frames), seq.info, bvh, sequence)
     summary = RunSummary(frames=seq.info.frames, done=seq.info.frames - len(failures), failed=len(failures), skipped=0,
                          seconds=time.perf_counter() - start, out_dir=out, failures=failures, outputs=tuple(outputs),
                          notes=tuple(notes))

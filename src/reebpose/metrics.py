@@ -45,11 +45,12 @@ PCK_THRESHOLDS: tuple[float, ...] = (0.05, 0.10, 0.15)
 SWAP_ORDER: np.ndarray = np.array([
     JOINT_INDEX[n.replace("left_", "@").replace("right_", "left_").replace("@", "right_")] for n in JOINT_NAMES
 ])
-_SWAP_GROUPS: dict[str, np.ndarray] = {
+#: The joints each swap group exchanges (``detect_swaps``; ``relabel.NAMINGS``).
+SWAP_JOINTS: dict[str, np.ndarray] = {
     "arms": np.array([JOINT_INDEX[f"{s}_{j}"] for s in ("left", "right") for j in ("shoulder", "elbow", "wrist")]),
     "legs": np.array([JOINT_INDEX[f"{s}_{j}"] for s in ("left", "right") for j in ("hip", "knee", "ankle")]),
 }
-SWAP_GROUPS: tuple[str, ...] = tuple(_SWAP_GROUPS)
+SWAP_GROUPS: tuple[str, ...] = tuple(SWAP_JOINTS)
 
 
 def _check_pair(pred: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -156,8 +157,8 @@ def detect_swaps(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """
     pred, truth = _check_pair(pred, truth)
     swapped = swap_left_right(pred)
-    out = np.zeros((pred.shape[0], len(_SWAP_GROUPS)), dtype=bool)
-    for g, idx in enumerate(_SWAP_GROUPS.values()):
+    out = np.zeros((pred.shape[0], len(SWAP_JOINTS)), dtype=bool)
+    for g, idx in enumerate(SWAP_JOINTS.values()):
         as_is = np.linalg.norm(pred[:, idx] - truth[:, idx], axis=-1).mean(axis=1)
         crossed = np.linalg.norm(swapped[:, idx] - truth[:, idx], axis=-1).mean(axis=1)
         out[:, g] = np.nan_to_num(crossed, nan=np.inf) < np.nan_to_num(as_is, nan=np.inf)

@@ -89,8 +89,8 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     todo = [i for i in indices if i not in skipped]
     results = _execute(frame_fn, source, todo, params, scheduler)
     done, failures = _consume(results, store, len(indices), len(skipped), progress, params.assemble_every,
-                              lambda: store.assemble(indices, info, bvh, params.suspect_drop))
-    outputs, notes = store.assemble(indices, info, bvh, params.suspect_drop)
+                              lambda: store.assemble(indices, info, bvh, params))
+    outputs, notes = store.assemble(indices, info, bvh, params)
     summary = RunSummary(frames=len(indices), done=done, failed=len(failures), skipped=len(skipped),
                          seconds=time.perf_counter() - start, out_dir=Path(out_dir), failures=failures,
                          outputs=tuple(outputs), notes=tuple(notes))

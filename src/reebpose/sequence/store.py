@@ -21,6 +21,7 @@ from ..io.atomic import atomic_write_text
 from ..io.bvh_export import mark_filled, write_poses_bvh
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
 from ..quality import is_suspect, mark_suspect
+from ..relabel import relabel_sides
 
 MANIFEST = "run.json"
 
@@ -86,21 +87,28 @@ class FrameStore:
         return results
 
     def assemble(self, indices: Sequence[int], info: SequenceInfo, bvh: BvhParams = BvhParams(),
-                 suspect_drop: float = SequenceParams().suspect_drop) -> tuple[list[Path], list[str]]:
+                 sequence: SequenceParams = SequenceParams()) -> tuple[list[Path], list[str]]:
         """Write poses.bvh, poses.json and poses.csv from the frame files; return (written, notes).
 
         poses.bvh fills a failed frame with the nearest good pose; poses.json marks those
         frames (``bvh_filled_from``). With no good frame at all there is no poses.bvh, and a note says why.
         poses.json also marks the frames whose fit overlaps the voxels least (``quality.mark_suspect``
-        with ``suspect_drop``), and a note names them.
+        with ``sequence.suspect_drop``), and a note names them; with ``sequence.relabel_sides`` their
+        left/right names are made to agree with the frames around them (``relabel.relabel_sides``: the
+        frame files keep the fit's names, poses.* the sequence's), and a note names the renamed frames.
         """
-        results = mark_suspect(self.collect(indices), suspect_drop)
+        results = mark_suspect(self.collect(indices), sequence.suspect_drop)
         written, notes = [], []
         suspect = [r.index for r in results if is_suspect(r)]
         if suspect:
-            shown = ", ".join(map(str, suspect[:20])) + (", ..." if len(suspect) > 20 else "")
-            notes.append(f"{len(suspect)} frame{'s' if len(suspect) != 1 else ''} marked suspect in poses.json (the fit overlaps the voxels "
-                         f"over {suspect_drop:g} less than the sequence's median): {shown}")
+            notes.append(f"{_frames(suspect)} marked suspect in poses.json (the fit overlaps the voxels "
+                         f"over {sequence.suspect_drop:g} less than the sequence's median): {_shown(suspect)}")
+        if sequence.relabel_sides:
+            results = relabel_sides(results, sequence.relabel_margin)
+            renamed = [r.index for r in results if r.pose is not None and r.pose.extras.get("relabelled")]
+            if renamed:
+                notes.append(f"{_frames(renamed)} of those renamed left <-> right to agree with the frames around "
+                             f"(\"relabelled\" in poses.json): {_shown(renamed)}")
         try:
             export = write_poses_bvh(results, self.out_dir / "poses.bvh", info.fps, world_up=info.up, params=bvh)
         except EstimationError as exc:
@@ -112,3 +120,12 @@ class FrameStore:
         write_poses_json(results, self.out_dir / "poses.json", info.fps)
         write_poses_csv(results, self.out_dir / "poses.csv")
         return [self.out_dir / "poses.json", self.out_dir / "poses.csv", *written], notes
+
+
+def _frames(indices: Sequence[int]) -> str:
+    return f"{len(indices)} frame{'s' if len(indices) != 1 else ''}"
+
+
+def _shown(indices: Sequence[int]) -> str:
+    """The first 20 frame indices, comma-separated."""
+    return ", ".join(map(str, indices[:20])) + (", ..." if len(indices) > 20 else "")

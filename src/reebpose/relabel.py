@@ -1,0 +1,128 @@
+"""After the fit, over a sequence: the left/right names of the suspect frames made to agree with their neighbours.
+
+Each frame is fitted on its own, so no name carries from one frame to the next, and a frame the
+fit got wrong can come out with its sides' names exchanged: in a CMU cartwheel the limbs lie
+about where they are, but every left one is named right, or only the legs' names are
+exchanged. The overlap with the voxels cannot tell such a fit from the right one; the
+neighbouring frames can, when they were fitted well.
+
+Over a sequence, each frame that ``quality.suspect_mask`` marks may take one of four namings
+(``NAMINGS``: as fitted, every side exchanged, the arms', the legs'); the namings chosen are
+those along the whole sequence that move the 12 side joints least from one frame to the next
+(relative to the pelvis, summed over the frames: a shortest path, found by Viterbi), a frame
+renamed costing ``margin`` metres more. The other frames keep their names, every frame keeps
+its geometry (only names change), and a failed frame breaks the path. So nothing accumulates
+over a sequence: a frame is renamed only when its own fit is suspect and the frames on both
+sides of it, as they came out, say so.
+
+Measured on 630 CMU frames (three clips x four anny bodies, 8 cameras, 1 cm; 12 of them with a
+side swapped): 9 frames renamed, all in the cartwheel and none worse, the swapped frames 12 -> 3,
+the mean joint error 49.5 -> 46.4 mm (margin 0.02; 0: 11 renamed, 2 of them worse; 0.05: 8).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from .body import PART_JOINTS, PART_NAMES
+from .config import SequenceParams
+from .core import JOINT_INDEX, JOINT_NAMES, Cylinder, FrameResult, Pose
+from .metrics import SWAP_JOINTS, SWAP_ORDER
+from .quality import is_suspect
+
+
+def _naming(joints: np.ndarray) -> np.ndarray:
+    """(15,) the joint order with ``joints``' left and right exchanged, the others kept."""
+    order = np.arange(len(JOINT_NAMES))
+    order[joints] = SWAP_ORDER[joints]
+    return order
+
+
+#: The namings a suspect frame may take: joint order (15,) for each; "" = as fitted.
+NAMINGS: dict[str, np.ndarray] = {
+    "": np.arange(len(JOINT_NAMES)),
+    "all": SWAP_ORDER.copy(),
+    **{group: _naming(idx) for group, idx in SWAP_JOINTS.items()},
+}
+_SIDE = np.array([i for i, n in enumerate(JOINT_NAMES) if n.startswith(("left_", "right_"))])  # the 12 side joints
+
+
+def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = SequenceParams().relabel_margin) -> list[str]:
+    """The naming (a key of ``NAMINGS``) of each frame that moves the side joints least over the sequence.
+
+    Parameters
+    ----------
+    joints : (F, 15, 3) a sequence's fitted joints in frame order, metres (nan rows: failed frames).
+    renamable : (F,) bool, the frames that may be renamed (the others keep "").
+    margin : metres a renamed frame costs, on top of the mean distance its 12 side joints
+        (relative to the pelvis) move from the frame before.
+
+    Returns
+    -------
+    namings : F strings, "" where the frame keeps its names.
+    """
+    joints = np.asarray(joints, dtype=float)
+    renamable = np.asarray(renamable, dtype=bool)
+    if joints.ndim != 3 or joints.shape[1:] != (len(JOINT_NAMES), 3) or renamable.shape != joints.shape[:1]:
+        raise ValueError(f"side_namings needs (F, 15, 3) joints and (F,) renamable flags, got {joints.shape} and {renamable.shape}")
+    names = list(NAMINGS)
+    F, K = len(joints), len(names)
+    rel = joints - joints[:, JOINT_INDEX["pelvis"]][:, None]
+    cand = np.stack([rel[:, order][:, _SIDE] for order in NAMINGS.values()], axis=1)  # (F, K, 12, 3)
+    ok = np.isfinite(joints).all(axis=(1, 2))
+    cost, back = np.full((F, K), np.inf), np.zeros((F, K), dtype=int)
+    for t in np.flatnonzero(ok):
+        unary = np.full(K, np.inf)
+        unary[0] = 0.0
+        if renamable[t]:
+            unary[1:] = margin
+        if t == 0 or not ok[t - 1]:  # the first frame of a run of good frames
+            cost[t] = unary
+            continue
+        step = np.linalg.norm(cand[t][None] - cand[t - 1][:, None], axis=-1).mean(axis=-1)  # (K before, K now)
+        total = cost[t - 1][:, None] + step
+        back[t] = total.argmin(axis=0)
+        cost[t] = total.min(axis=0) + unary
+    out = [""] * F
+    k = 0
+    for t in range(F - 1, -1, -1):
+        if not ok[t]:
+            continue
+        k = int(np.argmin(cost[t])) if t == F - 1 or not ok[t + 1] else int(back[t + 1][k])
+        out[t] = names[k]
+    return out
+
+
+def renamed(pose: Pose, naming: str) -> Pose:
+    """``pose`` with ``naming``'s sides exchanged (``NAMINGS``): its joints reordered, its cylinders renamed (same
+    geometry), and ``extras["relabelled"] = naming``; the pose itself for ""."""
+    if not naming:
+        return pose
+    if naming not in NAMINGS:
+        raise ValueError(f"naming must be one of {list(NAMINGS)}, got {naming!r}")
+    moved = {JOINT_NAMES[i] for i in np.flatnonzero(NAMINGS[naming] != np.arange(len(JOINT_NAMES)))}
+    near = {part: joint for part, (joint, _) in zip(PART_NAMES, PART_JOINTS)}
+    cylinders = tuple(
+        Cylinder(_mirror(c.name), c.start, c.end, c.radius) if near.get(c.name) in moved else c for c in pose.cylinders
+    )
+    return replace(pose, joints=pose.joints[NAMINGS[naming]], cylinders=cylinders,
+                   extras={**pose.extras, "relabelled": naming})
+
+
+def relabel_sides(results: Sequence[FrameResult], margin: float = SequenceParams().relabel_margin) -> list[FrameResult]:
+    """The results, in frame order, with the suspect frames (``quality.is_suspect``) renamed where
+    ``side_namings`` says so (``renamed``)."""
+    joints = np.full((len(results), len(JOINT_NAMES), 3), np.nan)
+    for k, r in enumerate(results):
+        if r.ok and r.pose is not None:
+            joints[k] = r.pose.joints
+    namings = side_namings(joints, np.array([is_suspect(r) for r in results], dtype=bool), margin)
+    return [replace(r, pose=renamed(r.pose, n)) if n else r for r, n in zip(results, namings)]
+
+
+def _mirror(name: str) -> str:
+    return name.replace("left_", "@").replace("right_", "left_").replace("@", "right_")
+
