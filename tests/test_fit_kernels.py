@@ -207,7 +207,11 @@ def test_best_scores_are_the_maxima_of_scores():
 def test_covered_grid_matches_cylinder_mask_on_every_cell():
     vox = _bar_voxels()
     cyls = [Cylinder("a", np.array([0.0, 0, 0]), np.array([0.3, 0.02, 0.01]), 0.04),
-            Cylinder("b", np.array([0.1, -0.1, 0.1]), np.array([0.1, -0.1, 0.1]), 0.05)]  # zero length: a ball
+            Cylinder("b", np.array([0.1, -0.1, 0.1]), np.array([0.1, -0.1, 0.1]), 0.05),  # zero length: a ball
+            Cylinder("c", np.array([0.05, -0.05, -0.1]), np.array([0.2, 0.05, 0.12]), 0.03),  # oblique, rising
+            Cylinder("d", np.array([0.3, -0.12, 0.08]), np.array([0.12, 0.0, -0.04]), 0.045),  # oblique, falling
+            Cylinder("e", np.array([0.2, 0.0, 0.13]), np.array([0.2, 0.0, -0.12]), 0.03),  # along the grid's columns
+            Cylinder("f", np.array([0.0, 0.1, 0.05]), np.array([0.3, 0.1, 0.05]), 0.03)]  # across them
     grid_points = np.stack(np.meshgrid(*[vox.origin[a] + vox.spacing * np.arange(vox.shape[a]) for a in range(3)],
                                        indexing="ij"), -1).reshape(-1, 3)
     want = np.zeros(len(grid_points), bool)

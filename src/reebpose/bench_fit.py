@@ -226,7 +226,7 @@ def markdown(report: dict, command: str) -> str:
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for m in methods:
         r = pooled(report, m)
-        lines.append(f"| {m} | {r['frames']} | {r['mpjpe_mm']:.1f} | {r['pck50']:.0%} | {r['pck100']:.0%} | {r['pcp']:.0%} | "
+        lines.append(f"| {m} | {r['frames']} | {r['mpjpe_mm']:.1f} | {r['pck50']:.0%} | {r['pck100']:.1%} | {r['pcp']:.0%} | "
                      f"{r['swaps_arms']}, {r['swaps_legs']} | {r['coverage_median']:.3f} | {r['coverage_min']:.3f} | "
                      f"{r['frames_cov_below_0_8']} | {r['fit_ms_median']:.0f} |")
     lines += ["", "| clip, body | " + " | ".join(f"{m} MPJPE / PCK@100" for m in methods) + " |", "|---|" + "---|" * len(methods)]

@@ -67,6 +67,8 @@ def fit_pose(graph: ReebGraph | None, voxels: Voxels, body: BodyModel, params: F
 
 def pose_of(state, voxels: Voxels, cloud: VoxelCloud, extras: dict) -> Pose:
     """A fitted ``kinematics.PoseState`` as a Pose: its coverage E_f (eq. 11), and its ``overlap`` with the voxels
-    (``cylinders.cylinder_overlap``) added to ``extras``."""
+    (``cylinders.cylinder_overlap``) in ``extras`` (unless the fit already put it there: the improved fit compares
+    its hypotheses by it)."""
     cylinders = state.cylinders()
-    return state.to_pose(coverage(voxels, cylinders), {**extras, "overlap": cylinder_overlap(cloud, cylinders)})
+    value = extras["overlap"] if "overlap" in extras else cylinder_overlap(cloud, cylinders)
+    return state.to_pose(coverage(voxels, cylinders), {**extras, "overlap": value})

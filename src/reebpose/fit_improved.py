@@ -429,9 +429,11 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
         turned, other_info = fit_once(graph, cloud, body, params, lateral=lateral, head_node=node, **how)
-        if params.facing_refit == "always" or overlap(cloud, turned) > (overlap(cloud, state) if value is None else value):
-            state, info = turned, {**other_info, "turned_by_feet": True}
-    return state, {**info, **({"upside_down": True} if down else {}), "hypotheses": tried}
+        turned_value = overlap(cloud, turned)
+        if params.facing_refit == "always" or turned_value > (overlap(cloud, state) if value is None else value):
+            state, info, value = turned, {**other_info, "turned_by_feet": True}, turned_value
+    return state, {**info, **({"upside_down": True} if down else {}), "hypotheses": tried,
+                   "overlap": overlap(cloud, state) if value is None else value}
 
 
 def core_starts(cloud: VoxelCloud, body: BodyModel, params: FitParams) -> list[tuple[np.ndarray, np.ndarray]]:

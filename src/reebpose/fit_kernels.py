@@ -499,16 +499,43 @@ def translation_scores(colptr, cell_m, shape, origin, cell, points, weights, sta
     return total
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _column_span(px, py, axis, length, radius, a2, z0, spacing, lo, hi):
+    """The grid rows lo <= m < hi of one column (x, y offsets px, py from the start; row m at z0 + spacing * m)
+    that can lie inside the cylinder: where the column meets the infinite cylinder and the slab 0 <= t <= length,
+    one row wider each way (the exact test then decides, so the rows outside are only never visited)."""
+    if length == 0 or a2 < 1e-9:  # a ball, or an axis along the column: the block's rows
+        return lo, hi
+    c0 = px * axis[0] + py * axis[1]
+    b = -2.0 * c0 * axis[2]
+    c = px * px + py * py - c0 * c0 - radius * radius
+    disc = b * b - 4.0 * a2 * c
+    if disc < 0:
+        return lo, lo
+    root = math.sqrt(disc)
+    zlo, zhi = (-b - root) / (2.0 * a2), (-b + root) / (2.0 * a2)
+    if abs(axis[2]) > 1e-12:  # 0 <= c0 + z axis_z <= length
+        t0, t1 = -c0 / axis[2], (length - c0) / axis[2]
+        zlo, zhi = max(zlo, min(t0, t1)), min(zhi, max(t0, t1))
+    if zhi < zlo:
+        return lo, lo
+    m0 = max(lo, int(math.floor((zlo - z0) / spacing)) - 1)
+    m1 = min(hi, int(math.ceil((zhi - z0) / spacing)) + 2)
+    return m0, max(m0, m1)
+
+
 @njit(cache=True, nogil=True)
 def cover_block(out, occupancy, lo, hi, origin, spacing, start, axis, length, radius):
     """Mark ``out`` where a grid cell of the block lo..hi has its centre inside the cylinder (``covered_grid``);
     only where ``occupancy`` is set, when it is given (not None)."""
     r2 = radius * radius
+    a2 = 1.0 - axis[2] * axis[2]  # the squared distance from the axis is a2 z^2 + b z + c along a grid column
     for i in range(lo[0], hi[0]):
         px = (origin[0] + spacing * i) - start[0]
         for j in range(lo[1], hi[1]):
             py = (origin[1] + spacing * j) - start[1]
-            for m in range(lo[2], hi[2]):
+            m0, m1 = _column_span(px, py, axis, length, radius, a2, origin[2] - start[2], spacing, lo[2], hi[2])
+            for m in range(m0, m1):
                 if out[i, j, m] or (occupancy is not None and not occupancy[i, j, m]):
                     continue
                 pz = (origin[2] + spacing * m) - start[2]
