@@ -80,3 +80,8 @@ def test_report_counts_lists_and_shades_the_suspect_frames(tmp_path):
     assert "<td>suspect frames (fit overlaps the voxels least)</td><td>0</td>" in plain and "Suspect frames</h2>" not in plain
     shaded, unshaded = (np.asarray(_images(p)[0].convert("RGB"), float) for p in (page, plain))
     assert np.abs(shaded - unshaded).sum() > 0  # the band over frame 3 is drawn
+    marked = mark_suspect(results, drop=0.05)
+    marked[3] = replace(marked[3], pose=replace(marked[3].pose, extras={"overlap": 0.42, "relabelled": "legs"}))
+    renamed = write_report(tmp_path / "renamed", marked, 30.0).read_text()
+    assert ("<li>frame 3: overlap 0.420; renamed left &lt;-&gt; right (the legs) to agree with the frames around it</li>"
+            in renamed)

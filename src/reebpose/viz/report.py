@@ -131,7 +131,7 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
     if suspect:
         parts += ["<h2>Suspect frames</h2><p>Their fit overlaps the voxels clearly less than the sequence's other frames "
                   "do (<code>quality.mark_suspect</code>): check them before use.</p><ul>"] + [
-            f"<li>frame {r.index}: overlap {_fmt(frame_overlap(r), 3)}</li>" for r in suspect] + ["</ul>"]
+            f"<li>frame {r.index}: overlap {_fmt(frame_overlap(r), 3)}{_renamed(r)}</li>" for r in suspect] + ["</ul>"]
     failed = [r for r in results if not r.ok]
     if failed:
         parts += ["<h2>Failed frames</h2><ul>"] + [
@@ -139,6 +139,15 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
     body = "\n".join(parts)
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
             f"<style>{_STYLE}</style></head><body>\n{body}\n</body></html>\n")
+
+
+def _renamed(result: FrameResult) -> str:
+    """", renamed left <-> right (...)" when the sequence renamed the frame's sides (``relabel.relabel_sides``)."""
+    naming = result.pose.extras.get("relabelled") if result.pose is not None else None
+    if not naming:
+        return ""
+    which = {"all": "every side", "arms": "the arms", "legs": "the legs"}.get(naming, html.escape(str(naming)))
+    return f"; renamed left &lt;-&gt; right ({which}) to agree with the frames around it"
 
 
 def write_report(out_dir: str | Path, results: Sequence[FrameResult], fps: float, truth: GroundTruth | None = None,
