@@ -66,6 +66,7 @@ def test_assembled_poses_json_marks_and_the_notes_name_suspect_frames(tmp_path):
 
 
 def test_evaluate_compares_the_suspect_frames_with_the_others():
+    from dataclasses import replace
     from types import SimpleNamespace
 
     from reebpose.commands.evaluate import suspect_line, suspect_summary
@@ -74,6 +75,11 @@ def test_evaluate_compares_the_suspect_frames_with_the_others():
     ev = SimpleNamespace(frame_error_mm=[40.0, 50.0, 300.0, None, 30.0, 200.0])  # frame 3 failed
     line = suspect_line(suspect_summary(marked, ev), len(marked))
     assert line == "suspect frames: 2 marked, mean frame error 250.0 mm; the other 4 frames 40.0 mm"
+    marked[5] = replace(marked[5], pose=replace(marked[5].pose, extras={"overlap": 0.45, "relabelled": "all"}))
+    summary = suspect_summary(marked, ev)
+    assert summary["renamed"] == [5]
+    assert suspect_line(summary, len(marked)) == ("suspect frames: 2 marked (1 renamed left <-> right), mean frame error "
+                                                  "250.0 mm; the other 4 frames 40.0 mm")
     none = suspect_summary(marked[:2], SimpleNamespace(frame_error_mm=[1.0, 2.0]))
     assert suspect_line(none, 2) == "suspect frames: none marked"
 
@@ -85,4 +91,4 @@ def test_evaluate_json_holds_the_suspect_frames_and_their_errors():
 
     marked = mark_suspect([_result(i, v) for i, v in enumerate([0.6, 0.6, 0.4, 0.6, 0.6, 0.45])], drop=0.05)
     summary = suspect_summary(marked, SimpleNamespace(frame_error_mm=[40.0, 50.0, 300.0, None, 30.0, 200.0]))
-    assert summary == {"frames": [2, 5], "mean_frame_error_mm": {"marked": 250.0, "others": 40.0}}
+    assert summary == {"frames": [2, 5], "mean_frame_error_mm": {"marked": 250.0, "others": 40.0}, "renamed": []}

@@ -64,14 +64,16 @@ def format_table(ev: Evaluation) -> str:
 
 def suspect_summary(results, ev: Evaluation) -> dict:
     """The frames poses.json marks suspect (``quality.mark_suspect``) against the others: {"frames": their
-    indices, "mean_frame_error_mm": {"marked": ..., "others": ...}} (None where no frame has a pose)."""
+    indices, "mean_frame_error_mm": {"marked": ..., "others": ...}} (None where no frame has a pose), and
+    "renamed": those the sequence renamed left <-> right (``relabel.relabel_sides``)."""
     from ..quality import is_suspect
 
     marked = np.array([is_suspect(r) for r in results], bool)
     errors = np.array([np.nan if e is None else e for e in ev.frame_error_mm], float)
     mean = lambda m: float(np.nanmean(errors[m])) if np.isfinite(errors[m]).any() else None  # noqa: E731
     return {"frames": [r.index for r, m in zip(results, marked) if m],
-            "mean_frame_error_mm": {"marked": mean(marked), "others": mean(~marked)}}
+            "mean_frame_error_mm": {"marked": mean(marked), "others": mean(~marked)},
+            "renamed": [r.index for r in results if r.pose is not None and r.pose.extras.get("relabelled")]}
 
 
 def suspect_line(summary: dict, frames: int) -> str:
@@ -80,8 +82,10 @@ def suspect_line(summary: dict, frames: int) -> str:
         return "suspect frames: none marked"
     fmt = lambda v: "n/a" if v is None else f"{v:.1f} mm"  # noqa: E731
     errors = summary["mean_frame_error_mm"]
-    return (f"suspect frames: {len(summary['frames'])} marked, mean frame error {fmt(errors['marked'])}; "
-            f"the other {frames - len(summary['frames'])} frames {fmt(errors['others'])}")
+    renamed = summary.get("renamed") or []
+    return (f"suspect frames: {len(summary['frames'])} marked"
+            + (f" ({len(renamed)} renamed left <-> right)" if renamed else "")
+            + f", mean frame error {fmt(errors['marked'])}; the other {frames - len(summary['frames'])} frames {fmt(errors['others'])}")
 
 
 def run(args: argparse.Namespace) -> int:
