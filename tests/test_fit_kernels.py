@@ -5,7 +5,7 @@ import pytest
 
 from reebpose import fit_kernels
 from reebpose.core import Cylinder, Voxels
-from reebpose.cylinders import VoxelCloud, coverage, covered_grid, cylinder_mask
+from reebpose.cylinders import VoxelCloud, coverage, covered_grid, covered_mask, cylinder_mask
 from reebpose.kinematics import PoseState, cone_directions, ring_directions, rotation_between, unit
 from reebpose.search import Score, pattern_search
 from reebpose.subskeleton import WorkGraph
@@ -202,6 +202,18 @@ def test_best_scores_are_the_maxima_of_scores():
     got = cloud.best_scores(starts, dirs, lengths, radii, exclusive=True, shell=0.5)
     want = [cloud.scores(a, dirs, n, r, True, 0.5).max() for a, n, r in zip(starts, lengths, radii)]
     np.testing.assert_array_equal(got, want)
+
+
+def test_cloud_covered_matches_covered_mask_on_its_cells():
+    cloud = VoxelCloud(_bar_voxels(), 0.02)
+    cyls = [Cylinder("a", np.array([0.0, 0, 0]), np.array([0.3, 0.02, 0.01]), 0.04),
+            Cylinder("b", np.array([0.1, -0.1, 0.1]), np.array([0.1, -0.1, 0.1]), 0.05),  # zero length: a ball
+            Cylinder("c", np.array([0.12, -0.12, 0.2]), np.array([0.1, 0.0, 0.02]), 0.06)]
+    want = covered_mask(cloud.points, cyls)  # a KD tree of the cells, numpy's test
+    assert 0 < want.sum() < len(want)
+    np.testing.assert_array_equal(cloud.covered(cyls), want)
+    np.testing.assert_array_equal(cloud.covered([]), np.zeros(len(want), bool))
+    assert not cloud.explained.any()  # marking coverage leaves the explained cells alone
 
 
 def test_covered_grid_matches_cylinder_mask_on_every_cell():

@@ -94,7 +94,7 @@ def coverage(voxels: Voxels, cylinders: Sequence[Cylinder]) -> float:
 def cylinder_overlap(cloud: VoxelCloud, cylinders: Sequence[Cylinder]) -> float:
     """Intersection over union of ``cylinders`` and the voxels of ``cloud`` (its cells, weighted by their voxels;
     the cylinders' volumes summed, as voxels): 1 when the cylinders are exactly the voxels."""
-    inside = covered_mask(cloud.points, cylinders, near=cloud.near)
+    inside = cloud.covered(cylinders)
     volume = sum(np.pi * c.radius ** 2 * c.length for c in cylinders)
     hit = float(cloud.weights[inside].sum())
     return hit / max(cloud.total + volume / cloud.voxels.spacing ** 3 - hit, 1e-9)
@@ -213,13 +213,25 @@ class VoxelCloud:
 
     def explain(self, start: np.ndarray, end: np.ndarray, radius: float) -> None:
         """Mark the cells inside this cylinder as explained (for ``exclusive`` scores)."""
+        self._arounds.clear()
+        self._mark(self.explained, start, end, radius)
+
+    def covered(self, cylinders: Sequence[Cylinder]) -> np.ndarray:
+        """(M,) bool: the cells whose centroid lies inside at least one of ``cylinders`` (``covered_mask`` on the
+        cells, the same test)."""
+        inside = np.zeros(len(self.points))
+        for c in cylinders:
+            self._mark(inside, c.start, c.end, c.radius)
+        return inside > 0
+
+    def _mark(self, out: np.ndarray, start: np.ndarray, end: np.ndarray, radius: float) -> None:
+        """Set ``out`` (M,) to 1 on the cells whose centroid lies inside the cylinder (``cylinder_mask``'s test)."""
         start, end = _vec(start), _vec(end)
         centre = (start + end) / 2
         axis = end - start
         length = float(np.linalg.norm(axis))
         reach = np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius)
-        self._arounds.clear()
-        fit_kernels.explain(*self._grid, self.points, self.explained, start,
+        fit_kernels.explain(*self._grid, self.points, out, start,
                             axis / length if length else axis, length, centre, float(reach), float(radius))
 
     def reset(self) -> None:
