@@ -99,3 +99,18 @@ def test_relabel_sides_renames_only_suspect_results(tmp_path):
     assert np.allclose(kept[3].pose.joints, poses[3].joints)
     unmarked = relabel_sides(results)  # not marked suspect (no mark_suspect): nothing renamed
     assert all(a is b for a, b in zip(unmarked, results))
+
+
+def test_the_fit_bench_counts_the_joints_as_poses_json_names_them(monkeypatch):
+    from reebpose import bench_fit, fit
+
+    states = _kick_turning(8)
+    poses = [s.to_pose(0.8, {"overlap": 0.6}) for s in states]
+    poses[3] = Pose(_exchanged(poses[3].joints, "legs"), (), 0.8, {"overlap": 0.4})  # suspect, its legs' names exchanged
+    monkeypatch.setattr(fit, "fit_pose", lambda graph, voxels, *args: poses[voxels])
+    out = bench_fit.fit_sequence(list(range(8)), [None] * 8, default_body(1.75), "improved", None)
+    assert out["relabelled"] == ["", "", "", "legs", "", "", "", ""]
+    np.testing.assert_allclose(out["joints"], np.stack([s.joints() for s in states]))
+    kept = bench_fit.fit_sequence(list(range(8)), [None] * 8, default_body(1.75), "improved", None,
+                                  sequence=SequenceParams(relabel_sides=False))
+    assert kept["relabelled"] == [""] * 8 and np.array_equal(kept["joints"][3], poses[3].joints)
