@@ -490,33 +490,8 @@ def test_a_forearm_folded_to_the_shoulder_without_a_graph_branch_is_found_folded
     wrist = JOINT_INDEX["right_wrist"]
     errors = {}
     for folded in (False, True):
-        pose = fit_pose(graph, vox, state.body, FitParams(forearm_folded=folded, forearm_wide=False))
+        pose = fit_pose(graph, vox, state.body, FitParams(forearm_folded=folded))
         errors[folded] = np.linalg.norm(pose.joints - state.joints(), axis=1)
     # measured: folded, the wrist 1.0 cm off (every joint 1 cm, the capsules' fat); not, 43 cm (the forearm hangs)
     assert errors[True][wrist] < 0.05 and errors[True].mean() < 0.03, errors[True].round(3)
     assert errors[False][wrist] > 0.15, errors[False].round(3)  # no start points up: the forearm stays down
-
-
-def test_a_forearm_held_before_the_belly_without_a_graph_branch_is_found_from_the_body_axes():
-    from reebpose.cylinders import cylinder_mask
-
-    body = default_body(1.75)
-    state = posed_state(body, "standing")
-    fwd, right = state.R[:, 1], state.R[:, 0]
-    state.dirs[6] = unit(fwd + 0.35 * right)  # the right forearm level and forward: a hand held before the belly
-    hanging = posed_state(body, "standing")  # the graph shows the arm hanging (the hand's contact hid its branch)
-    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(hanging)
-    # where the forearm would hang, something thinner than it (the flank of a thigh, a prop): a poorer fit nearby
-    grid = np.stack(np.meshgrid(*[vox.origin[a] + vox.spacing * np.arange(vox.shape[a]) for a in range(3)],
-                                indexing="ij"), -1).reshape(-1, 3)
-    elbow = hanging.start(6)
-    thin = cylinder_mask(grid, elbow + 0.06 * hanging.dirs[6], hanging.end(6), 0.5 * body.radii[6]).reshape(vox.shape)
-    vox = Voxels(vox.occupancy | thin, vox.origin, vox.spacing)
-    wrist = JOINT_INDEX["right_wrist"]
-    errors = {}
-    for wide in (False, True):
-        pose = fit_pose(graph, vox, state.body, FitParams(forearm_wide=wide))
-        errors[wide] = np.linalg.norm(pose.joints - state.joints(), axis=1)
-    # measured: from the body's axes the wrist 1.3 cm off (every joint 1.1 cm); without, 35 cm (the forearm on the thin part)
-    assert errors[True][wrist] < 0.05 and errors[True].mean() < 0.03, errors[True].round(3)
-    assert errors[False][wrist] > 0.15, errors[False].round(3)  # hanging, folded: every start 70-110 deg off

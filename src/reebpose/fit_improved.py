@@ -112,17 +112,7 @@ class Fitter:
             if i in (4, 6) and self.params.forearm_folded:  # and a hand at the face: the forearm folded back
                 d, s = self.search(i, -prior, score, limit)
                 out.append((s, d, None))
-        if i in (4, 6) and self.params.forearm_wide and self.poorly_filled(i, out):
-            for axis in (*self.state.R.T, *-self.state.R.T):  # no start was near the forearm: the body's six axes
-                d, s = self.search(i, axis, score, limit)
-                out.append((s, d, None))
         return sorted(out, key=lambda o: -o[0])
-
-    def poorly_filled(self, i: int, options: list[tuple[float, np.ndarray, tuple]]) -> bool:
-        """True when the best of part ``i``'s ``options`` fills less than ``params.min_fill`` of its cylinder (or
-        there is none)."""
-        best = max((o[0] for o in options), default=None)
-        return best is None or fill(self.cloud, best, self.body.lengths[i], self.body.radii[i]) < self.params.min_fill
 
     def prior(self, i: int) -> np.ndarray | None:
         """Where a limb hangs when the graph shows no branch for it: arms and legs down the spine, forearm and
@@ -215,7 +205,7 @@ class Fitter:
             child = self.options(chain[1], self.wg.attach(self.state.end(upper)))
             self.state.dirs[upper] = trial
             total = opt[0] + (child[0][0] if child else 0.0)
-            ok = not self.poorly_filled(chain[1], child)
+            ok = bool(child) and fill(self.cloud, child[0][0], self.body.lengths[chain[1]], self.body.radii[chain[1]]) >= self.params.min_fill
             if best is None or total > best[0]:
                 best = (total, opt)
             if ok and opt is opts[0]:
