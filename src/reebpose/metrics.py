@@ -41,10 +41,13 @@ _LIMB_ENDS = np.array([[JOINT_INDEX[a], JOINT_INDEX[b]] for _, a, b in LIMBS])
 #: PCK thresholds of the benchmark, metres.
 PCK_THRESHOLDS: tuple[float, ...] = (0.05, 0.10, 0.15)
 
+def mirror_name(name: str) -> str:
+    """A joint's or part's name with left and right exchanged ("left_knee" -> "right_knee"; "neck" stays)."""
+    return name.replace("left_", "@").replace("right_", "left_").replace("@", "right_")
+
+
 #: Joint order with left and right exchanged (a person seen from the wrong side).
-SWAP_ORDER: np.ndarray = np.array([
-    JOINT_INDEX[n.replace("left_", "@").replace("right_", "left_").replace("@", "right_")] for n in JOINT_NAMES
-])
+SWAP_ORDER: np.ndarray = np.array([JOINT_INDEX[mirror_name(n)] for n in JOINT_NAMES])
 #: The joints each swap group exchanges (``detect_swaps``; ``relabel.NAMINGS``).
 SWAP_JOINTS: dict[str, np.ndarray] = {
     "arms": np.array([JOINT_INDEX[f"{s}_{j}"] for s in ("left", "right") for j in ("shoulder", "elbow", "wrist")]),

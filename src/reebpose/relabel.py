@@ -30,7 +30,7 @@ import numpy as np
 from .body import PART_JOINTS, PART_NAMES
 from .config import SequenceParams
 from .core import JOINT_INDEX, JOINT_NAMES, Cylinder, FrameResult, Pose
-from .metrics import SWAP_JOINTS, SWAP_ORDER
+from .metrics import SWAP_JOINTS, SWAP_ORDER, mirror_name, stack_results
 from .quality import is_suspect
 
 
@@ -106,7 +106,7 @@ def renamed(pose: Pose, naming: str) -> Pose:
     moved = {JOINT_NAMES[i] for i in np.flatnonzero(NAMINGS[naming] != np.arange(len(JOINT_NAMES)))}
     near = {part: joint for part, (joint, _) in zip(PART_NAMES, PART_JOINTS)}
     cylinders = tuple(
-        Cylinder(_mirror(c.name), c.start, c.end, c.radius) if near.get(c.name) in moved else c for c in pose.cylinders
+        Cylinder(mirror_name(c.name), c.start, c.end, c.radius) if near.get(c.name) in moved else c for c in pose.cylinders
     )
     return replace(pose, joints=pose.joints[NAMINGS[naming]], cylinders=cylinders,
                    extras={**pose.extras, "relabelled": naming})
@@ -115,14 +115,13 @@ def renamed(pose: Pose, naming: str) -> Pose:
 def relabel_sides(results: Sequence[FrameResult], margin: float = SequenceParams().relabel_margin) -> list[FrameResult]:
     """The results, in frame order, with the suspect frames (``quality.is_suspect``) renamed where
     ``side_namings`` says so (``renamed``)."""
-    joints = np.full((len(results), len(JOINT_NAMES), 3), np.nan)
-    for k, r in enumerate(results):
-        if r.ok and r.pose is not None:
-            joints[k] = r.pose.joints
+    joints, _ = stack_results(results)
     namings = side_namings(joints, np.array([is_suspect(r) for r in results], dtype=bool), margin)
     return [replace(r, pose=renamed(r.pose, n)) if n else r for r, n in zip(results, namings)]
 
 
-def _mirror(name: str) -> str:
-    return name.replace("left_", "@").replace("right_", "left_").replace("@", "right_")
+def naming_of(result: FrameResult) -> str:
+    """The naming the sequence gave the frame's pose (``renamed``; also once read back from poses.json), "" for the
+    fit's own."""
+    return str(result.pose.extras.get("relabelled") or "") if result.pose is not None else ""
 

@@ -67,13 +67,14 @@ def suspect_summary(results, ev: Evaluation) -> dict:
     indices, "mean_frame_error_mm": {"marked": ..., "others": ...}} (None where no frame has a pose), and
     "renamed": those the sequence renamed left <-> right (``relabel.relabel_sides``)."""
     from ..quality import is_suspect
+    from ..relabel import naming_of
 
     marked = np.array([is_suspect(r) for r in results], bool)
     errors = np.array([np.nan if e is None else e for e in ev.frame_error_mm], float)
     mean = lambda m: float(np.nanmean(errors[m])) if np.isfinite(errors[m]).any() else None  # noqa: E731
     return {"frames": [r.index for r, m in zip(results, marked) if m],
             "mean_frame_error_mm": {"marked": mean(marked), "others": mean(~marked)},
-            "renamed": [r.index for r in results if r.pose is not None and r.pose.extras.get("relabelled")]}
+            "renamed": [r.index for r in results if naming_of(r)]}
 
 
 def suspect_line(summary: dict, frames: int) -> str:

@@ -21,7 +21,7 @@ from ..io.atomic import atomic_write_text
 from ..io.bvh_export import mark_filled, write_poses_bvh
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
 from ..quality import is_suspect, mark_suspect
-from ..relabel import relabel_sides
+from ..relabel import naming_of, relabel_sides
 
 MANIFEST = "run.json"
 
@@ -105,7 +105,7 @@ class FrameStore:
                          f"over {sequence.suspect_drop:g} less than the sequence's median): {_shown(suspect)}")
         if sequence.relabel_sides:
             results = relabel_sides(results, sequence.relabel_margin)
-            renamed = [r.index for r in results if r.pose is not None and r.pose.extras.get("relabelled")]
+            renamed = [r.index for r in results if naming_of(r)]
             if renamed:
                 notes.append(f"{_frames(renamed)} of those renamed left <-> right to agree with the frames around "
                              f"(\"relabelled\" in poses.json): {_shown(renamed)}")

@@ -17,6 +17,7 @@ import numpy as np
 from ..core import FrameResult, GroundTruth, Voxels
 from ..metrics import Evaluation, evaluate_results, stack_results
 from ..quality import frame_overlap, is_suspect
+from ..relabel import naming_of
 from . import plots
 
 _STYLE = """body{font-family:system-ui,sans-serif;max-width:960px;margin:2em auto;color:#222}
@@ -143,7 +144,7 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
 
 def _renamed(result: FrameResult) -> str:
     """", renamed left <-> right (...)" when the sequence renamed the frame's sides (``relabel.relabel_sides``)."""
-    naming = result.pose.extras.get("relabelled") if result.pose is not None else None
+    naming = naming_of(result)
     if not naming:
         return ""
     which = {"all": "every side", "arms": "the arms", "legs": "the legs"}.get(naming, html.escape(str(naming)))
