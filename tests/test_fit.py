@@ -97,6 +97,25 @@ def test_claim_path_duplicates_shared_nodes_steps_1_to_6():
     assert all(wg.flag[n] for n in second)
 
 
+def test_a_graph_copy_and_the_explained_marks_come_back_as_they_were():
+    wg = WorkGraph(_y_graph())
+    saved = wg.copy()
+    wg.claim_path(wg.shortest_path(0, 3))
+    wg.claim_path(wg.shortest_path(0, 4))  # copies nodes 1 and 2, rewires 2-4
+    assert wg.n_nodes == 7 and saved.n_nodes == 5 and not any(saved.flag)
+    assert saved.adj[2] == {1, 3, 4} and saved.shortest_path(0, 4) == [0, 1, 2, 4]
+    np.testing.assert_array_equal(saved.positions(), _y_graph().positions)
+    cloud = VoxelCloud(figure_voxels(posed_state(default_body(1.75), "standing"), spacing=0.02), 0.02)
+    start, axis = np.array(cloud.points[0]), np.array([0, 0, 1.0])
+    before = cloud.scores(start, axis[None], 0.4, 0.1, exclusive=True)
+    marks = cloud.marks()
+    cloud.explain(start, start + 0.4 * axis, 0.1)
+    assert cloud.scores(start, axis[None], 0.4, 0.1, exclusive=True)[0] < before[0]
+    cloud.restore(marks)
+    assert cloud.scores(start, axis[None], 0.4, 0.1, exclusive=True)[0] == before[0]
+    assert not cloud.explained.any()
+
+
 @pytest.mark.parametrize("method, name", [("paper", "standing"), ("paper", "kick"), ("paper", "t_pose"),
                                           ("improved", "standing"), ("improved", "kick"), ("improved", "t_pose"),
                                           ("improved", "hands_on_hips"), ("improved", "crouch")])
@@ -492,6 +511,8 @@ def test_a_forearm_folded_to_the_shoulder_without_a_graph_branch_is_found_folded
     for folded in (False, True):
         pose = fit_pose(graph, vox, state.body, FitParams(forearm_folded=folded))
         errors[folded] = np.linalg.norm(pose.joints - state.joints(), axis=1)
-    # measured: folded, the wrist 1.0 cm off (every joint 1 cm, the capsules' fat); not, 43 cm (the forearm hangs)
+    # measured: folded, the wrist 1.0 cm off (every joint 1 cm, the capsules' fat). Without the folded start the
+    # wrist was 43 cm off (the forearm hung) while the forearm's options were sought before the upper arm's voxels
+    # were explained; sought after them (``Fitter.limb``), the search from the hanging branch climbs to it too (1.4 cm)
     assert errors[True][wrist] < 0.05 and errors[True].mean() < 0.03, errors[True].round(3)
-    assert errors[False][wrist] > 0.15, errors[False].round(3)  # no start points up: the forearm stays down
+    assert errors[False][wrist] < 0.05, errors[False].round(3)

@@ -238,6 +238,15 @@ class VoxelCloud:
         self._arounds.clear()
         self.explained[:] = 0.0
 
+    def marks(self) -> tuple[np.ndarray, dict]:
+        """What is explained, to ``restore`` later: a copy of the marks and the neighbourhoods gathered on them."""
+        return self.explained.copy(), dict(self._arounds)
+
+    def restore(self, marks: tuple[np.ndarray, dict]) -> None:
+        """Explained again what was when ``marks`` were taken."""
+        self.explained[:] = marks[0]
+        self._arounds = dict(marks[1])
+
 
 class Around:
     """The cells near one fixed joint, relative to it; ``scores`` evaluates candidate axes.

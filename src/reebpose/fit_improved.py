@@ -188,7 +188,9 @@ class Fitter:
         return self.wg.attach(self.state.start(i))
 
     def limb(self, chain: tuple[int, ...]) -> None:
-        """Fit a one- or two-part chain, backtracking over the upper part's alternatives."""
+        """Fit a one- or two-part chain, backtracking over the upper part's alternatives: each is accepted in turn
+        (its voxels explained, its sub-skeleton claimed) and the lower part's options sought after it; the pair
+        with the best total is kept, the first alternative at once when its lower part fills ``min_fill``."""
         upper = chain[0]
         fallback = self.state.dirs[self.body.parents[upper]]
         n_o = self.start_node(upper)
@@ -198,23 +200,32 @@ class Fitter:
             if len(chain) > 1:
                 self.limb(chain[1:])
             return
-        best = None
+        lower, before, best = chain[1], self.snapshot(), None
         for opt in opts:
-            trial = self.state.dirs[upper].copy()
-            self.state.dirs[upper] = opt[1]
-            child = self.options(chain[1], self.wg.attach(self.state.end(upper)))
-            self.state.dirs[upper] = trial
+            if best is not None:
+                self.restore(before)
+            self.accept(upper, n_o, opt, fallback)
+            n_lo = self.start_node(lower)
+            child = self.options(lower, n_lo)
             total = opt[0] + (child[0][0] if child else 0.0)
-            ok = bool(child) and fill(self.cloud, child[0][0], self.body.lengths[chain[1]], self.body.radii[chain[1]]) >= self.params.min_fill
+            ok = bool(child) and fill(self.cloud, child[0][0], self.body.lengths[lower], self.body.radii[lower]) >= self.params.min_fill
             if best is None or total > best[0]:
-                best = (total, opt)
+                best = (total, self.snapshot(), n_lo, child)
             if ok and opt is opts[0]:
                 break
-        self.accept(upper, n_o, best[1], fallback)
-        lower = chain[1]
-        n_lo = self.start_node(lower)
-        child = self.options(lower, n_lo)
+        _, after, n_lo, child = best
+        self.restore(after)
         self.accept(lower, n_lo, child[0] if child else None, self.state.dirs[upper])
+
+    def snapshot(self) -> tuple:
+        """What the fit has done so far (graph, explained voxels, axes, far nodes, failures), for ``restore``."""
+        return self.wg.copy(), self.cloud.marks(), self.state.dirs.copy(), dict(self.ends), list(self.failed)
+
+    def restore(self, snap: tuple) -> None:
+        wg, marks, dirs, ends, failed = snap
+        self.wg, self.ends, self.failed = wg.copy(), dict(ends), list(failed)
+        self.cloud.restore(marks)
+        self.state.dirs[:] = dirs
 
 
 def translation_scores(cloud: VoxelCloud, state: PoseState, offsets: np.ndarray) -> np.ndarray:

@@ -30,6 +30,14 @@ class WorkGraph:
         self._lengths: dict[tuple[int, int], float] = {}  # edge lengths as computed (node positions never move)
         self._cache: dict[str, np.ndarray] = {}  # positions / edge list until the graph changes
 
+    def copy(self) -> WorkGraph:
+        """An independent copy (nodes, edges, flags; the positions' arrays are shared: they never change)."""
+        g = WorkGraph.__new__(WorkGraph)
+        g.pos, g.adj, g.flag, g.original = list(self.pos), [set(a) for a in self.adj], list(self.flag), list(self.original)
+        g.root, g.leaves = self.root, self.leaves
+        g._lengths, g._cache = dict(self._lengths), dict(self._cache)
+        return g
+
     @property
     def n_nodes(self) -> int:
         return len(self.pos)
