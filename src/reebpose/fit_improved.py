@@ -70,13 +70,15 @@ class Fitter:
     """One frame's improved fit: the cloud, the editable graph, the state and the score."""
 
     def __init__(self, graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
-                 root: np.ndarray | None = None) -> None:
+                 root: np.ndarray | None = None, state: PoseState | None = None) -> None:
+        """``state``: the fit goes on from a copy of it (else the waist starts at the graph's root, or at ``root``)."""
         self.cloud, self.params, self.body = cloud, params, body
         self.wg = WorkGraph(graph)
         if root is not None:  # another start than the graph's root: the node nearest it on the graph
             self.wg.root = self.wg.attach(root)
-        self.state = PoseState(body, centred(cloud, self.wg.pos[self.wg.root], params.root_centring_reach * body.radii[1], params.root_centring,
-                                                   params.root_centring_across, params.root_centring_least * body.height / 1.75))
+        self.state = state.copy() if state is not None else PoseState(body, centred(
+            cloud, self.wg.pos[self.wg.root], params.root_centring_reach * body.radii[1], params.root_centring,
+            params.root_centring_across, params.root_centring_least * body.height / 1.75))
         edge = params.soft_edge * cloud.cell  # every improved score's radius soft over a cell each way
         self.score = Score(exclusive=params.exclusive, shell=params.shell_weight, edge=edge)
         self.plain = Score(edge=edge)  # every voxel counted, explained or not (the torso)
@@ -332,9 +334,8 @@ def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray,
                 chains: tuple[tuple[int, ...], ...] = CHAINS) -> Fitter:
     """Fit the limbs (``chains``) again from scratch (graph candidates, backtracking) on the moved torso, on a
     fresh graph (the head anchor, when it runs again, needs the head leaf and which way the chest points)."""
-    g = Fitter(graph, f.cloud, f.body, f.params)
+    g = Fitter(graph, f.cloud, f.body, f.params, state=f.state)
     g.inverted, g.head_node = f.inverted, f.head_node
-    g.state = f.state.copy()
     g.state.root = g.state.root + move
     g.state.dirs[2:] = np.nan
     f.cloud.reset()
