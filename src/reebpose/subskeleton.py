@@ -28,7 +28,9 @@ class WorkGraph:
         self.root = int(graph.root)
         self.leaves = tuple(int(n) for n in graph.leaves)
         self._lengths: dict[tuple[int, int], float] = {}  # edge lengths as computed (node positions never move)
-        self._cache: dict[str, np.ndarray] = {}  # positions / edge list until the graph changes
+        self._cache: dict[str, np.ndarray] = {}  # the edge list until the graph changes
+        self._P = np.array(self.pos, dtype=float).reshape(-1, 3)  # rows 0 .. _rows - 1: pos as one array (room to grow)
+        self._rows = len(self.pos)
 
     def copy(self) -> WorkGraph:
         """An independent copy (nodes, edges, flags; the positions' arrays are shared: they never change)."""
@@ -36,6 +38,7 @@ class WorkGraph:
         g.pos, g.adj, g.flag, g.original = list(self.pos), [set(a) for a in self.adj], list(self.flag), list(self.original)
         g.root, g.leaves = self.root, self.leaves
         g._lengths, g._cache = dict(self._lengths), dict(self._cache)
+        g._P, g._rows = self._P[: self._rows].copy(), self._rows
         return g
 
     @property
@@ -49,16 +52,27 @@ class WorkGraph:
         return self._edges().copy()
 
     def _positions(self) -> np.ndarray:
-        """(n_nodes, 3), kept until a node is added (read only: ``positions`` hands out copies)."""
-        if "pos" not in self._cache:
-            self._cache["pos"] = np.array(self.pos).reshape(-1, 3)
-        return self._cache["pos"]
+        """(n_nodes, 3), the nodes added since last time appended to one array (read only: ``positions`` hands
+        out copies)."""
+        n = len(self.pos)
+        if self._rows < n:
+            if len(self._P) < n:
+                grown = np.empty((max(2 * len(self._P), n), 3))
+                grown[: self._rows] = self._P[: self._rows]
+                self._P = grown
+            self._P[self._rows: n] = self.pos[self._rows: n]
+            self._rows = n
+        return self._P[:n]
 
     def _edges(self) -> np.ndarray:
         """(E, 2) the edges a < b in node order, kept until the graph changes."""
         if "edges" not in self._cache:
-            edges = [(a, b) for a in range(self.n_nodes) for b in self.adj[a] if a < b]
-            self._cache["edges"] = np.array(edges, dtype=int).reshape(-1, 2)
+            flat: list[int] = []  # a flat list: numpy reads it ~2x faster than a list of pairs
+            for a, near in enumerate(self.adj):
+                for b in near:
+                    if a < b:
+                        flat += (a, b)
+            self._cache["edges"] = np.array(flat, dtype=int).reshape(-1, 2)
         return self._cache["edges"]
 
     def length(self, n: int, m: int) -> float:
@@ -73,7 +87,7 @@ class WorkGraph:
         self.adj.append(set())
         self.flag.append(False)
         self.original.append(self.original[copy_of] if copy_of is not None else -1)
-        self._cache.clear()
+        self._cache.pop("edges", None)
         return self.n_nodes - 1
 
     def connect(self, a: int, b: int) -> None:
