@@ -126,12 +126,18 @@ def test_fit_bench_pools_sequences_and_tables_hard_frames():
     report = {"methods": ["a", "b"], "sequences": {
         "s1": {"label": "one", "_raw": {"truth": truth, "up": np.array([0, 0, 1.0]), "a": raw(0.02), "b": raw(0.2)}},
         "s2": {"label": "two", "_raw": {"truth": truth, "up": np.array([0, 0, 1.0]), "a": raw(0.04), "b": raw(0.2)}}}}
+    slow = {**raw(0.3), "cpu": np.array([0.02, 0.04, 0.06, 0.08])}  # the paper's fit twice as slow: ratios 0.5
+    with_paper = {"methods": ["a", "paper"], "sequences": {
+        k: {**e, "_raw": {**e["_raw"], "paper": slow}} for k, e in report["sequences"].items()}}
+    table = markdown(with_paper, "x")
+    assert "| 25 | 0.50 |" in table and "| 50 | 1.00 |" in table
     a = pooled(report, "a")
     assert a["frames"] == 8 and abs(a["mpjpe_mm"] - 30.0) < 1e-9 and a["pck100"] == 1.0
     assert pooled(report, "b")["pck100"] == 0.0 and abs(pooled(report, "a", ["s2"])["mpjpe_mm"] - 40.0) < 1e-9
     assert a["frames_cov_below_0_8"] == 2 and a["coverage_min"] == 0.7 and abs(a["fit_ms_median"] - 25.0) < 1e-9
     text = markdown(report, "reebpose bench --suite fit -- x")
     assert "| a | 8 | 30.0 |" in text and "| one | 20 mm / 100% | 200 mm / 0% |" in text
+    assert "| 25 | - |" in text  # no paper's fit in the run: no ratio
     assert "| none of these |" in text and "| upside down | 0 | - | - |" in text
     assert "| a | 0 | 0 | 0 |" in text and "| b | 0 | 8 | 0 |" in text  # 4 frames a sequence: too few to mark any
 
