@@ -313,9 +313,9 @@ class ReebGraph:
     def neighbours(self) -> list[list[int]]:
         """Adjacency lists, one per node."""
         adj: list[list[int]] = [[] for _ in range(self.n_nodes)]
-        for a, b in np.asarray(self.edges, dtype=int):
-            adj[a].append(int(b))
-            adj[b].append(int(a))
+        for a, b in np.asarray(self.edges, dtype=int).reshape(-1, 2).tolist():  # Python ints: ~5x faster than rows
+            adj[a].append(b)
+            adj[b].append(a)
         return adj
 
 
