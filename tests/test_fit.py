@@ -516,3 +516,29 @@ def test_a_forearm_folded_to_the_shoulder_without_a_graph_branch_is_found_folded
     # were explained; sought after them (``Fitter.limb``), the search from the hanging branch climbs to it too (1.4 cm)
     assert errors[True][wrist] < 0.05 and errors[True].mean() < 0.03, errors[True].round(3)
     assert errors[False][wrist] < 0.05, errors[False].round(3)
+
+
+def test_a_forearm_held_before_the_belly_without_a_graph_branch_is_rescued_from_the_body_axes():
+    body = default_body(1.75)
+    state = posed_state(body, "standing")
+    fwd, right = state.R[:, 1], state.R[:, 0]
+    state.dirs[6] = unit(fwd + 0.35 * right)  # the right forearm level and forward: a hand held before the belly
+    hanging = posed_state(body, "standing")  # the graph shows the arm hanging (the hand's contact hid its branch)
+    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(hanging)
+    # where the forearm would hang, something thinner than it (the flank of a thigh, a prop): a poorer fit nearby
+    grid = np.stack(np.meshgrid(*[vox.origin[a] + vox.spacing * np.arange(vox.shape[a]) for a in range(3)],
+                                indexing="ij"), -1).reshape(-1, 3)
+    elbow = hanging.start(6)
+    thin = cylinder_mask(grid, elbow + 0.06 * hanging.dirs[6], hanging.end(6), 0.5 * body.radii[6]).reshape(vox.shape)
+    vox = Voxels(vox.occupancy | thin, vox.origin, vox.spacing)
+    wrist = JOINT_INDEX["right_wrist"]
+    poses = {rescue: fit_pose(graph, vox, state.body, FitParams(forearm_rescue=rescue)) for rescue in (False, True)}
+    errors = {k: np.linalg.norm(p.joints - state.joints(), axis=1) for k, p in poses.items()}
+    # measured: rescued from the body's axes the wrist 0.8 cm off (every joint 1.1 cm); without, 35 cm (the forearm
+    # on the thin part: hanging, folded, every start 70-110 deg off)
+    assert errors[True][wrist] < 0.05 and errors[True].mean() < 0.03, errors[True].round(3)
+    assert errors[False][wrist] > 0.15, errors[False].round(3)
+    assert poses[True].extras.get("forearms_rescued") and not poses[False].extras.get("forearms_rescued")
+    assert poses[True].extras["overlap"] > poses[False].extras["overlap"]
+    left = [JOINT_INDEX[n] for n in ("left_shoulder", "left_elbow", "left_wrist")]  # the other arm filled: not moved
+    np.testing.assert_allclose(poses[True].joints[left], poses[False].joints[left], atol=1e-9)

@@ -66,6 +66,12 @@ def centred(cloud: VoxelCloud, point: np.ndarray, radius: float, steps: int, acr
     return p
 
 
+def part_score(cloud: VoxelCloud, params: FitParams) -> Score:
+    """The limbs' score: exclusive (``params.exclusive``), less the ring (``params.shell_weight``), its radius soft
+    over ``params.soft_edge`` cells each way."""
+    return Score(exclusive=params.exclusive, shell=params.shell_weight, edge=params.soft_edge * cloud.cell)
+
+
 class Fitter:
     """One frame's improved fit: the cloud, the editable graph, the state and the score."""
 
@@ -79,9 +85,8 @@ class Fitter:
         self.state = state.copy() if state is not None else PoseState(body, centred(
             cloud, self.wg.pos[self.wg.root], params.root_centring_reach * body.radii[1], params.root_centring,
             params.root_centring_across, params.root_centring_least * body.height / 1.75))
-        edge = params.soft_edge * cloud.cell  # every improved score's radius soft over a cell each way
-        self.score = Score(exclusive=params.exclusive, shell=params.shell_weight, edge=edge)
-        self.plain = Score(edge=edge)  # every voxel counted, explained or not (the torso)
+        self.score = part_score(cloud, params)
+        self.plain = Score(edge=params.soft_edge * cloud.cell)  # every voxel counted, explained or not (the torso)
         self.ends: dict[int, int] = {}
         self.failed: list[str] = []
         self.inverted = False  # the chest sought pointing down (upside down, or toward a head leaf below the waist)
@@ -444,8 +449,38 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
         turned_value = overlap(cloud, turned)
         if params.facing_refit == "always" or turned_value > (overlap(cloud, state) if value is None else value):
             state, info, value = turned, {**other_info, "turned_by_feet": True}, turned_value
-    return state, {**info, **({"upside_down": True} if down else {}), "hypotheses": tried,
-                   "overlap": overlap(cloud, state) if value is None else value}
+    value = overlap(cloud, state) if value is None else value
+    if params.forearm_rescue:
+        rescued, rescued_value = rescue_forearms(cloud, body, params, state)
+        if rescued_value > value:
+            state, info, value = rescued, {**info, "forearms_rescued": True}, rescued_value
+    return state, {**info, **({"upside_down": True} if down else {}), "hypotheses": tried, "overlap": value}
+
+
+def rescue_forearms(cloud: VoxelCloud, body: BodyModel, params: FitParams, state: PoseState) -> tuple[PoseState, float]:
+    """A copy of ``state`` whose forearms that fill less than ``params.min_fill`` of their cylinders, every other
+    part's voxels explained, are searched again from the body frame's six axes (the best axis kept when it scores
+    more), and its overlap with the voxels (-inf: no forearm moved).
+
+    A hand held before the belly lies 60-80 degrees from every graph branch and from the hanging and folded
+    starts, and the search from those climbs to a local best while the true axis scores twice as high."""
+    score, out, moved = part_score(cloud, params), state.copy(), False
+    for i in (4, 6):
+        cloud.reset()
+        for k in range(len(body.names)):
+            if k != i:
+                cloud.explain(out.start(k), out.end(k), body.radii[k])
+        start, length, radius = out.start(i), body.lengths[i], body.radii[i]
+        best = float(score(cloud, start, out.dirs[i][None], length, radius)[0])
+        if fill(cloud, best, length, radius) >= params.min_fill:
+            continue
+        for axis in (*out.R.T, *-out.R.T):
+            d, s = pattern_search(cloud, score, start, axis, length, radius, np.radians(params.first_step_deg),
+                                  np.radians(params.last_step_deg))
+            if s > best:
+                best, out.dirs[i], moved = s, d, True
+    cloud.reset()
+    return out, (overlap(cloud, out) if moved else -np.inf)
 
 
 def core_starts(cloud: VoxelCloud, body: BodyModel, params: FitParams) -> list[tuple[np.ndarray, np.ndarray]]:
