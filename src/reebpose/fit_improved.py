@@ -465,11 +465,14 @@ def rescue_forearms(cloud: VoxelCloud, body: BodyModel, params: FitParams, state
     A hand held before the belly lies 60-80 degrees from every graph branch and from the hanging and folded
     starts, and the search from those climbs to a local best while the true axis scores twice as high."""
     score, out, moved = part_score(cloud, params), state.copy(), False
-    for i in (4, 6):
-        cloud.reset()
-        for k in range(len(body.names)):
-            if k != i:
-                cloud.explain(out.start(k), out.end(k), body.radii[k])
+    cloud.reset()
+    for k in range(len(body.names)):
+        if k not in (4, 6):
+            cloud.explain(out.start(k), out.end(k), body.radii[k])
+    others = cloud.marks()  # every part's voxels but the forearms' (the marks are a union: the order does not matter)
+    for i, other in ((4, 6), (6, 4)):
+        cloud.restore(others)
+        cloud.explain(out.start(other), out.end(other), body.radii[other])
         start, length, radius = out.start(i), body.lengths[i], body.radii[i]
         best = float(score(cloud, start, out.dirs[i][None], length, radius)[0])
         if fill(cloud, best, length, radius) >= params.min_fill:
