@@ -542,3 +542,23 @@ def test_a_forearm_held_before_the_belly_without_a_graph_branch_is_rescued_from_
     assert poses[True].extras["overlap"] > poses[False].extras["overlap"]
     left = [JOINT_INDEX[n] for n in ("left_shoulder", "left_elbow", "left_wrist")]  # the other arm filled: not moved
     np.testing.assert_allclose(poses[True].joints[left], poses[False].joints[left], atol=1e-9)
+
+
+def test_a_lower_part_keeps_lower_candidates_sphere_hits_and_an_upper_part_candidates(monkeypatch):
+    import reebpose.fit_improved as fi
+
+    state = posed_state(default_body(1.75), "standing")
+    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(state)
+    f = fi.Fitter(graph, VoxelCloud(vox, 0.02), state.body, FitParams(candidates=3, lower_candidates=2))
+    f.state = state.copy()
+    node = f.wg.attach(state.start(4))
+
+    def hits(wg, cloud, score, start, length, radius, away_from=None):  # four sphere hits, best first
+        return [(10.0 - k, start + length * unit(state.dirs[4] + 0.1 * k * state.R[:, 0]), node, node) for k in range(4)]
+
+    monkeypatch.setattr(fi, "candidates", hits)
+    lower, upper = f.options(4, node), f.options(3, node)
+    # each kept hit is refined by a search and listed with its hit; the hanging (and, for a forearm, the folded)
+    # start adds options without one
+    assert sum(o[2] is not None for o in lower) == 2 and len(lower) == 4
+    assert sum(o[2] is not None for o in upper) == 3 and len(upper) == 4

@@ -36,6 +36,8 @@ from .torsocore import torso_core
 
 #: Limb chains in the order they are fitted: head, legs, then arms (the most ambiguous last).
 CHAINS: tuple[tuple[int, ...], ...] = ((2,), (7, 8), (9, 10), (3, 4), (5, 6))
+#: The limbs' lower parts: forearms and shanks.
+LOWER: tuple[int, ...] = (4, 6, 8, 10)
 
 
 def centred(cloud: VoxelCloud, point: np.ndarray, radius: float, steps: int, across: bool = True,
@@ -107,7 +109,7 @@ class Fitter:
         out = []
         if limit is not None:
             hits = [h for h in hits if unit(h[1] - start) @ unit(limit[0]) >= np.cos(limit[1])]
-        for hit in hits[: self.params.candidates]:
+        for hit in hits[: self.params.lower_candidates if i in LOWER else self.params.candidates]:
             d, s = self.search(i, hit[1] - start, score, limit)
             path = self.wg.shortest_path(start_node, hit[2])
             claimed = np.mean([self.wg.flag[n] for n in path[1:]]) if len(path) > 1 else 0.0
