@@ -562,3 +562,21 @@ def test_a_lower_part_keeps_lower_candidates_sphere_hits_and_an_upper_part_candi
     # start adds options without one
     assert sum(o[2] is not None for o in lower) == 2 and len(lower) == 4
     assert sum(o[2] is not None for o in upper) == 3 and len(upper) == 4
+
+
+@pytest.mark.parametrize("move, second", [(0.05, True), (0.03, False)])
+def test_a_root_move_over_second_pass_move_fits_the_limbs_again_from_the_graph(monkeypatch, move, second):
+    import reebpose.fit_improved as fi
+
+    state = posed_state(default_body(1.75), "standing")
+    vox, graph = figure_voxels(state, spacing=0.02), figure_graph(state)
+    calls = {"second_pass": 0, "refit_limbs": 0}
+    for name in calls:
+        def spy(*args, _name=name, _real=getattr(fi, name), **kw):
+            if _name != "second_pass" or kw.get("chains") != ():  # the head anchor's move starts no limbs
+                calls[_name] += 1
+            return _real(*args, **kw)
+        monkeypatch.setattr(fi, name, spy)
+    monkeypatch.setattr(fi, "refine_root", lambda f: move * f.state.R[:, 0])  # the whole body moved sideways
+    fi.fit_once(graph, VoxelCloud(vox, 0.02), state.body, FitParams(second_pass_move=0.04, head_anchor_first=False), None)
+    assert calls == ({"second_pass": 1, "refit_limbs": 0} if second else {"second_pass": 0, "refit_limbs": 1}), calls
