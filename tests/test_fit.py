@@ -580,3 +580,28 @@ def test_a_root_move_over_second_pass_move_fits_the_limbs_again_from_the_graph(m
     monkeypatch.setattr(fi, "refine_root", lambda f: move * f.state.R[:, 0])  # the whole body moved sideways
     fi.fit_once(graph, VoxelCloud(vox, 0.02), state.body, FitParams(second_pass_move=0.04, head_anchor_first=False), None)
     assert calls == ({"second_pass": 1, "refit_limbs": 0} if second else {"second_pass": 0, "refit_limbs": 1}), calls
+
+
+def test_with_a_root_pass_the_first_limbs_only_place_the_body_and_the_limbs_are_fitted_again(monkeypatch):
+    import reebpose.fit_improved as fi
+
+    state = posed_state(default_body(1.75), "standing")
+    vox, graph, truth = figure_voxels(state, spacing=0.02), figure_graph(state), state.joints()
+    seen = []
+
+    def spy(f, graph, move, chains=fi.CHAINS, params=None):
+        seen.append(((params or f.params).candidates, f.params.candidates, chains == ()))
+        return real(f, graph, move, chains=chains, params=params)
+
+    real = fi.second_pass
+    monkeypatch.setattr(fi, "second_pass", spy)
+    params = FitParams(root_pass_candidates=1, candidates=3, second_pass_move=0.04)
+    pose = fit_pose(graph, vox, state.body, params)
+    # every whole fit ends with one second pass over the limbs with the full count, after a first fit with 1
+    limb_passes = [s for s in seen if not s[2]]
+    assert limb_passes and all(s[:2] == (3, 1) for s in limb_passes), seen
+    assert len(limb_passes) == len(pose.extras["hypotheses"])
+    assert np.linalg.norm(pose.joints - truth, axis=1).mean() < 0.03
+    seen.clear()
+    fit_pose(graph, vox, state.body, replace(params, root_pass_candidates=0))
+    assert all(s[0] == 3 for s in seen)  # off: the first fit is the full one (a second pass only after a big move)

@@ -338,10 +338,11 @@ def uncross_legs(f: Fitter) -> bool:
 
 
 def second_pass(f: Fitter, graph: ReebGraph, move: np.ndarray,
-                chains: tuple[tuple[int, ...], ...] = CHAINS) -> Fitter:
+                chains: tuple[tuple[int, ...], ...] = CHAINS, params: FitParams | None = None) -> Fitter:
     """Fit the limbs (``chains``) again from scratch (graph candidates, backtracking) on the moved torso, on a
-    fresh graph (the head anchor, when it runs again, needs the head leaf and which way the chest points)."""
-    g = Fitter(graph, f.cloud, f.body, f.params, state=f.state)
+    fresh graph (the head anchor, when it runs again, needs the head leaf and which way the chest points),
+    with ``params`` (None: ``f``'s)."""
+    g = Fitter(graph, f.cloud, f.body, params or f.params, state=f.state)
     g.inverted, g.head_node = f.inverted, f.head_node
     g.state.root = g.state.root + move
     g.state.dirs[2:] = np.nan
@@ -517,9 +518,14 @@ def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitPa
              up: np.ndarray | None, upside_down: bool = False, lateral: np.ndarray | None = None,
              inverted: bool = False, head_node: int | None = None, root: np.ndarray | None = None) -> tuple[PoseState, dict]:
     """One whole fit from the graph: torso, limbs, root refinement, facing; ``root``: where to start the
-    waist instead of the graph's root."""
+    waist instead of the graph's root. With ``params.root_pass_candidates`` the first limbs, fitted with fewer sphere
+    intersections, only place the body (``refine_root``), and the limbs are always fitted again from the graph
+    (``second_pass``)."""
     cloud.reset()
-    f = Fitter(graph, cloud, body, params, root)
+    placing = params.root_pass_candidates > 0 and params.refine_root and params.second_pass  # the first limbs only place the body
+    first = replace(params, candidates=params.root_pass_candidates,
+                    lower_candidates=params.root_pass_lower_candidates) if placing else params
+    f = Fitter(graph, cloud, body, first, root)
     f.inverted = inverted or upside_down
     f.head_node = head_node
     f.torso(up, upside_down, lateral)
@@ -536,8 +542,8 @@ def fit_once(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitPa
     move = np.zeros(3)
     if params.refine_root:
         move = refine_root(f)
-        if params.second_pass and np.linalg.norm(move) > params.second_pass_move:
-            f = second_pass(f, graph, move)
+        if placing or (params.second_pass and np.linalg.norm(move) > params.second_pass_move):
+            f = second_pass(f, graph, move, params=params)
         else:
             f.state.root = f.state.root + move
             if np.linalg.norm(move) >= params.refit_least_move:
