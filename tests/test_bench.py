@@ -152,3 +152,22 @@ def test_fit_bench_counts_the_suspect_frames_among_the_wrong_ones():
            "overlap": np.array([0.6, 0.61, 0.59, 0.6, 0.45, 0.6])}  # frame 4 far below the median 0.6, frame 5 not
     report = {"methods": ["a"], "sequences": {"s": {"label": "s", "_raw": {"truth": truth, "up": None, "a": fit}}}}
     assert suspect_table(report, ["a"])[2] == "| a | 1 | 2 | 1 |"
+
+
+def test_fit_bench_takes_any_fit_setting_from_the_command_line(monkeypatch, capsys):
+    import reebpose.bench_fit as bf
+    from reebpose.config import FitParams
+
+    seen = {}
+
+    def run(dirs, methods, frames, body, params=FitParams()):
+        seen.update(dirs=list(dirs), methods=list(methods), params=params)
+        return {"methods": list(methods), "sequences": {}}
+
+    monkeypatch.setattr(bf, "run", run)
+    assert bf.main(["some/seq", "--methods", "improved", "--root-pass-candidates", "2", "--min-fill", "0.3"]) == 0
+    assert seen["dirs"] == ["some/seq"] and seen["methods"] == ["improved"]
+    assert seen["params"].root_pass_candidates == 2 and seen["params"].min_fill == 0.3
+    assert seen["params"].candidates == FitParams().candidates  # the others keep their defaults
+    bf.main(["some/seq"])
+    assert seen["params"] == FitParams()

@@ -7,7 +7,7 @@ method: MPJPE, PCK@100 mm, left/right swaps, coverage E_f (median, min), the
 fit's CPU time per frame, and per-frame arrays for the pictures (Fig. 11).
 
 Command line: ``python -m reebpose.bench_fit SEQ_DIR... [--methods paper,improved,baseline]
-[--frames N] [--body FILE] [--out results.json]``, or on the shared CMU clips rendered with both
+[--frames N] [--body FILE] [--out results.json] [--any-fit-setting VALUE]``, or on the shared CMU clips rendered with both
 bodies, frames spread over each clip: ``reebpose bench --suite fit -- --clips cmu_05_06,cmu_131_03,cmu_55_01
 --bodies default,tall_heavy --spread 5:215:15 [--update-readme README.md]`` (pooled accuracy per
 method, per clip and body, and per kind of hard frame).
@@ -271,11 +271,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--body", default=None, help="a body JSON file (default: estimated from the voxels)")
     ap.add_argument("--out", default=None, help="write the full results as JSON here")
+    from .commands import add_params, params_from
+
+    add_params(ap, FitParams, skip=("method",))  # every fit setting, to measure one against the defaults
     args = ap.parse_args(argv)
+    params = params_from(args, FitParams)
     labelled = clip_sequences(args.clips, args.bodies, args.spread) if args.clips else []
     if not labelled and not args.sequences:
         ap.error("give sequence directories or --clips")
-    report = run([*args.sequences, *(d for _, d in labelled)], args.methods.split(","), args.frames, args.body)
+    report = run([*args.sequences, *(d for _, d in labelled)], args.methods.split(","), args.frames, args.body, params)
     for label, d in labelled:
         report["sequences"][str(d)]["label"] = label
     print(summary_table(report))
