@@ -128,7 +128,7 @@ class Fitter:
         shank along their upper part."""
         if i in (3, 5, 7, 9):
             return -self.state.dirs[1]
-        if i in (4, 6, 8, 10):
+        if i in LOWER:
             return self.state.dirs[i - 1]
         return None
 
