@@ -38,6 +38,8 @@ from .torsocore import torso_core
 CHAINS: tuple[tuple[int, ...], ...] = ((2,), (7, 8), (9, 10), (3, 4), (5, 6))
 #: The limbs' lower parts: forearms and shanks.
 LOWER: tuple[int, ...] = (4, 6, 8, 10)
+#: The forearms (left, right).
+FOREARMS: tuple[int, ...] = (4, 6)
 
 
 def centred(cloud: VoxelCloud, point: np.ndarray, radius: float, steps: int, across: bool = True,
@@ -118,7 +120,7 @@ class Fitter:
         if prior is not None and self.params.limb_prior:  # a hand on the body hides its branch: try the rest pose too
             d, s = self.search(i, prior, score, limit)
             out.append((s, d, None))
-            if i in (4, 6) and self.params.forearm_folded:  # and a hand at the face: the forearm folded back
+            if i in FOREARMS and self.params.forearm_folded:  # and a hand at the face: the forearm folded back
                 d, s = self.search(i, -prior, score, limit)
                 out.append((s, d, None))
         return sorted(out, key=lambda o: -o[0])
@@ -470,10 +472,10 @@ def rescue_forearms(cloud: VoxelCloud, body: BodyModel, params: FitParams, state
     score, out, moved = part_score(cloud, params), state.copy(), False
     cloud.reset()
     for k in range(len(body.names)):
-        if k not in (4, 6):
+        if k not in FOREARMS:
             cloud.explain(out.start(k), out.end(k), body.radii[k])
     others = cloud.marks()  # every part's voxels but the forearms' (the marks are a union: the order does not matter)
-    for i, other in ((4, 6), (6, 4)):
+    for i, other in zip(FOREARMS, FOREARMS[::-1]):
         cloud.restore(others)
         cloud.explain(out.start(other), out.end(other), body.radii[other])
         start, length, radius = out.start(i), body.lengths[i], body.radii[i]
