@@ -107,7 +107,7 @@ def test_the_fit_bench_counts_the_joints_as_poses_json_names_them(monkeypatch):
     states = _kick_turning(8)
     poses = [s.to_pose(0.8, {"overlap": 0.6}) for s in states]
     poses[3] = Pose(_exchanged(poses[3].joints, "legs"), (), 0.8, {"overlap": 0.4})  # suspect, its legs' names exchanged
-    monkeypatch.setattr(fit, "fit_pose", lambda graph, voxels, *args: poses[voxels])
+    monkeypatch.setattr(fit, "fit_pose", lambda graph, voxels, *args, **kw: poses[voxels])
     out = bench_fit.fit_sequence(list(range(8)), [None] * 8, default_body(1.75), "improved", None)
     assert out["relabelled"] == ["", "", "", "legs", "", "", "", ""]
     np.testing.assert_allclose(out["joints"], np.stack([s.joints() for s in states]))

@@ -29,6 +29,7 @@ from .config import FitParams, SequenceParams
 from .core import JOINT_NAMES, Voxels
 from .quality import suspect_mask
 from .relabel import NAMINGS, side_namings
+from .reseed import reseed_targets
 
 
 def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
@@ -58,14 +59,16 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
     """Fit every frame with ``method``: joints (F, 15, 3) (nan = failed), coverage, status, CPU seconds, the fit's
     overlap with the voxels, and each frame's left/right naming (``relabel``): with ``sequence.relabel_sides`` the
     joints are named as poses.json names them (the suspect frames' sides made to agree with the frames around them),
-    "" where the fit's names are kept."""
+    "" where the fit's names are kept. With ``sequence.reseed_suspects`` (the improved fit) the suspect frames are
+    fitted again from their neighbours' first fits (``reseed``), as the sequence runner does: ``reseeded`` lists
+    the frames whose new fit was kept, and a frame's CPU seconds are both its fits'."""
     from .baseline import fit_from_previous
     from .fit import fit_pose
 
     p = FitParams(**{**params.__dict__, "method": method})
     joints = np.full((len(voxels), len(JOINT_NAMES), 3), np.nan)
     cov, cpu, status, previous = np.full(len(voxels), np.nan), np.full(len(voxels), np.nan), [], None
-    overlap = np.full(len(voxels), np.nan)
+    overlap, poses = np.full(len(voxels), np.nan), [None] * len(voxels)
     for i, (v, g) in enumerate(zip(voxels, graphs)):
         t0 = time.process_time()
         try:
@@ -74,14 +77,25 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
             status.append(f"failed: {type(exc).__name__}: {exc}")
             continue
         cpu[i] = time.process_time() - t0
-        previous = pose
+        previous = poses[i] = pose
         joints[i], cov[i], overlap[i] = pose.joints, pose.coverage, pose.extras.get("overlap", np.nan)
         status.append(pose.extras.get("status", "ok"))
+    reseeded = []
+    if method == "improved" and sequence.reseed_suspects:  # as the sequence runner does (jobs.reseed_sequence)
+        for i, around in reseed_targets(overlap, sequence.suspect_drop).items():
+            t0 = time.process_time()
+            pose = fit_pose(graphs[i], voxels[i], body, p, up, seeds=[poses[j] for j in around])
+            cpu[i] += time.process_time() - t0  # the frame's fit time is both fits'
+            if pose.extras["overlap"] > overlap[i]:
+                joints[i], cov[i], overlap[i] = pose.joints, pose.coverage, pose.extras["overlap"]
+                status[i] = pose.extras.get("status", "ok")
+                reseeded.append(i)
     namings = [""] * len(voxels)
     if sequence.relabel_sides:
         namings = side_namings(joints, suspect_mask(overlap, sequence.suspect_drop), sequence.relabel_margin)
         joints = np.stack([j[NAMINGS[n]] for j, n in zip(joints, namings)]) if len(joints) else joints
-    return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings}
+    return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings,
+            "reseeded": reseeded}
 
 
 HARD: tuple[str, ...] = ("hands_on_hips", "arms_crossed", "feet_together", "crouch", "upside_down")

@@ -10,6 +10,7 @@ graph, a standard pose placed on the voxels). ``cylinder_mask`` and
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from .config import FitParams
 from .core import Pose, ReebGraph, Voxels
 from .cylinders import VoxelCloud, coverage, covered_mask, cylinder_mask, cylinder_overlap
 from .errors import EstimationError, InputError
+from .kinematics import state_from_pose
 
 METHODS: tuple[str, ...] = ("paper", "improved", "baseline")
 
@@ -25,7 +27,7 @@ __all__ = ["METHODS", "fit_pose", "cylinder_mask", "coverage", "covered_mask"]
 
 
 def fit_pose(graph: ReebGraph | None, voxels: Voxels, body: BodyModel, params: FitParams = FitParams(),
-             up: np.ndarray | None = None) -> Pose:
+             up: np.ndarray | None = None, seeds: Sequence[Pose] = ()) -> Pose:
     """Fit the 11-cylinder model to one frame.
 
     Parameters
@@ -35,6 +37,8 @@ def fit_pose(graph: ReebGraph | None, voxels: Voxels, body: BodyModel, params: F
     body : cylinder sizes.
     params : ``params.method`` picks the fit.
     up : (3,) world up, optional; only a prior (the improved fit's tie-breaks), never required.
+    seeds : fits of the frames around (the improved fit only): each is one more start, kept if its fit
+        overlaps the voxels more (``reseed.reseed_suspects``).
 
     Returns
     -------
@@ -59,7 +63,10 @@ def fit_pose(graph: ReebGraph | None, voxels: Voxels, body: BodyModel, params: F
             from .fit_paper import fit_pose_paper as run
         else:
             from .fit_improved import fit_pose_improved as run
-        state, info = run(graph, cloud, body, params) if params.method == "paper" else run(graph, cloud, body, params, up)
+        if params.method == "paper":
+            state, info = run(graph, cloud, body, params)
+        else:
+            state, info = run(graph, cloud, body, params, up, [state_from_pose(body, p) for p in seeds])
     seconds = time.perf_counter() - t0
     status = "partial" if info.get("failed_parts") else "ok"
     return pose_of(state, voxels, cloud, {"status": status, "method": params.method, "fit_seconds": seconds, **info})

@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -393,7 +394,7 @@ def flip_margin(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: Fi
 
 
 def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
-                      up: np.ndarray | None = None) -> tuple[PoseState, dict]:
+                      up: np.ndarray | None = None, seeds: Sequence[PoseState] = ()) -> tuple[PoseState, dict]:
     """The improved whole fit; returns the state and what happened.
 
     With ``up`` known the chest is first taken pointing up, or toward the head leaf when that lies
@@ -407,6 +408,8 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     ``params.torso_core_skip`` from the fit's waist and the fit overlaps less than ``params.torso_core_below``;
     the other way too when it overlaps less than ``params.upside_down_below`` and no head leaf said which
     way is up. Each hypothesis that overlaps more is kept, and the refits after it start where it did.
+    Each of ``seeds`` (the fits of the frames around, for a frame the sequence found suspect:
+    ``reseed.reseed_suspects``) is a start too: its waist, its spine's way and its facing, kept if better.
     When the feet say the person faces elsewhere than the fitted torso (more than
     ``params.facing_refit_deg``), the fit is done again turned to the feet's facing, kept if better.
     """
@@ -446,11 +449,16 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
                         attempt("from the torso's core", {"torso_core": True}, up=a, inverted=down, root=start)
                 elif head == "" and before < params.upside_down_below:  # no head leaf said which way is up
                     attempt("from the torso's core, turned over", {"torso_core": True}, up=a, inverted=down, root=start)
+    for k, seed in enumerate(seeds):
+        value = overlap(cloud, state) if value is None else value
+        spine = unit(seed.end(1) - seed.root)
+        attempt("from a neighbour's fit", {"seeded_by": k}, up=spine, inverted=up is not None and bool(spine @ unit(up) < 0),
+                root=seed.root, lateral=seed.R[:, 0])
     down = bool(how.get("upside_down") or how.get("inverted"))
     lateral = lateral_from_feet(cloud, state, *knee_cue(params, down))
     if lateral is not None and abs(lateral @ state.R[:, 0]) < np.cos(np.radians(params.facing_refit_deg)):
         tried.append("turned to the feet")
-        turned, other_info = fit_once(graph, cloud, body, params, lateral=lateral, head_node=node, **how)
+        turned, other_info = fit_once(graph, cloud, body, params, head_node=node, **{**how, "lateral": lateral})
         turned_value = overlap(cloud, turned)
         if params.facing_refit == "always" or turned_value > (overlap(cloud, state) if value is None else value):
             state, info, value = turned, {**other_info, "turned_by_feet": True}, turned_value
