@@ -1,6 +1,9 @@
 """Suspect frames fitted again from their neighbours' fits (reseed.py, fit_pose's seeds, the fit bench)."""
 
+import json
+
 import numpy as np
+import pytest
 
 from figure import figure_graph, figure_voxels, posed_state
 from reebpose.body import default_body
@@ -87,3 +90,58 @@ def test_the_fit_bench_fits_the_suspect_frames_again_from_their_neighbours(monke
     off = bench_fit.fit_sequence(list(range(7)), [None] * 7, body, "improved", None,
                                  sequence=SequenceParams(reseed_suspects=False))
     assert off["reseeded"] == [] and np.allclose(off["joints"][3], first[3].joints)
+
+
+# --- real data: the cartwheel of cmu_05_06 on the anny body ------------------------------------------------
+CARTWHEEL = ("cmu_05_06", slice(0, 60, 3))  # 20 frames at 10 fps: standing, then the cartwheel (frames 11-16)
+
+
+@pytest.mark.slow
+def test_on_a_real_cartwheel_the_neighbours_seeds_take_the_joints_nearer(synth_sequence):
+    from reebpose.bench_fit import _graphs, fit_sequence
+    from reebpose.body import estimate_body
+    from reebpose.io.sequence import SequenceDir
+    from reebpose.metrics import joint_errors
+
+    seq = SequenceDir(synth_sequence(*CARTWHEEL))
+    voxels, graphs, _ = _graphs(seq, len(seq))
+    up = seq.info.up_vector
+    body = estimate_body(voxels, graphs, up=up)
+    truth = seq.ground_truth.joints
+    alone = fit_sequence(voxels, graphs, body, "improved", up, sequence=SequenceParams(reseed_suspects=False))
+    seeded = fit_sequence(voxels, graphs, body, "improved", up)
+    before, after = joint_errors(alone["joints"], truth).mean(1), joint_errors(seeded["joints"], truth).mean(1)
+    # measured: frames 12 and 15 fitted again and kept, the sequence's MPJPE 165 -> 97 mm (frames 12-15: ~520 -> 96-373,
+    # the neighbours' right naming also letting the relabelling name frames 13 and 14 right)
+    assert seeded["reseeded"] and set(seeded["reseeded"]) <= set(range(11, 17))
+    assert all(seeded["overlap"][k] > alone["overlap"][k] for k in seeded["reseeded"])
+    assert before.mean() > 0.13 and after.mean() < 0.75 * before.mean(), (before.mean(), after.mean())
+    assert np.allclose(after[:11], before[:11])  # the standing frames are not touched
+
+
+@pytest.mark.slow
+def test_a_sequence_run_fits_its_suspect_frames_again_once(synth_sequence, tmp_path):
+    from reebpose import cli
+
+    src = synth_sequence(*CARTWHEEL)
+    out = tmp_path / "out"
+    assert cli.main(["estimate", str(src), "-o", str(out), "--workers", "2", "--no-progress", "--no-scene"]) == 0
+    frames = json.loads((out / "poses.json").read_text())["frames"]
+    tried = {f["index"]: f["reseed"] for f in frames if "reseed" in f}
+    assert tried and set(tried) <= set(range(11, 17))
+    for k, how in tried.items():
+        assert how["from"] == [k - 1, k + 1]
+    assert any(how["kept"] for how in tried.values())
+    stamps = {k: (out / "frames" / f"{k:06d}.json").stat().st_mtime_ns for k in range(len(frames))}
+    # a resume has nothing left to do: every frame is done and the suspect ones were tried already
+    assert cli.main(["estimate", str(src), "-o", str(out), "--workers", "2", "--no-progress", "--no-scene", "--resume"]) == 0
+    assert stamps == {k: (out / "frames" / f"{k:06d}.json").stat().st_mtime_ns for k in range(len(frames))}
+    off = tmp_path / "off"
+    assert cli.main(["estimate", str(src), "-o", str(off), "--workers", "2", "--no-progress", "--no-scene",
+                     "--no-reseed-suspects"]) == 0
+    plain = {f["index"]: f for f in json.loads((off / "poses.json").read_text())["frames"]}
+    assert not any("reseed" in f for f in plain.values())
+    for k, how in tried.items():  # the new fit is the first one plus the seeds' starts: it overlaps at least as much
+        new = next(f for f in frames if f["index"] == k)
+        assert new["overlap"] >= plain[k]["overlap"] - 1e-12
+        assert (new["overlap"] > plain[k]["overlap"]) == how["kept"]

@@ -7,8 +7,10 @@ small picklable object, so only a path and a frame index cross process borders.
 
 from __future__ import annotations
 
+import sys
+import time
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +20,7 @@ from .config import BvhParams, SceneParams, SequenceParams
 from .core import FrameInput, FrameResult, SequenceInfo
 from .errors import InputError, ReebposeError
 from .pipeline import PipelineParams, Stages, result_of, run_stages, skeleton_stages
-from .sequence import FrameStore, RunSummary, run_sequence
+from .sequence import FrameStore, RunSummary, rerun_frames, run_sequence
 from .sequence.task import open_sequence, run_frame
 
 
@@ -49,6 +51,59 @@ class EstimateTask:
             write_scene_frame(self.out_dir, index, stages.voxels, stages.mesh, stages.graph, stages.pose,
                               self.scene_params)
         return result_of(index, stages)
+
+
+@dataclass(frozen=True)
+class ReseedTask:
+    """``task(source, index)``: frame ``index`` estimated again with its neighbours' fits as seeds (``reseed``).
+
+    ``seeds`` {frame: the neighbours' poses}, ``around`` {frame: their indices}, ``before`` {frame: its first
+    fit's overlap}. The result carries ``reseed`` = {"from": the neighbours, "kept": whether a neighbour's start
+    won (the overlap rose)}, so a resumed run does not fit the frame a third time.
+    """
+
+    inner: EstimateTask
+    seeds: dict
+    around: dict
+    before: dict
+
+    def __call__(self, source: str, index: int) -> FrameResult:
+        task = self.inner
+        seq = open_sequence(source, task.frame_source)
+        stages = run_stages(seq.frame(index), task.body, task.params, seq.info.grid, seq.info.up_vector,
+                            seeds=self.seeds[index])
+        result = task.finish(index, stages)
+        kept = bool(stages.pose.extras.get("overlap", -np.inf) > self.before[index])
+        return replace(result, extras={**result.extras, "reseed": {"from": list(self.around[index]), "kept": kept}})
+
+
+def reseed_sequence(source: str, out: Path, task: EstimateTask, sequence: SequenceParams = SequenceParams(),
+                    scheduler: str | None = None, progress: bool = True, bvh: BvhParams = BvhParams()) -> tuple[list[int], list[str]]:
+    """Fit the run's suspect frames again from their neighbours' first fits (``reseed.reseed_targets``), on the
+    workers, each new fit replacing its frame's file (kept there only when its overlap is higher: the same fit
+    plus the seeds' starts); frames already tried (``reseed`` in their record) are not tried again.
+    Returns the frames whose neighbours' start won and the notes."""
+    from .quality import frame_overlap
+    from .reseed import reseed_targets
+
+    store = FrameStore(out)
+    frames = open_sequence(source, task.frame_source).info.frames
+    results = store.collect(range(frames))
+    overlaps = [frame_overlap(r) for r in results]
+    targets = {k: around for k, around in reseed_targets(overlaps, sequence.suspect_drop).items()
+               if "reseed" not in results[k].pose.extras}
+    if not targets:
+        return [], []
+    seeds = {k: tuple(results[j].pose for j in around) for k, around in targets.items()}
+    rerun = ReseedTask(task, seeds, targets, {k: overlaps[k] for k in targets})
+    written, failures, notes = rerun_frames(source, out, rerun, sorted(targets), sequence, scheduler, progress, bvh,
+                                            label="suspect frames from their neighbours")
+    kept = [k for k in written if store.read(k).pose.extras.get("reseed", {}).get("kept")]
+    notes = [f"{len(targets)} suspect frame{'s' if len(targets) != 1 else ''} fitted again from the fits of the frames "
+             f"around: {len(kept)} kept the new fit (\"reseed\" in poses.json)" + (f": {', '.join(map(str, kept[:20]))}" if kept else ""),
+             *(f"frame {k} could not be fitted again (its first fit is kept): {why}" for k, why in sorted(failures.items())),
+             *notes]
+    return kept, notes
 
 
 def sequence_body(source: str, body_file: str | None, params: PipelineParams,
@@ -84,6 +139,7 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
 
     ``frame_source`` picks the input of a directory that has several (voxels, silhouettes, meshes).
     """
+    began = time.perf_counter()
     source = str(Path(source).resolve())
     out = Path(out_dir)
     body = sequence_body(source, body_file, params, frame_source)
@@ -97,6 +153,12 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
     else:
         summary = run_sequence(source, out, task, sequence, scheduler=scheduler, resume=resume, progress=progress,
                                bvh=bvh)
+        if params.fit.method == "improved" and sequence.reseed_suspects:
+            _, notes = reseed_sequence(source, out, task, sequence, scheduler, progress, bvh)
+            if notes:
+                summary = replace(summary, notes=tuple(notes), seconds=time.perf_counter() - began)
+                if progress:
+                    print("\n".join(f"  note: {n}" for n in notes), file=sys.stderr)
     write_run_report(source, out, params.fit.method)
     return summary
 
@@ -121,9 +183,6 @@ def write_run_report(source: str, out: Path, method: str) -> Path:
 def _track_sequence(source: str, out: Path, inner: EstimateTask, resume: bool, progress: bool,
                     bvh: BvhParams, sequence: SequenceParams) -> RunSummary:
     """The baseline is a tracker: frames in order, each from the previous pose, so one process."""
-    import sys
-    import time
-
     from tqdm import tqdm
 
     start = time.perf_counter()

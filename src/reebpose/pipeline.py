@@ -7,7 +7,7 @@ silhouettes + cameras --hull--> Voxels --surface--> Mesh --geodesic--> mu
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -79,10 +79,11 @@ def skeleton_stages(frame: FrameInput, params: PipelineParams = PipelineParams()
 
 
 def run_stages(frame: FrameInput, body: BodyModel, params: PipelineParams = PipelineParams(), grid: Grid | None = None,
-               up: np.ndarray | None = None, previous: Pose | None = None) -> Stages:
+               up: np.ndarray | None = None, previous: Pose | None = None, seeds: Sequence[Pose] = ()) -> Stages:
     """Every step for one frame, keeping the intermediate results.
 
-    ``previous`` is used only by ``method="baseline"`` (the paper's tracker, which skips the graph).
+    ``previous`` is used only by ``method="baseline"`` (the paper's tracker, which skips the graph); ``seeds``
+    (neighbouring frames' fits, ``reseed``) only by ``method="improved"``.
     """
     t0 = time.perf_counter()
     baseline = params.fit.method == "baseline"
@@ -93,7 +94,7 @@ def run_stages(frame: FrameInput, body: BodyModel, params: PipelineParams = Pipe
 
         stages.pose = stages.timed("fit", fit_from_previous, stages.voxels, body, previous, params.fit, up=up)
     else:
-        stages.pose = stages.timed("fit", fit.fit_pose, stages.graph, stages.voxels, body, params.fit, up=up)
+        stages.pose = stages.timed("fit", fit.fit_pose, stages.graph, stages.voxels, body, params.fit, up=up, seeds=seeds)
     stages.timings["total"] = round((time.perf_counter() - t0) * 1000.0, 3)
     return stages
 

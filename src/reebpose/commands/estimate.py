@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
         options = sequence_options(args)
         summary = jobs.estimate_sequence(source, args.output, params, args.body, sequence=options.pop("params"),
                                          scene=args.scene, bvh=bvh, frame_source=args.source, **options)
-        return 0 if summary.done > 0 or summary.frames == 0 else 1
+        return 0 if summary.done + summary.skipped > 0 or summary.frames == 0 else 1  # a resume with all done succeeds
     result = jobs.estimate_file(source, args.output, params, args.body, args.voxel_size, scene=args.scene, bvh=bvh)
     if result.ok:
         print(f"{source}: ok, coverage {result.pose.coverage:.3f} -> {args.output}/poses.json", file=sys.stderr)

@@ -19,12 +19,12 @@ from ..config import BvhParams, SequenceParams
 from ..errors import InputError
 from .cluster import run_dask
 from .local import default_workers, run_local
-from .store import FrameStore
+from .store import MANIFEST, FrameStore
 from .task import RUN_KEY, FrameTask, OnFrameInput, open_sequence, read_frame, run_frame
 
 __all__ = [
     "RUN_KEY", "FrameStore", "FrameTask", "OnFrameInput", "RunSummary", "assemble_outputs", "read_frame", "run_frame",
-    "run_sequence",
+    "rerun_frames", "run_sequence",
 ]
 
 
@@ -97,6 +97,35 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     if progress:
         print(summary.format(), file=sys.stderr)
     return summary
+
+
+def rerun_frames(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, frames: Iterable[int],
+                 params: SequenceParams = SequenceParams(), scheduler: str | None = None, progress: bool = True,
+                 bvh: BvhParams = BvhParams(), label: str = "again") -> tuple[list[int], dict[int, str], list[str]]:
+    """Run ``frame_fn`` again on ``frames`` of the run in ``out_dir``, locally or on the Dask cluster as
+    ``run_sequence`` does; each frame whose new result is ok replaces its file as it arrives (a frame that fails
+    again keeps the file it had: no work is lost), and poses.* are assembled again at the end.
+    Returns the frames rewritten, the failures' reasons and the assembly's notes."""
+    from tqdm import tqdm
+
+    source = str(Path(source).resolve())
+    info = open_sequence(source).info
+    store = FrameStore(out_dir)
+    if store.manifest() is None:
+        raise InputError(f"{out_dir}: not the output of a sequence run (no {store.out_dir / MANIFEST})")
+    todo = _indices(frames, info.frames, source)
+    written, failures = [], {}
+    with tqdm(total=len(todo), desc=label, unit="frame", file=sys.stderr, dynamic_ncols=True,
+              disable=not (progress and sys.stderr.isatty())) as bar:
+        for result in _closing(_execute(frame_fn, source, todo, params, scheduler)):
+            if result.ok:
+                store.write(result)
+                written.append(result.index)
+            else:
+                failures[result.index] = result.error
+            bar.update(1)
+    _, notes = store.assemble(range(info.frames), info, bvh, params)
+    return sorted(written), failures, notes
 
 
 def _execute(frame_fn: FrameTask, source: str, todo: list[int], params: SequenceParams, scheduler: str | None):
