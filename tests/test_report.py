@@ -85,3 +85,23 @@ def test_report_counts_lists_and_shades_the_suspect_frames(tmp_path):
     renamed = write_report(tmp_path / "renamed", marked, 30.0).read_text()
     assert ("<li>frame 3: overlap 0.420; renamed left &lt;-&gt; right (the legs) to agree with the frames around it</li>"
             in renamed)
+
+
+def test_report_says_which_frames_were_fitted_again_from_their_neighbours(tmp_path):
+    from dataclasses import replace
+
+    from reebpose.quality import mark_suspect
+
+    results = _results(moving_poses(6))
+    overlaps = [0.6, 0.6, 0.6, 0.42, 0.6, 0.59]
+    results = [replace(r, pose=replace(r.pose, extras={"overlap": v})) for r, v in zip(results, overlaps)]
+    results[3] = replace(results[3], pose=replace(results[3].pose, extras={"overlap": 0.42, "reseed": {"from": [2, 4], "kept": False}}))
+    results[5] = replace(results[5], pose=replace(results[5].pose, extras={"overlap": 0.59, "reseed": {"from": [4], "kept": True}}))
+    page = write_report(tmp_path, mark_suspect(results, drop=0.05), 30.0).read_text()
+    assert "<td>fitted again from their neighbours (new fit kept)</td><td>2 (1)</td>" in page
+    assert "<li>frame 3: overlap 0.420; fitted again from frames 2 and 4: the first fit kept</li>" in page
+    assert "<h2>Frames fitted again from their neighbours</h2>" in page  # frame 5: suspect no longer
+    assert "<li>frame 5: overlap 0.590; fitted again from frame 4: the new fit kept</li>" in page
+    plain = write_report(tmp_path / "plain", _results(moving_poses(3)), 30.0).read_text()
+    assert "<td>fitted again from their neighbours (new fit kept)</td><td>0 (0)</td>" in plain
+    assert "Frames fitted again" not in plain

@@ -84,21 +84,20 @@ def reseed_sequence(source: str, out: Path, task: EstimateTask, sequence: Sequen
     plus the seeds' starts); frames already tried (``reseed`` in their record) are not tried again.
     Returns the frames whose neighbours' start won and the notes."""
     from .quality import frame_overlap
-    from .reseed import reseed_targets
+    from .reseed import reseed_of, reseed_targets
 
     store = FrameStore(out)
     frames = open_sequence(source, task.frame_source).info.frames
     results = store.collect(range(frames))
     overlaps = [frame_overlap(r) for r in results]
-    targets = {k: around for k, around in reseed_targets(overlaps, sequence.suspect_drop).items()
-               if "reseed" not in results[k].pose.extras}
+    targets = {k: around for k, around in reseed_targets(overlaps, sequence.suspect_drop).items() if not reseed_of(results[k])}
     if not targets:
         return [], []
     seeds = {k: tuple(results[j].pose for j in around) for k, around in targets.items()}
     rerun = ReseedTask(task, seeds, targets, {k: overlaps[k] for k in targets})
     written, failures, notes = rerun_frames(source, out, rerun, sorted(targets), sequence, scheduler, progress, bvh,
                                             label="suspect frames from their neighbours")
-    kept = [k for k in written if store.read(k).pose.extras.get("reseed", {}).get("kept")]
+    kept = [k for k in written if reseed_of(store.read(k)).get("kept")]
     notes = [f"{len(targets)} suspect frame{'s' if len(targets) != 1 else ''} fitted again from the fits of the frames "
              f"around: {len(kept)} kept the new fit (\"reseed\" in poses.json)" + (f": {', '.join(map(str, kept[:20]))}" if kept else ""),
              *(f"frame {k} could not be fitted again (its first fit is kept): {why}" for k, why in sorted(failures.items())),

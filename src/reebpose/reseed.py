@@ -15,7 +15,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .core import FrameResult
 from .quality import suspect_mask
+
+
+def reseed_of(result: FrameResult) -> dict:
+    """The frame's ``reseed`` record, {"from": [neighbour indices], "kept": whether the new fit won}; {} when the
+    frame was not fitted again."""
+    extras = result.pose.extras if result.ok and result.pose is not None else result.extras
+    value = extras.get("reseed")
+    return value if isinstance(value, dict) else {}
 
 
 def reseed_targets(overlaps: Sequence[float] | np.ndarray, drop: float) -> dict[int, list[int]]:

@@ -18,6 +18,7 @@ from ..core import FrameResult, GroundTruth, Voxels
 from ..metrics import Evaluation, evaluate_results, stack_results
 from ..quality import frame_overlap, is_suspect
 from ..relabel import naming_of
+from ..reseed import reseed_of
 from . import plots
 
 _STYLE = """body{font-family:system-ui,sans-serif;max-width:960px;margin:2em auto;color:#222}
@@ -49,6 +50,8 @@ def summary_rows(results: Sequence[FrameResult], fps: float, ev: Evaluation | No
     suspect = sum(is_suspect(r) for r in results)
     rows = [("frames", str(len(results))), ("frame rate", f"{fps:g} fps"), ("failed frames", str(failed)),
             ("suspect frames (fit overlaps the voxels least)", str(suspect)),
+            ("fitted again from their neighbours (new fit kept)",
+             f"{sum(bool(reseed_of(r)) for r in results)} ({sum(bool(reseed_of(r).get('kept')) for r in results)})"),
             ("coverage E_f min", _fmt(finite.min() if finite.size else np.nan, 3)),
             ("coverage E_f median", _fmt(np.median(finite) if finite.size else np.nan, 3))]
     if ev is not None:
@@ -132,7 +135,12 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
     if suspect:
         parts += ["<h2>Suspect frames</h2><p>Their fit overlaps the voxels clearly less than the sequence's other frames "
                   "do (<code>quality.mark_suspect</code>): check them before use.</p><ul>"] + [
-            f"<li>frame {r.index}: overlap {_fmt(frame_overlap(r), 3)}{_renamed(r)}</li>" for r in suspect] + ["</ul>"]
+            _frame_line(r) for r in suspect] + ["</ul>"]
+    rescued = [r for r in results if not is_suspect(r) and reseed_of(r).get("kept")]
+    if rescued:
+        parts += ["<h2>Frames fitted again from their neighbours</h2><p>Suspect after the first fit, fitted again with the "
+                  "fits of the frames around as extra starts (<code>reseed.py</code>), and no longer suspect.</p><ul>"] + [
+            _frame_line(r) for r in rescued] + ["</ul>"]
     failed = [r for r in results if not r.ok]
     if failed:
         parts += ["<h2>Failed frames</h2><ul>"] + [
@@ -140,6 +148,21 @@ def report_html(results: Sequence[FrameResult], fps: float, truth: GroundTruth |
     body = "\n".join(parts)
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
             f"<style>{_STYLE}</style></head><body>\n{body}\n</body></html>\n")
+
+
+def _frame_line(result: FrameResult) -> str:
+    """A suspect (or rescued) frame's list item: its overlap, how it was fitted again, how it was renamed."""
+    return f"<li>frame {result.index}: overlap {_fmt(frame_overlap(result), 3)}{_reseeded(result)}{_renamed(result)}</li>"
+
+
+def _reseeded(result: FrameResult) -> str:
+    """"; fitted again from frames ..." when the sequence fitted the frame again from its neighbours (``reseed``)."""
+    how = reseed_of(result)
+    if not how:
+        return ""
+    around = " and ".join(str(k) for k in how.get("from", []))
+    return f"; fitted again from frame{'s' if len(how.get('from', [])) != 1 else ''} {around}: " + (
+        "the new fit kept" if how.get("kept") else "the first fit kept")
 
 
 def _renamed(result: FrameResult) -> str:
