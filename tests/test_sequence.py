@@ -216,3 +216,21 @@ def test_bench_figures_are_rendered_from_the_report():
         {**run, "run": "local, 2 worker(s)", "seconds": 5.5, "frames_per_second": 1.82}]}
     rows = markdown(report).splitlines()
     assert rows[-1] == "| local, 2 worker(s) | 1.82 | 5.5 | 1.82x | 0.90 | 0.50 | 1.0 | 90 -> 91 |"
+
+
+def test_frames_run_again_replace_only_the_files_of_those_that_come_out_ok(seq, tmp_path):
+    from reebpose.sequence import rerun_frames
+
+    out = tmp_path / "out"
+    run_sequence(seq, out, frame_task, FAST, progress=False)
+    before = {i: (out / "frames" / f"{i:06d}.json").read_text() for i in range(12)}
+    # frame 2 raises this time, frame 4 (empty) fails again: both keep the files they had
+    written, failures, notes = rerun_frames(seq, out, partial(frame_task, raise_on=(2,)), [1, 2, 4], FAST, progress=False)
+    assert written == [1] and sorted(failures) == [2, 4] and "KeyError" in failures[2]
+    after = {i: (out / "frames" / f"{i:06d}.json").read_text() for i in range(12)}
+    assert after[1] != before[1]  # rewritten (its runner record is new)...
+    assert json.loads(after[1])["joints"] == json.loads(before[1])["joints"]  # ...with the same pose
+    assert all(after[i] == before[i] for i in range(12) if i != 1)
+    assert [f["status"] for f in json.loads((out / "poses.json").read_text())["frames"]][:5] == ["ok"] * 4 + ["failed"]
+    with pytest.raises(InputError, match="not the output of a sequence run"):
+        rerun_frames(seq, tmp_path / "nothing", frame_task, [1], FAST, progress=False)
