@@ -7,6 +7,7 @@ axis directions only touches the cells near the fixed joint.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -229,8 +230,8 @@ class VoxelCloud:
         start, end = _vec(start), _vec(end)
         centre = (start + end) / 2
         axis = end - start
-        length = float(np.linalg.norm(axis))
-        reach = np.hypot(0.5 * np.linalg.norm(np.subtract(end, start)), radius)
+        length = math.sqrt(float(axis.dot(axis)))  # np.linalg.norm's very steps (sqrt of the dot), without its overhead
+        reach = np.hypot(0.5 * length, radius)
         fit_kernels.explain(*self._grid, self.points, out, start,
                             axis / length if length else axis, length, centre, float(reach), float(radius))
 

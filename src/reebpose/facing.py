@@ -13,13 +13,13 @@ from __future__ import annotations
 import numpy as np
 
 from .cylinders import VoxelCloud, cylinder_mask
-from .kinematics import PoseState, frame_from, unit
+from .kinematics import PoseState, cross, frame_from, unit
 
 
 def _perp_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a = unit(axis)
-    u = unit(np.cross(a, [0, 0, 1.0]) if abs(a[2]) < 0.9 else np.cross(a, [1.0, 0, 0]))
-    return u, np.cross(a, u)
+    u = unit(cross(a, [0, 0, 1.0]) if abs(a[2]) < 0.9 else cross(a, [1.0, 0, 0]))
+    return u, cross(a, u)
 
 
 def lateral_from_torso(cloud: VoxelCloud, root: np.ndarray, chest_dir: np.ndarray, length: float, radius: float) -> np.ndarray:
@@ -101,7 +101,7 @@ def lateral_from_feet(cloud: VoxelCloud, state: PoseState, knees: float = 1.0, l
     fwd = fwd - (fwd @ up) * up
     if np.linalg.norm(fwd) < 1e-6:
         return None
-    return unit(np.cross(fwd, up))
+    return unit(cross(fwd, up))
 
 
 def facing_is_swapped(cloud: VoxelCloud, state: PoseState, knees: float = 1.0, least: float = 0.0) -> bool:

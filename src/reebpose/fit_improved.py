@@ -30,7 +30,7 @@ from .cylinders import VoxelCloud, cylinder_overlap
 from .facing import facing_is_swapped, lateral_from_feet, lateral_from_girdles, lateral_from_limbs, lateral_from_torso
 from .fit_paper import candidates, place_end
 from .headleaf import head_leaf
-from .kinematics import PoseState, frame_from, unit
+from .kinematics import PoseState, cross, frame_from, unit
 from .search import Score, fill, pattern_search
 from .subskeleton import WorkGraph
 from .torsocore import torso_core
@@ -115,7 +115,7 @@ class Fitter:
         for hit in hits[: self.params.lower_candidates if i in LOWER else self.params.candidates]:
             d, s = self.search(i, hit[1] - start, score, limit)
             path = self.wg.shortest_path(start_node, hit[2])
-            claimed = np.mean([self.wg.flag[n] for n in path[1:]]) if len(path) > 1 else 0.0
+            claimed = sum(self.wg.flag[n] for n in path[1:]) / (len(path) - 1) if len(path) > 1 else 0.0  # np.mean's value
             out.append((s * (1.0 - 0.5 * claimed), d, hit))
         prior = self.prior(i)
         if prior is not None and self.params.limb_prior:  # a hand on the body hides its branch: try the rest pose too
@@ -255,8 +255,8 @@ def refine_root(f: Fitter) -> np.ndarray:
     """
     p = f.params
     spine = unit(f.state.end(1) - f.state.root)
-    u = unit(np.cross(spine, [1.0, 0, 0]) if abs(spine[0]) < 0.9 else np.cross(spine, [0, 1.0, 0]))
-    w = np.cross(spine, u)
+    u = unit(cross(spine, [1.0, 0, 0]) if abs(spine[0]) < 0.9 else cross(spine, [0, 1.0, 0]))
+    w = cross(spine, u)
     s = np.arange(-p.root_search_down, p.root_search_up + 1e-9, p.root_search_step)
     a = np.array([-1.0, 0.0, 1.0]) * p.root_search_step * 1.5
     S, A, B = np.meshgrid(s, a, a, indexing="ij")

@@ -28,12 +28,20 @@ def unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(n > 0, n, 1.0)
 
 
+def cross(a, b) -> np.ndarray:
+    """(3,) ``np.cross(a, b)`` of two 3-vectors, the same float steps (numpy's pairs of products, each less the
+    other) without its axis handling, which cost ~20x the arithmetic in the fit's hot loops."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation (3, 3) turning unit vector ``a`` onto unit vector ``b`` (no twist)."""
     a, b = unit(a), unit(b)
-    v, c = np.cross(a, b), float(a @ b)
+    v, c = cross(a, b), float(a @ b)
     if c < -1 + 1e-9:
-        perp = unit(np.cross(a, [1.0, 0, 0]) if abs(a[0]) < 0.9 else np.cross(a, [0, 1.0, 0]))
+        perp = unit(cross(a, [1.0, 0, 0]) if abs(a[0]) < 0.9 else cross(a, [0, 1.0, 0]))
         return 2 * np.outer(perp, perp) - np.eye(3)
     vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
     return np.eye(3) + vx + vx @ vx / (1 + c)
@@ -44,9 +52,9 @@ def frame_from(up: np.ndarray, right: np.ndarray) -> np.ndarray:
     z = unit(up)
     x = np.asarray(right, float) - (np.asarray(right, float) @ z) * z
     if np.linalg.norm(x) < 1e-9:
-        x = np.cross(z, [0, 0, 1.0]) if abs(z[2]) < 0.9 else np.cross(z, [0, 1.0, 0])
+        x = cross(z, [0, 0, 1.0]) if abs(z[2]) < 0.9 else cross(z, [0, 1.0, 0])
     x = unit(x)
-    return np.stack([x, np.cross(z, x), z], axis=1)
+    return np.stack([x, cross(z, x), z], axis=1)
 
 
 def cone_directions(centre: np.ndarray, half_angle: float, step: float) -> np.ndarray:
@@ -60,8 +68,8 @@ def cone_directions(centre: np.ndarray, half_angle: float, step: float) -> np.nd
     th, de = np.meshgrid(a, a, indexing="ij")
     local = np.stack([np.cos(de) * np.cos(th), np.cos(de) * np.sin(th), np.sin(de)], axis=-1).reshape(-1, 3)
     c = unit(centre)
-    u = unit(np.cross(c, [0, 0, 1.0]) if abs(c[2]) < 0.9 else np.cross(c, [1.0, 0, 0]))
-    w = np.cross(c, u)
+    u = unit(cross(c, [0, 0, 1.0]) if abs(c[2]) < 0.9 else cross(c, [1.0, 0, 0]))
+    w = cross(c, u)
     return local @ np.stack([c, u, w])
 
 
@@ -102,7 +110,7 @@ def joints_frame(joints: np.ndarray) -> np.ndarray:
     x = unit(joints[12] - joints[9])
     z = joints[1] - joints[0]
     z = unit(z - (z @ x) * x)
-    return np.stack([x, np.cross(z, x), z], axis=1)
+    return np.stack([x, cross(z, x), z], axis=1)
 
 
 def offset_joints(joints: np.ndarray, offsets: np.ndarray) -> np.ndarray:
