@@ -6,6 +6,7 @@ World units are metres throughout (``formats.md``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -42,6 +43,13 @@ def _array(value: Any, what: str, shape: tuple[int | None, ...], dtype=float) ->
         raise FormatError(f"{what} must be finite, got {arr.tolist()!r:.120}")
     arr.setflags(write=False)
     return arr
+
+
+def vector_length(v) -> float:
+    """|v| of one vector: ``np.linalg.norm``'s very steps (the square root of ``v.dot(v)``) without its overhead,
+    which the fit's hot loops paid thousands of times a frame."""
+    v = np.asarray(v, dtype=float)
+    return math.sqrt(float(v.dot(v)))
 
 
 def _fmt_shape(shape: tuple[int | None, ...]) -> str:
@@ -330,7 +338,7 @@ class Cylinder:
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(np.asarray(self.end) - np.asarray(self.start)))
+        return vector_length(np.subtract(self.end, self.start))
 
 
 @dataclass(frozen=True, eq=False)

@@ -7,14 +7,13 @@ axis directions only touches the cells near the fixed joint.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from . import fit_kernels
-from .core import Cylinder, Voxels
+from .core import Cylinder, Voxels, vector_length
 
 
 def cylinder_mask(points: np.ndarray, start: np.ndarray, end: np.ndarray, radius: float) -> np.ndarray:
@@ -56,7 +55,7 @@ def covered_mask(points: np.ndarray, cylinders: Sequence[Cylinder], tree: cKDTre
         near = lambda centre, reach: np.asarray(tree.query_ball_point(centre, reach), dtype=int)  # noqa: E731
     for c in cylinders:
         start, end = np.asarray(c.start, float), np.asarray(c.end, float)
-        reach = np.hypot(0.5 * np.linalg.norm(end - start), c.radius)
+        reach = np.hypot(0.5 * vector_length(end - start), c.radius)
         idx = near((start + end) / 2, reach)
         if idx.size:
             inside[idx[cylinder_mask(pts[idx], start, end, c.radius)]] = True
@@ -79,7 +78,7 @@ def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder], occupied_only: b
         if np.any(hi <= lo):
             continue
         axis = ends[1] - ends[0]
-        length = float(np.linalg.norm(axis))
+        length = vector_length(axis)
         fit_kernels.cover_block(out, voxels.occupancy if occupied_only else None, lo.astype(np.int64), hi.astype(np.int64), voxels.origin, voxels.spacing, ends[0],
                                 axis / length if length else axis, length, float(c.radius))
     return out
@@ -230,7 +229,7 @@ class VoxelCloud:
         start, end = _vec(start), _vec(end)
         centre = (start + end) / 2
         axis = end - start
-        length = math.sqrt(float(axis.dot(axis)))  # np.linalg.norm's very steps (sqrt of the dot), without its overhead
+        length = vector_length(axis)
         reach = np.hypot(0.5 * length, radius)
         fit_kernels.explain(*self._grid, self.points, out, start,
                             axis / length if length else axis, length, centre, float(reach), float(radius))

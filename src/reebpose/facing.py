@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .core import vector_length
 from .cylinders import VoxelCloud, cylinder_mask
 from .kinematics import PoseState, cross, frame_from, unit
 
@@ -88,7 +89,7 @@ def forward_cue(cloud: VoxelCloud, state: PoseState, knees: float = 1.0, least: 
         hip, knee = state.start(thigh), state.end(thigh)
         line = unit(ankle - hip)
         off = (knee - hip) - ((knee - hip) @ line) * line
-        bend = float(np.linalg.norm(off))
+        bend = vector_length(off)
         if bend > least * b.height:
             total += off * (5.0 * knees * (1.0 - least * b.height / bend))
     return total

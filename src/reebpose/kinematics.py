@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from .body import MIRROR, PART_NAMES, BodyModel
-from .core import Cylinder, Pose
+from .core import Cylinder, Pose, vector_length
 
 _SIDE = np.array([-1.0, 1.0, 1.0])  # the left side mirrors the right's x offset
 
@@ -51,7 +51,7 @@ def frame_from(up: np.ndarray, right: np.ndarray) -> np.ndarray:
     """Rotation with columns (right, forward, up): ``up`` kept, ``right`` made orthogonal to it."""
     z = unit(up)
     x = np.asarray(right, float) - (np.asarray(right, float) @ z) * z
-    if np.linalg.norm(x) < 1e-9:
+    if vector_length(x) < 1e-9:
         x = cross(z, [0, 0, 1.0]) if abs(z[2]) < 0.9 else cross(z, [0, 1.0, 0])
     x = unit(x)
     return np.stack([x, cross(z, x), z], axis=1)

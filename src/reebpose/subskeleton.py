@@ -218,4 +218,4 @@ class WorkGraph:
 
 def _allclose(a: np.ndarray, b: np.ndarray) -> bool:
     """``np.allclose(a, b)`` for finite points (its very test, |a - b| <= 1e-8 + 1e-5 |b|, without its overhead)."""
-    return bool(np.all(np.abs(np.subtract(a, b)) <= 1e-8 + 1e-5 * np.abs(b)))
+    return all(abs(x - y) <= 1e-8 + 1e-5 * abs(y) for x, y in zip(np.asarray(a, float).tolist(), np.asarray(b, float).tolist()))  # the same steps
