@@ -130,7 +130,7 @@ def test_fit_bench_pools_sequences_and_tables_hard_frames():
     with_paper = {"methods": ["a", "paper"], "sequences": {
         k: {**e, "_raw": {**e["_raw"], "paper": slow}} for k, e in report["sequences"].items()}}
     table = markdown(with_paper, "x")
-    assert "| 25 | 0.50 |" in table and "| 50 | 1.00 |" in table
+    assert "| 25.0 | 0.50 |" in table and "| 50.0 | 1.00 |" in table
     a = pooled(report, "a")
     assert a["frames"] == 8 and abs(a["mpjpe_mm"] - 30.0) < 1e-9 and a["pck100"] == 1.0
     assert pooled(report, "b")["pck100"] == 0.0 and abs(pooled(report, "a", ["s2"])["mpjpe_mm"] - 40.0) < 1e-9

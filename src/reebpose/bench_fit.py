@@ -243,9 +243,9 @@ def markdown(report: dict, command: str) -> str:
     for m in methods:
         r = pooled(report, m)
         ratio = r["fit_ms_median"] / paper_ms if paper_ms > 0 else float("nan")  # the machine's noise moves both alike
-        lines.append(f"| {m} | {r['frames']} | {r['mpjpe_mm']:.1f} | {r['pck50']:.0%} | {r['pck100']:.1%} | {r['pcp']:.0%} | "
+        lines.append(f"| {m} | {r['frames']} | {r['mpjpe_mm']:.1f} | {r['pck50']:.0%} | {r['pck100']:.2%} | {r['pcp']:.0%} | "
                      f"{r['swaps_arms']}, {r['swaps_legs']} | {r['coverage_median']:.3f} | {r['coverage_min']:.3f} | "
-                     f"{r['frames_cov_below_0_8']} | {r['fit_ms_median']:.0f} | {'-' if ratio != ratio else f'{ratio:.2f}'} |")
+                     f"{r['frames_cov_below_0_8']} | {r['fit_ms_median']:.1f} | {'-' if ratio != ratio else f'{ratio:.2f}'} |")
     lines += ["", "| clip, body | " + " | ".join(f"{m} MPJPE / PCK@100" for m in methods) + " |", "|---|" + "---|" * len(methods)]
     for key, e in report["sequences"].items():
         cells = [f"{r['mpjpe_mm']:.0f} mm / {r['pck100']:.0%}" for r in (pooled(report, m, [key]) for m in methods)]
