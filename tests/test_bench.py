@@ -137,7 +137,7 @@ def test_fit_bench_pools_sequences_and_tables_hard_frames():
     assert a["frames_cov_below_0_8"] == 2 and a["coverage_min"] == 0.7 and abs(a["fit_ms_median"] - 25.0) < 1e-9
     text = markdown(report, "reebpose bench --suite fit -- x")
     assert "| a | 8 | 30.0 |" in text and "| one | 20 mm / 100% | 200 mm / 0% |" in text
-    assert "| 25 | - |" in text  # no paper's fit in the run: no ratio
+    assert "| 25.0 | - |" in text  # no paper's fit in the run: no ratio
     assert "| none of these |" in text and "| upside down | 0 | - | - |" in text
     assert "| a | 0 | 0 | 0 |" in text and "| b | 0 | 8 | 0 |" in text  # 4 frames a sequence: too few to mark any
 
