@@ -160,14 +160,20 @@ def test_fit_bench_takes_any_fit_setting_from_the_command_line(monkeypatch, caps
 
     seen = {}
 
-    def run(dirs, methods, frames, body, params=FitParams()):
-        seen.update(dirs=list(dirs), methods=list(methods), params=params)
+    from reebpose.config import SequenceParams
+
+    def run(dirs, methods, frames, body, params=FitParams(), sequence=SequenceParams()):
+        seen.update(dirs=list(dirs), methods=list(methods), params=params, sequence=sequence)
         return {"methods": list(methods), "sequences": {}}
 
     monkeypatch.setattr(bf, "run", run)
-    assert bf.main(["some/seq", "--methods", "improved", "--root-pass-candidates", "2", "--min-fill", "0.3"]) == 0
+    assert bf.main(["some/seq", "--methods", "improved", "--root-pass-candidates", "2", "--min-fill", "0.3",
+                    "--no-reseed-suspects"]) == 0
     assert seen["dirs"] == ["some/seq"] and seen["methods"] == ["improved"]
     assert seen["params"].root_pass_candidates == 2 and seen["params"].min_fill == 0.3
     assert seen["params"].candidates == FitParams().candidates  # the others keep their defaults
+    assert seen["sequence"] == SequenceParams(reseed_suspects=False)  # the steps over a sequence too
     bf.main(["some/seq"])
-    assert seen["params"] == FitParams()
+    assert seen["params"] == FitParams() and seen["sequence"] == SequenceParams()
+    with pytest.raises(SystemExit):  # the runner's own settings are not the bench's
+        bf.main(["some/seq", "--workers", "2"])

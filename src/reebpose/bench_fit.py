@@ -144,8 +144,10 @@ def score(result: dict, truth: np.ndarray | None, up: np.ndarray | None = None) 
 
 
 def run(sequence_dirs: Sequence[str | Path], methods: Sequence[str] = ("paper", "improved", "baseline"),
-        frames: int | None = None, body: BodyModel | str | Path | None = None, params: FitParams = FitParams()) -> dict:
-    """Fit and score each method on each sequence; ``body`` None = estimated from the sequence's voxels."""
+        frames: int | None = None, body: BodyModel | str | Path | None = None, params: FitParams = FitParams(),
+        sequence: SequenceParams = SequenceParams()) -> dict:
+    """Fit and score each method on each sequence; ``body`` None = estimated from the sequence's voxels; ``sequence``:
+    the steps over the sequence (the suspect frames fitted again, the sides renamed: ``fit_sequence``)."""
     from .io.sequence import SequenceDir
 
     report: dict = {"methods": list(methods), "sequences": {}}
@@ -161,7 +163,7 @@ def run(sequence_dirs: Sequence[str | Path], methods: Sequence[str] = ("paper", 
         entry = {"graph_ms_median": float(np.median(graph_s) * 1000), "body_height": b.height, "label": Path(path).name,
                  "_raw": {"truth": truth, "up": up}}
         for m in methods:
-            fitted = fit_sequence(voxels, graphs, b, m, up, params)
+            fitted = fit_sequence(voxels, graphs, b, m, up, params, sequence)
             entry["_raw"][m] = fitted
             entry[m] = score(fitted, truth, up)
         report["sequences"][str(path)] = entry
@@ -180,6 +182,8 @@ def summary_table(report: dict) -> str:
 
 
 README_START, README_END = "<!-- bench-fit:start -->", "<!-- bench-fit:end -->"
+#: SequenceParams fields of the runner alone (processes, retries, assembly), which the bench has no use for.
+RUNNER_ONLY = ("workers", "retries", "start_method", "assemble_every")
 
 
 def _pooled_arrays(report: dict, keys: Sequence[str] | None, *path: str) -> np.ndarray:
@@ -288,12 +292,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .commands import add_params, params_from
 
     add_params(ap, FitParams, skip=("method",))  # every fit setting, to measure one against the defaults
+    add_params(ap, SequenceParams, skip=RUNNER_ONLY)  # and the steps over a sequence (--no-reseed-suspects, ...)
     args = ap.parse_args(argv)
     params = params_from(args, FitParams)
     labelled = clip_sequences(args.clips, args.bodies, args.spread) if args.clips else []
     if not labelled and not args.sequences:
         ap.error("give sequence directories or --clips")
-    report = run([*args.sequences, *(d for _, d in labelled)], args.methods.split(","), args.frames, args.body, params)
+    report = run([*args.sequences, *(d for _, d in labelled)], args.methods.split(","), args.frames, args.body, params,
+                 params_from(args, SequenceParams))
     for label, d in labelled:
         report["sequences"][str(d)]["label"] = label
     print(summary_table(report))
