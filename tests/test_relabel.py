@@ -8,7 +8,7 @@ from reebpose.body import default_body
 from reebpose.config import SequenceParams
 from reebpose.core import JOINT_INDEX, FrameResult, Pose, SequenceInfo
 from reebpose.metrics import swap_left_right
-from reebpose.relabel import NAMINGS, relabel_sides, renamed, side_namings
+from reebpose.relabel import NAMINGS, naming_of, relabel_sides, renamed, side_namings
 
 
 def _kick_turning(frames: int = 12) -> list:
@@ -45,8 +45,11 @@ def test_suspect_frames_with_exchanged_sides_get_the_names_of_the_frames_around_
     assert namings == ["", "", "", "", "", "all", "", "", "legs", "legs", "", ""]
     back = np.stack([f[NAMINGS[n]] for f, n in zip(fitted, namings)])
     assert np.array_equal(back, joints)
-    assert side_namings(fitted, np.zeros(12, bool)) == [""] * 12  # frames not marked keep the fit's names
+    assert side_namings(fitted, np.zeros(12, bool)) == [""] * 12  # frames not marked keep the fit's names...
     assert side_namings(fitted, marked, margin=10.0) == [""] * 12  # renaming costs more than any move saves
+    # ...unless the others may be renamed too, at a cost: then the unmarked exchanged frames are named right as well
+    assert side_namings(fitted, np.zeros(12, bool), 0.02, others=0.1) == namings
+    assert side_namings(fitted, np.zeros(12, bool), 0.02, others=10.0) == [""] * 12
 
 
 def test_a_failed_frame_breaks_the_path_and_keeps_no_name():
@@ -92,13 +95,15 @@ def test_relabel_sides_renames_only_suspect_results(tmp_path):
     _, back = read_poses_json(tmp_path / "poses.json")
     assert back[3].pose.extras.get("relabelled") == "all"
     assert np.allclose(back[3].pose.joints, states[3].joints())
-    assert any(n.startswith("1 frame of those renamed") and n.endswith(": 3") for n in notes)
+    assert any(n.startswith("1 frame renamed") and n.endswith(": 3") for n in notes)
     assert store.read(3).pose.extras.get("relabelled") is None  # the frame file keeps the fit's names
     store.assemble(range(8), SequenceInfo(frames=8), sequence=SequenceParams(relabel_sides=False))
     _, kept = read_poses_json(tmp_path / "poses.json")
     assert np.allclose(kept[3].pose.joints, poses[3].joints)
-    unmarked = relabel_sides(results)  # not marked suspect (no mark_suspect): nothing renamed
+    unmarked = relabel_sides(results, others=np.inf)  # not marked suspect (no mark_suspect), the others kept: none renamed
     assert all(a is b for a, b in zip(unmarked, results))
+    confident = relabel_sides(results)  # by default any frame may be renamed at 10 cm: frame 3's exchange is clear
+    assert [naming_of(r) for r in confident] == ["", "", "", "all", "", "", "", ""]
 
 
 def test_the_fit_bench_counts_the_joints_as_poses_json_names_them(monkeypatch):

@@ -97,7 +97,7 @@ CARTWHEEL = ("cmu_05_06", slice(0, 60, 3))  # 20 frames at 10 fps: standing, the
 
 
 @pytest.mark.slow
-def test_on_a_real_cartwheel_the_neighbours_seeds_take_the_joints_nearer(synth_sequence):
+def test_on_a_real_cartwheel_the_neighbours_seeds_and_the_sequences_names_take_the_joints_nearer(synth_sequence):
     from reebpose.bench_fit import _graphs, fit_sequence
     from reebpose.body import estimate_body
     from reebpose.io.sequence import SequenceDir
@@ -108,15 +108,23 @@ def test_on_a_real_cartwheel_the_neighbours_seeds_take_the_joints_nearer(synth_s
     up = seq.info.up_vector
     body = estimate_body(voxels, graphs, up=up)
     truth = seq.ground_truth.joints
-    alone = fit_sequence(voxels, graphs, body, "improved", up, sequence=SequenceParams(reseed_suspects=False))
-    seeded = fit_sequence(voxels, graphs, body, "improved", up)
-    before, after = joint_errors(alone["joints"], truth).mean(1), joint_errors(seeded["joints"], truth).mean(1)
-    # measured: frames 12 and 15 fitted again and kept, the sequence's MPJPE 165 -> 97 mm (frames 12-15: ~520 -> 96-373,
-    # the neighbours' right naming also letting the relabelling name frames 13 and 14 right)
+
+    def mpjpe(**sequence):
+        out = fit_sequence(voxels, graphs, body, "improved", up, sequence=SequenceParams(**sequence))
+        return out, joint_errors(out["joints"], truth).mean(1)
+
+    alone, before = mpjpe(reseed_suspects=False)
+    seeded, after = mpjpe()
+    # measured: frames 12 and 15 fitted again and kept; the sequence's MPJPE 72.6 -> 67.6 mm with the sides named
+    # over the sequence (without the naming the raw fits' names decide: 110.4 -> 117.0 mm)
     assert seeded["reseeded"] and set(seeded["reseeded"]) <= set(range(11, 17))
     assert all(seeded["overlap"][k] > alone["overlap"][k] for k in seeded["reseeded"])
-    assert before.mean() > 0.13 and after.mean() < 0.75 * before.mean(), (before.mean(), after.mean())
+    assert after.mean() < before.mean() - 0.002, (before.mean(), after.mean())
     assert np.allclose(after[:11], before[:11])  # the standing frames are not touched
+    # the names over the sequence: frames not marked suspect may be renamed too (at 10 cm); only the suspect
+    # ones renamed, the cartwheel's split legs kept their exchanged names: 165.0 mm against 72.6
+    _, suspects_only = mpjpe(reseed_suspects=False, relabel_others=np.inf)
+    assert before.mean() < 0.6 * suspects_only.mean(), (before.mean(), suspects_only.mean())
 
 
 @pytest.mark.slow

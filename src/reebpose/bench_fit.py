@@ -92,7 +92,8 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
                 reseeded.append(i)
     namings = [""] * len(voxels)
     if sequence.relabel_sides:
-        namings = side_namings(joints, suspect_mask(overlap, sequence.suspect_drop), sequence.relabel_margin)
+        namings = side_namings(joints, suspect_mask(overlap, sequence.suspect_drop), sequence.relabel_margin,
+                               sequence.relabel_others)
         joints = np.stack([j[NAMINGS[n]] for j, n in zip(joints, namings)]) if len(joints) else joints
     return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings,
             "reseeded": reseeded}

@@ -10,14 +10,18 @@ Over a sequence, each frame that ``quality.suspect_mask`` marks may take one of 
 (``NAMINGS``: as fitted, every side exchanged, the arms', the legs'); the namings chosen are
 those along the whole sequence that move the 12 side joints least from one frame to the next
 (relative to the pelvis, summed over the frames: a shortest path, found by Viterbi), a frame
-renamed costing ``margin`` metres more. The other frames keep their names, every frame keeps
-its geometry (only names change), and a failed frame breaks the path. So nothing accumulates
-over a sequence: a frame is renamed only when its own fit is suspect and the frames on both
-sides of it, as they came out, say so.
+renamed costing ``margin`` metres more. Any other frame may be renamed too, at a higher cost
+(``others``, 10 cm by default: a split cartwheel fitted confidently with its legs' names exchanged
+is not suspect). Every frame keeps its geometry (only names change), and a failed frame breaks the
+path. So nothing accumulates over a sequence: a frame is renamed only when the frames on both
+sides of it, as they came out, say so, and a frame not marked suspect only when they say so
+clearly.
 
 Measured on 630 CMU frames (three clips x four anny bodies, 8 cameras, 1 cm; 12 of them with a
 side swapped): 9 frames renamed, all in the cartwheel and none worse, the swapped frames 12 -> 3,
 the mean joint error 49.5 -> 46.4 mm (margin 0.02; 0: 11 renamed, 2 of them worse; 0.05: 8).
+The other frames renamable at 10 cm: cmu_05_06's cartwheel at 30 fps 187 -> 117 mm, swapped
+frames 20 -> 3; the 420 frames at 10 fps unchanged; the held-out bodies 48.5 -> 44.9 mm, 3 -> 0.
 """
 
 from __future__ import annotations
@@ -50,7 +54,8 @@ NAMINGS: dict[str, np.ndarray] = {
 _SIDE = np.array([i for i, n in enumerate(JOINT_NAMES) if n.startswith(("left_", "right_"))])  # the 12 side joints
 
 
-def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = SequenceParams().relabel_margin) -> list[str]:
+def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = SequenceParams().relabel_margin,
+                 others: float = np.inf) -> list[str]:
     """The naming (a key of ``NAMINGS``) of each frame that moves the side joints least over the sequence.
 
     Parameters
@@ -59,6 +64,7 @@ def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = Sequ
     renamable : (F,) bool, the frames that may be renamed (the others keep "").
     margin : metres a renamed frame costs, on top of the mean distance its 12 side joints
         (relative to the pelvis) move from the frame before.
+    others : metres renaming one of the other frames costs (inf: they keep their names).
 
     Returns
     -------
@@ -77,8 +83,7 @@ def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = Sequ
     for t in np.flatnonzero(ok):
         unary = np.full(K, np.inf)
         unary[0] = 0.0
-        if renamable[t]:
-            unary[1:] = margin
+        unary[1:] = margin if renamable[t] else others
         if t == 0 or not ok[t - 1]:  # the first frame of a run of good frames
             cost[t] = unary
             continue
@@ -112,11 +117,12 @@ def renamed(pose: Pose, naming: str) -> Pose:
                    extras={**pose.extras, "relabelled": naming})
 
 
-def relabel_sides(results: Sequence[FrameResult], margin: float = SequenceParams().relabel_margin) -> list[FrameResult]:
-    """The results, in frame order, with the suspect frames (``quality.is_suspect``) renamed where
-    ``side_namings`` says so (``renamed``)."""
+def relabel_sides(results: Sequence[FrameResult], margin: float = SequenceParams().relabel_margin,
+                  others: float = SequenceParams().relabel_others) -> list[FrameResult]:
+    """The results, in frame order, renamed where ``side_namings`` says so (``renamed``): a suspect frame
+    (``quality.is_suspect``) at the cost ``margin``, any other at ``others``."""
     joints, _ = stack_results(results)
-    namings = side_namings(joints, np.array([is_suspect(r) for r in results], dtype=bool), margin)
+    namings = side_namings(joints, np.array([is_suspect(r) for r in results], dtype=bool), margin, others)
     return [replace(r, pose=renamed(r.pose, n)) if n else r for r, n in zip(results, namings)]
 
 

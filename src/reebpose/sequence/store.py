@@ -93,7 +93,7 @@ class FrameStore:
         poses.bvh fills a failed frame with the nearest good pose; poses.json marks those
         frames (``bvh_filled_from``). With no good frame at all there is no poses.bvh, and a note says why.
         poses.json also marks the frames whose fit overlaps the voxels least (``quality.mark_suspect``
-        with ``sequence.suspect_drop``), and a note names them; with ``sequence.relabel_sides`` their
+        with ``sequence.suspect_drop``), and a note names them; with ``sequence.relabel_sides`` the frames'
         left/right names are made to agree with the frames around them (``relabel.relabel_sides``: the
         frame files keep the fit's names, poses.* the sequence's), and a note names the renamed frames.
         """
@@ -104,10 +104,10 @@ class FrameStore:
             notes.append(f"{_frames(suspect)} marked suspect in poses.json (the fit overlaps the voxels "
                          f"over {sequence.suspect_drop:g} less than the sequence's median): {_shown(suspect)}")
         if sequence.relabel_sides:
-            results = relabel_sides(results, sequence.relabel_margin)
+            results = relabel_sides(results, sequence.relabel_margin, sequence.relabel_others)
             renamed = [r.index for r in results if naming_of(r)]
             if renamed:
-                notes.append(f"{_frames(renamed)} of those renamed left <-> right to agree with the frames around "
+                notes.append(f"{_frames(renamed)} renamed left <-> right to agree with the frames around "
                              f"(\"relabelled\" in poses.json): {_shown(renamed)}")
         try:
             export = write_poses_bvh(results, self.out_dir / "poses.bvh", info.fps, world_up=info.up, params=bvh)
