@@ -106,26 +106,16 @@ def rerun_frames(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, f
     ``run_sequence`` does; each frame whose new result is ok replaces its file as it arrives (a frame that fails
     again keeps the file it had: no work is lost), and poses.* are assembled again at the end.
     Returns the frames rewritten, the failures' reasons and the assembly's notes."""
-    from tqdm import tqdm
-
     source = str(Path(source).resolve())
     info = open_sequence(source).info
     store = FrameStore(out_dir)
     if store.manifest() is None:
         raise InputError(f"{out_dir}: not the output of a sequence run (no {store.out_dir / MANIFEST})")
     todo = _indices(frames, info.frames, source)
-    written, failures = [], {}
-    with tqdm(total=len(todo), desc=label, unit="frame", file=sys.stderr, dynamic_ncols=True,
-              disable=not (progress and sys.stderr.isatty())) as bar:
-        for result in _closing(_execute(frame_fn, source, todo, params, scheduler)):
-            if result.ok:
-                store.write(result)
-                written.append(result.index)
-            else:
-                failures[result.index] = result.error
-            bar.update(1)
+    _, failures = _consume(_execute(frame_fn, source, todo, params, scheduler), store, len(todo), 0, progress, 0.0,
+                           lambda: None, keep_failed=True, label=label)
     _, notes = store.assemble(range(info.frames), info, bvh, params)
-    return sorted(written), failures, notes
+    return [i for i in todo if i not in failures], failures, notes
 
 
 def _execute(frame_fn: FrameTask, source: str, todo: list[int], params: SequenceParams, scheduler: str | None):
@@ -149,17 +139,19 @@ def _indices(frames: Iterable[int] | None, count: int, source: str) -> list[int]
 
 
 def _consume(results, store: FrameStore, total: int, skipped: int, progress: bool, assemble_every: float,
-             assemble: Callable[[], object]) -> tuple[int, dict[int, str]]:
-    """Write each result as it arrives; count them; keep only the failures' reasons; ``assemble()`` now and then."""
+             assemble: Callable[[], object], keep_failed: bool = False, label: str | None = None) -> tuple[int, dict[int, str]]:
+    """Write each result as it arrives (with ``keep_failed`` only the ok ones: a failed frame keeps the file it had);
+    count them; keep only the failures' reasons; ``assemble()`` now and then; ``label``: the progress bar's."""
     from tqdm import tqdm
 
     done, failures = 0, {}
     last_assembly, took = time.monotonic(), 0.0
     enabled = progress and sys.stderr.isatty()
-    with tqdm(total=total, initial=skipped, unit="frame", file=sys.stderr, disable=not enabled,
+    with tqdm(total=total, initial=skipped, desc=label, unit="frame", file=sys.stderr, disable=not enabled,
               dynamic_ncols=True, smoothing=0.1) as bar:
         for result in _closing(results):
-            store.write(result)
+            if result.ok or not keep_failed:
+                store.write(result)
             if result.ok:
                 done += 1
             else:
