@@ -142,6 +142,15 @@ def test_fit_bench_pools_sequences_and_tables_hard_frames():
     assert "| a | 0 | 0 | 0 |" in text and "| b | 0 | 8 | 0 |" in text  # 4 frames a sequence: too few to mark any
 
 
+
+def test_fit_bench_records_the_command_that_measures_not_where_it_wrote():
+    from reebpose.bench_fit import recorded_command
+
+    argv = ["--clips", "cmu_05_06", "--out", "/tmp/r.json", "--spread", "0:9:3", "--update-readme", "README.md",
+            "--out=/tmp/s.json", "--no-reseed-suspects"]
+    assert recorded_command(argv) == "reebpose bench --suite fit -- --clips cmu_05_06 --spread 0:9:3 --no-reseed-suspects"
+    assert recorded_command([]) == "reebpose bench --suite fit --"
+
 def test_fit_bench_counts_the_suspect_frames_among_the_wrong_ones():
     from reebpose.bench_fit import suspect_table
 

@@ -41,15 +41,16 @@ def test_suspect_frames_with_exchanged_sides_get_the_names_of_the_frames_around_
     fitted[8], fitted[9] = _exchanged(joints[8], "legs"), _exchanged(joints[9], "legs")  # two frames in a row
     marked = np.zeros(12, bool)
     marked[[2, 5, 8, 9]] = True  # frame 2 is marked but fitted right
-    namings = side_namings(fitted, marked, margin=0.02)
+    namings = side_namings(fitted, marked, margin=0.02, others=np.inf)
     assert namings == ["", "", "", "", "", "all", "", "", "legs", "legs", "", ""]
     back = np.stack([f[NAMINGS[n]] for f, n in zip(fitted, namings)])
     assert np.array_equal(back, joints)
-    assert side_namings(fitted, np.zeros(12, bool)) == [""] * 12  # frames not marked keep the fit's names...
-    assert side_namings(fitted, marked, margin=10.0) == [""] * 12  # renaming costs more than any move saves
+    assert side_namings(fitted, np.zeros(12, bool), others=np.inf) == [""] * 12  # frames not marked keep the fit's names...
+    assert side_namings(fitted, marked, margin=10.0, others=np.inf) == [""] * 12  # renaming costs more than any move saves
     # ...unless the others may be renamed too, at a cost: then the unmarked exchanged frames are named right as well
     assert side_namings(fitted, np.zeros(12, bool), 0.02, others=0.1) == namings
     assert side_namings(fitted, np.zeros(12, bool), 0.02, others=10.0) == [""] * 12
+    assert side_namings(fitted, np.zeros(12, bool)) == namings  # the default: SequenceParams.relabel_others
 
 
 def test_a_failed_frame_breaks_the_path_and_keeps_no_name():
@@ -59,7 +60,8 @@ def test_a_failed_frame_breaks_the_path_and_keeps_no_name():
     fitted[5] = _exchanged(joints[5], "all")  # the first frame after the failed one: only the frames after it judge
     marked = np.zeros(12, bool)
     marked[[4, 5]] = True
-    assert side_namings(fitted, marked) == ["", "", "", "", "", "all"] + [""] * 6
+    assert side_namings(fitted, marked, others=np.inf) == ["", "", "", "", "", "all"] + [""] * 6
+    assert side_namings(fitted, marked) == ["", "", "", "", "", "all"] + [""] * 6  # the default cost for the others
     with pytest.raises(ValueError, match=r"\(F, 15, 3\) joints and \(F,\) renamable"):
         side_namings(fitted[:, :14], marked)
 

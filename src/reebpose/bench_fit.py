@@ -279,6 +279,24 @@ def clip_sequences(clips: str, bodies: str, spread: str) -> list[tuple[str, Path
             for body in bodies.split(",") for clip in clips.split(",")]
 
 
+#: Flags that say where results go, not what is measured: left out of the command a README records.
+_OUTPUT_FLAGS = ("--update-readme", "--out")
+
+
+def recorded_command(argv: Sequence[str]) -> str:
+    """The bench command that gives a README's figures again: ``argv`` without the output flags (``_OUTPUT_FLAGS``,
+    as ``--flag VALUE`` or ``--flag=VALUE``)."""
+    words, skip = [], False
+    for word in argv:
+        if skip:
+            skip = False
+        elif word in _OUTPUT_FLAGS:
+            skip = True
+        elif not word.startswith(tuple(f"{f}=" for f in _OUTPUT_FLAGS)):
+            words.append(word)
+    return " ".join(["reebpose bench --suite fit --", *words])
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m reebpose.bench_fit", description=__doc__.splitlines()[0])
     ap.add_argument("sequences", nargs="*", help="sequence directories with ground truth (or use --clips)")
@@ -307,8 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.update_readme:
         from .commands.bench import update_readme
 
-        command = "reebpose bench --suite fit -- " + " ".join(sys.argv[1:] if argv is None else argv)
-        text = markdown(report, command.replace(f"--update-readme {args.update_readme}", "").strip())
+        text = markdown(report, recorded_command(sys.argv[1:] if argv is None else argv))
         print(text)
         update_readme(Path(args.update_readme), text, README_START, README_END, heading="## Accuracy over whole clips")
     for e in report["sequences"].values():

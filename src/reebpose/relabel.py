@@ -55,7 +55,7 @@ _SIDE = np.array([i for i, n in enumerate(JOINT_NAMES) if n.startswith(("left_",
 
 
 def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = SequenceParams().relabel_margin,
-                 others: float = np.inf) -> list[str]:
+                 others: float = SequenceParams().relabel_others) -> list[str]:
     """The naming (a key of ``NAMINGS``) of each frame that moves the side joints least over the sequence.
 
     Parameters
