@@ -99,6 +99,18 @@ def test_3ds_max_names_map_to_the_rig_names():
         assert m.names[names[rig]] == own
 
 
+
+def test_a_body_spec_names_a_body_or_gives_anny_phenotype_values():
+    from reebpose.errors import InputError
+    from reebpose.synth.body import BODIES, body_phenotype
+
+    assert body_phenotype("tall_heavy") == BODIES["tall_heavy"] and body_phenotype("default") == {}
+    assert body_phenotype("proportions=0.1+weight=0.7") == {"proportions": 0.1, "weight": 0.7}
+    for bad, said in (("lanky", "unknown body 'lanky'"), ("size=0.3", "'size=0.3' must be key=value"),
+                      ("age=1.5", "value from 0 to 1"), ("age=x", "'age=x'"), ("age=0.2+age=0.3", "once per key")):
+        with pytest.raises(InputError, match=said):
+            body_phenotype(bad)
+
 # --- the anny body and the retarget (slow: need anny) ------------------------------------------
 anny = pytest.mark.slow
 

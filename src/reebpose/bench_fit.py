@@ -301,7 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m reebpose.bench_fit", description=__doc__.splitlines()[0])
     ap.add_argument("sequences", nargs="*", help="sequence directories with ground truth (or use --clips)")
     ap.add_argument("--clips", default=None, help="shared CMU clips to render, e.g. cmu_05_06,cmu_131_03,cmu_55_01")
-    ap.add_argument("--bodies", default="default,tall_heavy", help="with --clips: the anny bodies")
+    ap.add_argument("--bodies", default="default,tall_heavy", help="with --clips: the anny bodies (names or phenotype specs, synth.body.body_phenotype)")
     ap.add_argument("--spread", default="5:215:15", help="with --clips: frames A:B:STEP of each clip (30 fps)")
     ap.add_argument("--update-readme", default=None, help="write the pooled tables into this README")
     ap.add_argument("--methods", default="paper,improved,baseline")

@@ -238,7 +238,7 @@ class SynthParams:
     width: int = 640
     height: int = 480
     voxel_size: float = 0.01  # 1 cm, the benchmark resolution
-    body: str = "default"  # an anny body shape of reebpose.synth.body.BODIES: default (1.63 m), tall_heavy (1.85 m), short_slim (1.41 m) or heavy (1.74 m, 84 kg)
+    body: str = "default"  # an anny body shape of reebpose.synth.body.BODIES: default (1.63 m), tall_heavy (1.85 m), short_slim (1.41 m) or heavy (1.74 m, 84 kg); or anny phenotype values, e.g. proportions=0.1+weight=0.7 (synth.body.body_phenotype)
     ring_clearance: float = 2.5  # metres from the capture volume's half-diagonal to the camera ring
     camera_height: float = 2.0  # metres: cameras slightly above head height, looking down at the volume centre
     volume_margin: float = 0.15  # metres of free space around the body's furthest reach in the capture volume

@@ -124,14 +124,39 @@ class Body:
         return out
 
 
+#: anny's phenotype values a body spec may set (``body_phenotype``).
+PHENOTYPE_KEYS = ("gender", "age", "muscle", "weight", "height", "proportions")
+
+
+def body_phenotype(spec: str) -> dict[str, float]:
+    """The anny phenotype of a body spec: a name of :data:`BODIES`, or ``key=value`` pairs joined by ``+``
+    (keys of :data:`PHENOTYPE_KEYS`, values 0..1; the others stay 0.5, anny's average), e.g.
+    ``proportions=0.1+weight=0.7``: any body, not only the four named ones."""
+    if spec in BODIES:
+        return dict(BODIES[spec])
+    if "=" not in spec:
+        raise InputError(f"unknown body {spec!r}; choose one of {sorted(BODIES)} or give anny phenotype values "
+                         f"as key=value pairs joined by '+' (keys {list(PHENOTYPE_KEYS)}, values 0..1)")
+    phenotype: dict[str, float] = {}
+    for item in spec.split("+"):
+        key, _, text = item.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if key not in PHENOTYPE_KEYS or not 0.0 <= value <= 1.0 or key in phenotype:
+            raise InputError(f"body {spec!r}: {item!r} must be key=value once per key, with a key of "
+                             f"{list(PHENOTYPE_KEYS)} and a value from 0 to 1")
+        phenotype[key] = value
+    return phenotype
+
+
 @functools.lru_cache(maxsize=4)
 def load_body(name: str = "default") -> Body:
-    """The anny body ``name`` (one of :data:`BODIES`); built once, then read from the cache."""
-    if name not in BODIES:
-        raise InputError(f"unknown body {name!r}; choose one of {sorted(BODIES)}")
+    """The anny body ``name`` (a body spec, ``body_phenotype``); built once, then read from the cache."""
+    phenotype = body_phenotype(name)
     torch = require("torch", "synth")
     model = _anny_model()
-    phenotype = dict(BODIES[name])
     with torch.no_grad():
         rest = model(phenotype_kwargs=phenotype, return_bone_ends=True)
     names = tuple(model.bone_labels)
