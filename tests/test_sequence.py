@@ -31,7 +31,7 @@ from sequence_tasks import frame_task
 
 SRC = Path(__file__).parents[1] / "src"
 TESTS = Path(__file__).parent
-FAST = SequenceParams(workers=2, assemble_every=0)
+FAST = SequenceParams(workers=2, assemble_every=0, smooth_hz=0)  # the runner's mechanics: the fit's own joints
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def poses_without_timings(out: Path) -> list[dict]:
 
 def test_parallel_run_equals_serial_and_finds_the_known_centroids(seq, tmp_path):
     on_frames = OnFrameInput(partial(voxel_workload, passes=0))  # the same work, as a function of one FrameInput
-    serial = run_sequence(seq, tmp_path / "serial", on_frames, SequenceParams(workers=1, assemble_every=0), progress=False)
+    serial = run_sequence(seq, tmp_path / "serial", on_frames, SequenceParams(workers=1, assemble_every=0, smooth_hz=0), progress=False)
     parallel = run_sequence(seq, tmp_path / "parallel", frame_task, FAST, progress=False)
     assert (serial.done, serial.failed, parallel.done, parallel.failed) == (11, 1, 11, 1)
     frames = poses_without_timings(tmp_path / "parallel")
@@ -68,6 +68,27 @@ def test_parallel_run_equals_serial_and_finds_the_known_centroids(seq, tmp_path)
     pelvis = [float(v) for v in rows[1].split(",")[3:6]]
     np.testing.assert_allclose(pelvis, expected_centroid(0, 0.02) + WORKLOAD_OFFSETS[0], atol=1e-6)
 
+
+
+def test_poses_get_the_joints_filtered_over_the_sequence_and_the_frame_files_keep_the_fits(seq, tmp_path):
+    from reebpose.io.sequence import SequenceDir
+    from reebpose.smooth import smooth_joints
+
+    params = SequenceParams(workers=1, assemble_every=0, smooth_hz=2.0, smooth_median=0.1)
+    run_sequence(seq, tmp_path / "out", OnFrameInput(partial(voxel_workload, passes=0)), params, progress=False)
+    frames = poses_without_timings(tmp_path / "out")
+    fitted = np.full((12, 15, 3), np.nan)
+    for f in frames:
+        if f["index"] != 4:
+            fitted[f["index"]] = json.loads((tmp_path / "out" / "frames" / f"{f['index']:06d}.json").read_text())["joints"]
+            assert f["smoothed_hz"] == 2.0
+    np.testing.assert_allclose(fitted[3], expected_centroid(3, 0.02) + WORKLOAD_OFFSETS, atol=1e-9)  # the fit's own
+    want = smooth_joints(fitted, SequenceDir(seq).info.fps, 2.0, 0.1)  # frame 4 failed: frames 0-3 and 5-11 are two runs
+    for f in frames:
+        if f["index"] != 4:
+            np.testing.assert_allclose(f["joints"], want[f["index"]], atol=1e-9)
+    assert not np.allclose(want[[0, 1, 2, 3, 5, 6]], fitted[[0, 1, 2, 3, 5, 6]], atol=1e-4)  # it did filter
+    assert frames[4]["status"] == "failed"
 
 def test_a_frame_with_a_bug_fails_alone_and_the_summary_says_so(seq, tmp_path):
     summary = run_sequence(seq, tmp_path, partial(frame_task, raise_on=(2,)), FAST, progress=False, frames=[0, 2, 4, 5])
@@ -110,7 +131,7 @@ def test_a_run_killed_part_way_resumes_to_the_same_poses(seq, tmp_path):
     out = tmp_path / "crashed"
     script = ("import sys; from functools import partial; from sequence_tasks import frame_task; "
               "from reebpose.config import SequenceParams; from reebpose.sequence import run_sequence; "
-              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2, assemble_every=0.1), "
+              "run_sequence(sys.argv[1], sys.argv[2], partial(frame_task, delay=0.3), SequenceParams(workers=2, assemble_every=0.1, smooth_hz=0), "
               "progress=False)")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SRC), str(TESTS)]))
     proc = subprocess.Popen([sys.executable, "-c", script, str(seq), str(out)], env=env, start_new_session=True)

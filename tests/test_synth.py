@@ -378,12 +378,13 @@ def test_cli_synth_writes_a_small_sequence(tmp_path, capsys):
     from reebpose import cli
 
     out = tmp_path / "seq"
-    args = ["synth", "cmu_131_03", "-o", str(out), "--frames", "0:2", "--cameras", "2", "--width", "160",
+    args = ["synth", "cmu_131_03", "-o", str(out), "--frames", "0:4:2", "--cameras", "2", "--width", "160",
             "--height", "120", "--body", "tall_heavy", "--no-progress", "--no-write-meshes"]
     assert cli.main(args) == 0
     assert "self-intersection:" in capsys.readouterr().out
     info = json.loads((out / "sequence.json").read_text())
     assert info["frames"] == 2 and (out / "silhouettes" / "cam1" / "000001.png").is_file()
+    assert info["fps"] == 15.0  # every second frame of the 30 fps motion: its times stay the motion's
     assert json.loads((out / "synth.json").read_text())["body"] == "tall_heavy"
     assert cli.main(["synth", "cmu_131_03", "-o", str(out), "--frames", "a:b"]) == 1
     assert "--frames must look like A:B" in capsys.readouterr().err

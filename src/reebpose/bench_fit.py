@@ -30,6 +30,7 @@ from .core import JOINT_NAMES, Voxels
 from .quality import suspect_mask
 from .relabel import NAMINGS, side_namings
 from .reseed import reseed_targets
+from .smooth import smooth_joints
 
 
 def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
@@ -55,13 +56,16 @@ def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
 
 
 def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, method: str,
-                 up: np.ndarray | None, params: FitParams = FitParams(), sequence: SequenceParams = SequenceParams()) -> dict:
+                 up: np.ndarray | None, params: FitParams = FitParams(), sequence: SequenceParams = SequenceParams(),
+                 fps: float | None = None) -> dict:
     """Fit every frame with ``method``: joints (F, 15, 3) (nan = failed), coverage, status, CPU seconds, the fit's
     overlap with the voxels, and each frame's left/right naming (``relabel``): with ``sequence.relabel_sides`` the
     joints are named as poses.json names them (the suspect frames' sides made to agree with the frames around them),
     "" where the fit's names are kept. With ``sequence.reseed_suspects`` (the improved fit) the suspect frames are
     fitted again from their neighbours' first fits (``reseed``), as the sequence runner does: ``reseeded`` lists
-    the frames whose new fit was kept, and a frame's CPU seconds are both its fits'."""
+    the frames whose new fit was kept, and a frame's CPU seconds are both its fits'. With ``fps`` (the frames' rate)
+    and ``sequence.smooth_hz`` the joints are then low-pass filtered over the frames (``smooth.smooth_joints``), as
+    poses.json has them."""
     from .baseline import fit_from_previous
     from .fit import fit_pose
 
@@ -95,6 +99,8 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
         namings = side_namings(joints, suspect_mask(overlap, sequence.suspect_drop), sequence.relabel_margin,
                                sequence.relabel_others)
         joints = np.stack([j[NAMINGS[n]] for j, n in zip(joints, namings)]) if len(joints) else joints
+    if fps is not None and sequence.smooth_hz > 0 and len(joints):
+        joints = smooth_joints(joints, fps, sequence.smooth_hz, sequence.smooth_median)
     return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings,
             "reseeded": reseeded}
 
@@ -164,7 +170,7 @@ def run(sequence_dirs: Sequence[str | Path], methods: Sequence[str] = ("paper", 
         entry = {"graph_ms_median": float(np.median(graph_s) * 1000), "body_height": b.height, "label": Path(path).name,
                  "_raw": {"truth": truth, "up": up}}
         for m in methods:
-            fitted = fit_sequence(voxels, graphs, b, m, up, params, sequence)
+            fitted = fit_sequence(voxels, graphs, b, m, up, params, sequence, seq.info.fps)
             entry["_raw"][m] = fitted
             entry[m] = score(fitted, truth, up)
         report["sequences"][str(path)] = entry

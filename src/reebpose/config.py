@@ -204,6 +204,8 @@ class SequenceParams:
     relabel_margin: float = 0.02  # m: what renaming a suspect frame costs against how far its side joints move from the frames around it (relabel.side_namings; 630 CMU frames: 0.02 renamed 9, none worse; 0: 11, 2 worse)
     relabel_others: float = 0.1  # m: ... and renaming any other frame (inf: only suspect frames are renamed). A split cartwheel fitted confidently with its legs' names exchanged is no suspect: cmu_05_06's cartwheel at 30 fps (72 frames, two bodies) 187.2 -> 117.1 mm, swapped frames 20 -> 3 (0.05 and 0.08 the same; 0.15: 122.5, 7; 0.2: 124.5, 10); the 420 frames, the routine and the first frames unchanged; held out, the other two bodies 48.52 -> 44.87 mm, swapped 3 -> 0 (0.05: 48.71, 6)
 
+    smooth_hz: float = 4.0  # Hz: the joints in poses.json/csv/bvh low-pass filtered over the sequence at this cut-off (smooth.smooth_joints: a zero-lag second-order Butterworth, fourth order in effect; 0 = the fit's own joints; a cut-off at or over fps / 2 filters nothing). Chosen on 30 fps clips (the routine, cmu_05_06's cartwheel): see the README
+    smooth_median: float = 0.1  # s: ... after a running median this wide (3 frames at 30 fps; none below 15 fps), which takes out single-frame outliers before they are spread
 
 # --- bench ----------------------------------------------------------------
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from ..io.bvh_export import mark_filled, write_poses_bvh
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
 from ..quality import is_suspect, mark_suspect
 from ..relabel import naming_of, relabel_sides
+from ..smooth import smooth_results
 
 MANIFEST = "run.json"
 
@@ -95,7 +96,9 @@ class FrameStore:
         poses.json also marks the frames whose fit overlaps the voxels least (``quality.mark_suspect``
         with ``sequence.suspect_drop``), and a note names them; with ``sequence.relabel_sides`` the frames'
         left/right names are made to agree with the frames around them (``relabel.relabel_sides``: the
-        frame files keep the fit's names, poses.* the sequence's), and a note names the renamed frames.
+        frame files keep the fit's names, poses.* the sequence's), and a note names the renamed frames; with
+        ``sequence.smooth_hz`` the joints of poses.* are low-pass filtered over the frames (``smooth.smooth_results``;
+        the frame files keep the fit's).
         """
         results = mark_suspect(self.collect(indices), sequence.suspect_drop)
         written, notes = [], []
@@ -109,6 +112,11 @@ class FrameStore:
             if renamed:
                 notes.append(f"{_frames(renamed)} renamed left <-> right to agree with the frames around "
                              f"(\"relabelled\" in poses.json): {_shown(renamed)}")
+        if sequence.smooth_hz > 0:
+            results = smooth_results(results, info.fps, sequence)
+            if sequence.smooth_hz >= info.fps / 2:
+                notes.append(f"joints not low-pass filtered: the cut-off {sequence.smooth_hz:g} Hz is not under half the "
+                             f"sequence's {info.fps:g} fps (--smooth-hz)")
         try:
             export = write_poses_bvh(results, self.out_dir / "poses.bvh", info.fps, world_up=info.up, params=bvh)
         except EstimationError as exc:

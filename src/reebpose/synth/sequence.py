@@ -70,7 +70,8 @@ def render_sequence(source: str | Path | BvhMotion, out_dir: str | Path, params:
                     frames: slice | None = None, progress: bool = False, shade: ShadeParams = ShadeParams()) -> Path:
     """Render ``source`` (a BVH file or a parsed one) at ``params.fps`` into the sequence directory ``out_dir``.
 
-    ``frames`` selects frames of the resampled motion (e.g. ``slice(0, 60)``).
+    ``frames`` selects frames of the resampled motion (e.g. ``slice(0, 60)``); with a step, the sequence's fps is
+    ``params.fps`` over it (``slice(0, 210, 3)`` of a 30 fps motion: 10 fps), so its times stay the motion's.
     """
     motion = source if isinstance(source, BvhMotion) else read_bvh(source)
     motion = resample(motion, params.fps)
@@ -83,7 +84,8 @@ def render_sequence(source: str | Path | BvhMotion, out_dir: str | Path, params:
     posed = Posed(*(a + shift for a in (posed.vertices, posed.heads, posed.tails, posed.joints, posed.tips)))
     meta = {"source": Path(motion.source).name, "frames_selected": _slice_text(frames), "body": body.name,
             "phenotype": body.phenotype, "retarget_scale": rt.scale, "params": asdict(params)}
-    return write_sequence(posed, body, out_dir, params, meta, progress, shade)
+    step = (frames.step or 1) if frames is not None else 1  # every step-th frame: the sequence runs at fps / step
+    return write_sequence(posed, body, out_dir, replace(params, fps=params.fps / step), meta, progress, shade)
 
 
 def write_sequence(posed: Posed, body: Body, out_dir: str | Path, params: SynthParams, meta: dict,

@@ -1,0 +1,106 @@
+"""After the fit, over a sequence: the joints' trajectories low-pass filtered.
+
+Each frame is fitted on its own, so nothing carries from one frame to the next, and the joints
+jitter from frame to frame by a few centimetres where the fit of a part moves between two
+near-equal overlaps. Motion capture is filtered for this as a matter of course: a zero-lag
+Butterworth low-pass (Winter, *Biomechanics and Motor Control of Human Movement*: second order
+run forward and back, fourth order in effect, no delay) after a short running median that takes
+out single-frame outliers. Both have a finite reach in time, so a frame's error still never
+spreads over the sequence: it is shared with the frames within a fraction of a second.
+
+Only runs of consecutive good frames are filtered, each on its own: a failed frame, or a gap in
+the frame indices, ends a run. The frame files keep the fit's own joints; poses.json/csv/bvh
+get the filtered ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from .config import SequenceParams
+from .core import FrameResult
+from .errors import InputError
+from .metrics import stack_results
+
+
+def good_runs(ok: np.ndarray, index: np.ndarray | None = None) -> list[slice]:
+    """The runs of consecutive good frames: slices of rows where ``ok`` (F,) holds and the frame indices
+    ``index`` (F,) (None: 0 .. F-1) go up by one."""
+    ok = np.asarray(ok, dtype=bool)
+    index = np.arange(len(ok)) if index is None else np.asarray(index)
+    runs, start = [], None
+    for k in range(len(ok) + 1):
+        joined = k < len(ok) and ok[k] and start is not None and index[k] == index[k - 1] + 1
+        if start is not None and not joined:
+            runs.append(slice(start, k))
+            start = None
+        if k < len(ok) and ok[k] and start is None:
+            start = k
+    return runs
+
+
+def median_width(fps: float, seconds: float) -> int:
+    """Frames in a running median ``seconds`` wide at ``fps``: the nearest odd number, 1 (none) below 1.5 frames."""
+    n = int(round(seconds * fps))
+    return max(1, n if n % 2 else n - 1)
+
+
+def smooth_joints(joints: np.ndarray, fps: float, cutoff_hz: float, median_s: float = 0.0,
+                  index: np.ndarray | None = None) -> np.ndarray:
+    """Each good run (``good_runs``) of ``joints`` filtered: a running median ``median_s`` seconds wide
+    (``median_width``; its ends repeat the first and last frames), then a second-order Butterworth low-pass at
+    ``cutoff_hz`` run forward and back (no delay; the ends padded by their odd reflection, as
+    ``scipy.signal.filtfilt`` does). A cut-off at or over the Nyquist frequency (fps / 2) filters nothing;
+    runs of fewer than 4 frames only get the median.
+
+    Parameters
+    ----------
+    joints : (F, J, 3) metres in frame order; rows with any nan are failed frames.
+    fps : frames per second.
+    index : (F,) the frames' indices (None: consecutive).
+
+    Returns
+    -------
+    (F, J, 3) the filtered joints (failed rows as they came).
+    """
+    from scipy.ndimage import median_filter
+    from scipy.signal import butter, filtfilt
+
+    J = np.asarray(joints, dtype=float)
+    if J.ndim != 3 or J.shape[2] != 3:
+        raise InputError(f"smooth_joints needs (F, J, 3) joints, got shape {J.shape}")
+    if not (np.isfinite(fps) and fps > 0 and np.isfinite(cutoff_hz) and cutoff_hz > 0 and median_s >= 0):
+        raise InputError(f"smooth_joints needs fps > 0, a cut-off > 0 Hz and a median >= 0 s, got {fps}, {cutoff_hz}, {median_s}")
+    out = J.copy()
+    width = median_width(fps, median_s)
+    low = cutoff_hz < fps / 2
+    b, a = butter(2, cutoff_hz / (fps / 2)) if low else (None, None)
+    for run in good_runs(np.isfinite(J).all(axis=(1, 2)), index):
+        x = J[run]
+        if width > 1:
+            x = median_filter(x, size=(width, 1, 1), mode="nearest")
+        if low and len(x) >= 4:
+            x = filtfilt(b, a, x, axis=0, padlen=min(3 * max(len(a), len(b)), len(x) - 1))
+        out[run] = x
+    return out
+
+
+def smooth_results(results: Sequence[FrameResult], fps: float, params: SequenceParams = SequenceParams()) -> list[FrameResult]:
+    """The results with their poses' joints filtered over the sequence (``smooth_joints`` at
+    ``params.smooth_hz`` with a ``params.smooth_median`` s median; the cylinders stay as fitted), each marked
+    ``extras["smoothed_hz"]``; as they came when ``params.smooth_hz`` is 0."""
+    if params.smooth_hz <= 0:
+        return list(results)
+    joints, _ = stack_results(results)
+    index = np.array([r.index for r in results], dtype=int)
+    smoothed = smooth_joints(joints, fps, params.smooth_hz, params.smooth_median, index)
+    out = []
+    for r, j in zip(results, smoothed):
+        if r.ok and r.pose is not None:
+            r = replace(r, pose=replace(r.pose, joints=j, extras={**r.pose.extras, "smoothed_hz": params.smooth_hz}))
+        out.append(r)
+    return out
+

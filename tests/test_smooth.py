@@ -1,0 +1,87 @@
+"""The joints' trajectories filtered over a sequence: known signals in, known answers out."""
+
+import numpy as np
+import pytest
+
+from reebpose.config import SequenceParams
+from reebpose.core import FrameResult, Pose
+from reebpose.errors import InputError
+from reebpose.smooth import good_runs, median_width, smooth_joints, smooth_results
+
+FPS = 30.0
+
+
+def _trajectory(frames: int = 90, hz: float = 0.5, noise: float = 0.0, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(F, 2, 3) two joints on a slow sine (0.1 m, ``hz``) and the same with white noise of ``noise`` m."""
+    t = np.arange(frames) / FPS
+    clean = np.zeros((frames, 2, 3))
+    clean[:, 0, 0] = 0.1 * np.sin(2 * np.pi * hz * t)
+    clean[:, 1] = clean[:, 0] + [0.0, 0.3, 1.0]
+    return clean, clean + noise * np.random.default_rng(seed).standard_normal(clean.shape)
+
+
+def test_runs_are_consecutive_good_frames_broken_by_a_failure_or_a_gap_in_the_indices():
+    ok = np.array([True, True, False, True, True, True, True])
+    assert good_runs(ok) == [slice(0, 2), slice(3, 7)]
+    assert good_runs(ok, np.array([0, 1, 2, 3, 4, 8, 9])) == [slice(0, 2), slice(3, 5), slice(5, 7)]
+    assert good_runs(np.zeros(3, bool)) == [] and good_runs(np.ones(1, bool)) == [slice(0, 1)]
+
+
+def test_the_median_is_a_whole_odd_number_of_frames_wide():
+    assert (median_width(30, 0.1), median_width(10, 0.1), median_width(60, 0.1), median_width(30, 0)) == (3, 1, 5, 1)
+
+
+def test_a_slow_motion_passes_and_the_jitter_goes():
+    clean, noisy = _trajectory(noise=0.02)
+    out = smooth_joints(noisy, FPS, 4.0, 0.1)
+    rms = lambda a: float(np.sqrt(np.mean((a - clean) ** 2)))  # noqa: E731
+    assert rms(out) < 0.55 * rms(noisy)  # white noise spreads over 0-15 Hz at 30 fps: about sqrt(4 / 15) = 0.52 passes 4 Hz
+    passed = smooth_joints(clean, FPS, 4.0, 0.1)
+    assert np.abs(passed - clean).max() < 0.002  # a 0.5 Hz sine of 10 cm moves by under 2 mm, ends included
+
+
+def test_a_single_frame_outlier_is_taken_out_not_spread():
+    clean, _ = _trajectory()
+    spiked = clean.copy()
+    spiked[40, 0] += [0.5, 0.0, 0.0]  # one frame 50 cm off
+    with_median = smooth_joints(spiked, FPS, 4.0, 0.1)
+    assert np.abs(with_median - clean).max() < 0.005
+    without = smooth_joints(spiked, FPS, 4.0, 0.0)  # the low-pass alone shares it with the frames around
+    assert np.abs(without[37:44, 0, 0] - clean[37:44, 0, 0]).min() > 0.01  # 3 frames each way
+
+
+def test_failed_frames_stay_failed_and_each_run_is_filtered_on_its_own():
+    clean, _ = _trajectory(60)
+    stepped = clean.copy()
+    stepped[30:] += [0.0, 0.0, 0.4]  # the person jumps 40 cm while frame 29 failed
+    stepped[29] = np.nan
+    out = smooth_joints(stepped, FPS, 4.0, 0.1)
+    assert np.isnan(out[29]).all()
+    np.testing.assert_allclose(out[:29], smooth_joints(stepped[:29], FPS, 4.0, 0.1))
+    np.testing.assert_allclose(out[30:], smooth_joints(stepped[30:], FPS, 4.0, 0.1))
+    assert np.abs(out[30:, :, 2] - stepped[30:, :, 2]).max() < 0.002  # no frame of the run before leaks into it
+
+
+def test_a_cut_off_over_the_nyquist_frequency_only_takes_the_median_and_bad_values_are_refused():
+    _, noisy = _trajectory(noise=0.02)
+    np.testing.assert_array_equal(smooth_joints(noisy, 10.0, 6.0, 0.0), noisy)  # 6 Hz >= 10 fps / 2
+    with pytest.raises(InputError, match=r"\(F, J, 3\) joints, got shape \(90, 6\)"):
+        smooth_joints(noisy.reshape(90, 6), FPS, 4.0)
+    with pytest.raises(InputError, match="a cut-off > 0 Hz"):
+        smooth_joints(noisy, FPS, 0.0)
+
+
+def test_results_get_filtered_joints_and_a_mark_the_failed_and_the_cylinders_stay():
+    _, noisy = _trajectory(12, noise=0.01)
+    joints = np.repeat(noisy[:, :1], 15, axis=1)
+    results = [FrameResult(index=i, status="ok", pose=Pose(joints[i], (), 0.8, {"overlap": 0.6})) for i in range(12)]
+    results[5] = FrameResult(index=5, status="failed", error="no person found")
+    out = smooth_results(results, FPS, SequenceParams(smooth_hz=4.0, smooth_median=0.1))
+    want = smooth_joints(np.where(np.arange(12)[:, None, None] == 5, np.nan, joints), FPS, 4.0, 0.1)
+    for r, w in zip(out, want):
+        if r.index == 5:
+            assert r.status == "failed" and r.pose is None
+        else:
+            np.testing.assert_allclose(r.pose.joints, w)
+            assert r.pose.extras == {"overlap": 0.6, "smoothed_hz": 4.0} and r.pose.cylinders == ()
+    assert smooth_results(results, FPS, SequenceParams(smooth_hz=0)) == results
