@@ -6,7 +6,7 @@ import pytest
 from reebpose.config import SequenceParams
 from reebpose.core import FrameResult, Pose
 from reebpose.errors import InputError
-from reebpose.smooth import good_runs, median_width, smooth_joints, smooth_results
+from reebpose.smooth import end_jumps, good_runs, median_width, smooth_joints, smooth_results
 
 FPS = 30.0
 
@@ -49,6 +49,18 @@ def test_a_single_frame_outlier_is_taken_out_not_spread():
     without = smooth_joints(spiked, FPS, 4.0, 0.0)  # the low-pass alone shares it with the frames around
     assert np.abs(without[37:44, 0, 0] - clean[37:44, 0, 0]).min() > 0.01  # 3 frames each way
 
+
+
+def test_a_first_frame_in_another_pose_is_left_out_not_spread_into_the_next():
+    clean, _ = _trajectory()
+    calibrated = clean.copy()
+    calibrated[0] += [0.0, 0.0, 0.4]  # a clip's calibration pose: 40 cm from the motion's first frame, 12 m/s
+    assert end_jumps(calibrated, FPS, 6.0) == (True, False) and end_jumps(clean, FPS, 6.0) == (False, False)
+    out = smooth_joints(calibrated, FPS, 4.0, 0.1, jump_speed=6.0)
+    np.testing.assert_array_equal(out[0], calibrated[0])
+    np.testing.assert_allclose(out[1:], smooth_joints(clean[1:], FPS, 4.0, 0.1))
+    spread = smooth_joints(calibrated, FPS, 4.0, 0.1)  # without the test the jump leaks into the frames after it
+    assert np.abs(spread[1:4, :, 2] - clean[1:4, :, 2]).max() > 0.05
 
 def test_failed_frames_stay_failed_and_each_run_is_filtered_on_its_own():
     clean, _ = _trajectory(60)

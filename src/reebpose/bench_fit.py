@@ -100,7 +100,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
                                sequence.relabel_others)
         joints = np.stack([j[NAMINGS[n]] for j, n in zip(joints, namings)]) if len(joints) else joints
     if fps is not None and sequence.smooth_hz > 0 and len(joints):
-        joints = smooth_joints(joints, fps, sequence.smooth_hz, sequence.smooth_median)
+        joints = smooth_joints(joints, fps, sequence.smooth_hz, sequence.smooth_median, jump_speed=sequence.smooth_jump_speed)
     return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings,
             "reseeded": reseeded}
 

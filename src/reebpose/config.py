@@ -206,6 +206,7 @@ class SequenceParams:
 
     smooth_hz: float = 4.0  # Hz: the joints in poses.json/csv/bvh low-pass filtered over the sequence at this cut-off (smooth.smooth_joints: a zero-lag second-order Butterworth, fourth order in effect; 0 = the fit's own joints; a cut-off at or over fps / 2 filters nothing). Chosen on 30 fps clips (the routine, cmu_05_06's cartwheel): see the README
     smooth_median: float = 0.1  # s: ... after a running median this wide (3 frames at 30 fps; none below 15 fps), which takes out single-frame outliers before they are spread
+    smooth_jump_speed: float = 6.0  # m/s: ... leaving out a run's first or last frame whose pose jumps this fast (the joints' mean move) to the one the next frames keep (smooth.end_jumps: a clip's calibration pose; the CMU clips' motion reaches 3.9 m/s at 10 fps, 3.3 at 30, their first frames' calibration pose 11). Applied to every jump, not only the ends, it split cmu_05_06's cartwheel where the fit jumps into a wrong pose (19 m/s) and lost most of the filter's gain there (117.1 -> 115.6 mm, where the ends alone give 94.9)
 
 # --- bench ----------------------------------------------------------------
 @dataclass(frozen=True)

@@ -42,6 +42,19 @@ def good_runs(ok: np.ndarray, index: np.ndarray | None = None) -> list[slice]:
     return runs
 
 
+def end_jumps(run: np.ndarray, fps: float, speed: float) -> tuple[bool, bool]:
+    """Whether the first and the last frame of ``run`` (N, J, 3) jump to the pose the frames next to them keep:
+    the joints' mean move to the next frame faster than ``speed`` m/s, and from that frame to the one after no
+    faster. The running median cannot take out an outlier at a run's end (there it repeats the end frame), so such
+    a frame is left out of the filter: a CMU clip's first frame is a calibration pose 0.36-0.39 m from the second
+    (mean over the joints: 11 m/s at 30 fps), where the clips' motion moves the joints at most 3.9 m/s on average."""
+    if len(run) < 3:
+        return False, False
+    step = speed / fps
+    move = lambda a, b: float(np.linalg.norm(run[b] - run[a], axis=-1).mean())  # noqa: E731
+    return move(0, 1) > step >= move(1, 2), move(-1, -2) > step >= move(-2, -3)
+
+
 def median_width(fps: float, seconds: float) -> int:
     """Frames in a running median ``seconds`` wide at ``fps``: the nearest odd number, 1 (none) below 1.5 frames."""
     n = int(round(seconds * fps))
@@ -49,8 +62,9 @@ def median_width(fps: float, seconds: float) -> int:
 
 
 def smooth_joints(joints: np.ndarray, fps: float, cutoff_hz: float, median_s: float = 0.0,
-                  index: np.ndarray | None = None) -> np.ndarray:
-    """Each good run (``good_runs``) of ``joints`` filtered: a running median ``median_s`` seconds wide
+                  index: np.ndarray | None = None, jump_speed: float = np.inf) -> np.ndarray:
+    """Each good run (``good_runs``) of ``joints`` filtered, less an end frame that jumps faster than ``jump_speed``
+    m/s (``end_jumps``): a running median ``median_s`` seconds wide
     (``median_width``; its ends repeat the first and last frames), then a second-order Butterworth low-pass at
     ``cutoff_hz`` run forward and back (no delay; the ends padded by their odd reflection, as
     ``scipy.signal.filtfilt`` does). A cut-off at or over the Nyquist frequency (fps / 2) filters nothing;
@@ -79,6 +93,8 @@ def smooth_joints(joints: np.ndarray, fps: float, cutoff_hz: float, median_s: fl
     low = cutoff_hz < fps / 2
     b, a = butter(2, cutoff_hz / (fps / 2)) if low else (None, None)
     for run in good_runs(np.isfinite(J).all(axis=(1, 2)), index):
+        first, last = end_jumps(J[run], fps, jump_speed)
+        run = slice(run.start + first, run.stop - last)
         x = J[run]
         if width > 1:
             x = median_filter(x, size=(width, 1, 1), mode="nearest")
@@ -96,7 +112,7 @@ def smooth_results(results: Sequence[FrameResult], fps: float, params: SequenceP
         return list(results)
     joints, _ = stack_results(results)
     index = np.array([r.index for r in results], dtype=int)
-    smoothed = smooth_joints(joints, fps, params.smooth_hz, params.smooth_median, index)
+    smoothed = smooth_joints(joints, fps, params.smooth_hz, params.smooth_median, index, params.smooth_jump_speed)
     out = []
     for r, j in zip(results, smoothed):
         if r.ok and r.pose is not None:
