@@ -93,13 +93,13 @@ def test_relabel_sides_renames_only_suspect_results(tmp_path):
     store.start("seq", 8, resume=False)
     for r in results:
         store.write(r)
-    _, notes = store.assemble(range(8), SequenceInfo(frames=8))
+    _, notes = store.assemble(range(8), SequenceInfo(frames=8), sequence=SequenceParams(smooth_hz=0))  # the names only
     _, back = read_poses_json(tmp_path / "poses.json")
     assert back[3].pose.extras.get("relabelled") == "all"
     assert np.allclose(back[3].pose.joints, states[3].joints())
     assert any(n.startswith("1 frame renamed") and n.endswith(": 3") for n in notes)
     assert store.read(3).pose.extras.get("relabelled") is None  # the frame file keeps the fit's names
-    store.assemble(range(8), SequenceInfo(frames=8), sequence=SequenceParams(relabel_sides=False))
+    store.assemble(range(8), SequenceInfo(frames=8), sequence=SequenceParams(relabel_sides=False, smooth_hz=0))
     _, kept = read_poses_json(tmp_path / "poses.json")
     assert np.allclose(kept[3].pose.joints, poses[3].joints)
     unmarked = relabel_sides(results, others=np.inf)  # not marked suspect (no mark_suspect), the others kept: none renamed
