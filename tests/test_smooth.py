@@ -6,7 +6,7 @@ import pytest
 from reebpose.config import SequenceParams
 from reebpose.core import FrameResult, Pose
 from reebpose.errors import InputError
-from reebpose.smooth import end_jumps, good_runs, median_width, smooth_joints, smooth_results
+from reebpose.smooth import check_params, end_jumps, good_runs, median_width, smooth_joints, smooth_results
 
 FPS = 30.0
 
@@ -97,3 +97,11 @@ def test_results_get_filtered_joints_and_a_mark_the_failed_and_the_cylinders_sta
             np.testing.assert_allclose(r.pose.joints, w)
             assert r.pose.extras == {"overlap": 0.6, "smoothed_hz": 4.0} and r.pose.cylinders == ()
     assert smooth_results(results, FPS, SequenceParams(smooth_hz=0)) == results
+
+
+def test_settings_that_cannot_work_are_refused_before_a_run():
+    check_params(SequenceParams())
+    check_params(SequenceParams(smooth_hz=0))
+    for bad in ({"smooth_hz": -1.0}, {"smooth_median": -0.1}, {"smooth_jump_speed": 0.0}, {"smooth_hz": float("nan")}):
+        with pytest.raises(InputError, match="--smooth-hz must be >= 0 Hz"):
+            check_params(SequenceParams(**bad))

@@ -104,6 +104,14 @@ def smooth_joints(joints: np.ndarray, fps: float, cutoff_hz: float, median_s: fl
     return out
 
 
+def check_params(params: SequenceParams) -> None:
+    """Refuse smoothing settings that cannot work, before a run starts (not once its frames are done)."""
+    hz, median, speed = params.smooth_hz, params.smooth_median, params.smooth_jump_speed
+    if not (np.isfinite(hz) and hz >= 0 and np.isfinite(median) and median >= 0 and speed > 0):
+        raise InputError(f"--smooth-hz must be >= 0 Hz (0 = off), --smooth-median >= 0 s and --smooth-jump-speed > 0 m/s, "
+                         f"got {hz:g}, {median:g} and {speed:g}")
+
+
 def smooth_results(results: Sequence[FrameResult], fps: float, params: SequenceParams = SequenceParams()) -> list[FrameResult]:
     """The results with their poses' joints filtered over the sequence (``smooth_joints`` at
     ``params.smooth_hz`` with a ``params.smooth_median`` s median; the cylinders stay as fitted), each marked

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..config import BvhParams, SequenceParams
 from ..errors import InputError
+from ..smooth import check_params as check_smoothing
 from .cluster import run_dask
 from .local import default_workers, run_local
 from .store import MANIFEST, FrameStore
@@ -79,6 +80,7 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     """
     if not callable(frame_fn):
         raise InputError(f"frame_fn must be callable as frame_fn(source, index), got {type(frame_fn).__name__}")
+    check_smoothing(params)
     start = time.perf_counter()
     source = str(Path(source).resolve())
     info = open_sequence(source).info  # fails now, not once per frame, when frame files are missing
