@@ -72,7 +72,7 @@ def test_parallel_run_equals_serial_and_finds_the_known_centroids(seq, tmp_path)
 
 def test_poses_get_the_joints_filtered_over_the_sequence_and_the_frame_files_keep_the_fits(seq, tmp_path):
     from reebpose.io.sequence import SequenceDir
-    from reebpose.smooth import smooth_joints
+    from reebpose.smooth import sequence_smoothing
 
     params = SequenceParams(workers=1, assemble_every=0, smooth_hz=2.0, smooth_median=0.1)
     run_sequence(seq, tmp_path / "out", OnFrameInput(partial(voxel_workload, passes=0)), params, progress=False)
@@ -83,7 +83,7 @@ def test_poses_get_the_joints_filtered_over_the_sequence_and_the_frame_files_kee
             fitted[f["index"]] = json.loads((tmp_path / "out" / "frames" / f"{f['index']:06d}.json").read_text())["joints"]
             assert f["smoothed_hz"] == 2.0
     np.testing.assert_allclose(fitted[3], expected_centroid(3, 0.02) + WORKLOAD_OFFSETS, atol=1e-9)  # the fit's own
-    want = smooth_joints(fitted, SequenceDir(seq).info.fps, 2.0, 0.1)  # frame 4 failed: frames 0-3 and 5-11 are two runs
+    want, _ = sequence_smoothing(fitted, SequenceDir(seq).info.fps, params)  # frame 4 failed: frames 0-3 and 5-11 are two runs
     for f in frames:
         if f["index"] != 4:
             np.testing.assert_allclose(f["joints"], want[f["index"]], atol=1e-9)

@@ -6,7 +6,15 @@ import pytest
 from reebpose.config import SequenceParams
 from reebpose.core import FrameResult, Pose
 from reebpose.errors import InputError
-from reebpose.smooth import check_params, end_jumps, good_runs, median_width, smooth_joints, smooth_results
+from reebpose.smooth import (
+    check_params,
+    end_jumps,
+    good_runs,
+    median_width,
+    sequence_smoothing,
+    smooth_joints,
+    smooth_results,
+)
 
 FPS = 30.0
 
@@ -33,10 +41,10 @@ def test_the_median_is_a_whole_odd_number_of_frames_wide():
 
 def test_a_slow_motion_passes_and_the_jitter_goes():
     clean, noisy = _trajectory(noise=0.02)
-    out = smooth_joints(noisy, FPS, 4.0, 0.1)
+    out = smooth_joints(noisy, FPS, 4.0, 0.1)[0]
     rms = lambda a: float(np.sqrt(np.mean((a - clean) ** 2)))  # noqa: E731
     assert rms(out) < 0.55 * rms(noisy)  # white noise spreads over 0-15 Hz at 30 fps: about sqrt(4 / 15) = 0.52 passes 4 Hz
-    passed = smooth_joints(clean, FPS, 4.0, 0.1)
+    passed = smooth_joints(clean, FPS, 4.0, 0.1)[0]
     assert np.abs(passed - clean).max() < 0.002  # a 0.5 Hz sine of 10 cm moves by under 2 mm, ends included
 
 
@@ -44,9 +52,9 @@ def test_a_single_frame_outlier_is_taken_out_not_spread():
     clean, _ = _trajectory()
     spiked = clean.copy()
     spiked[40, 0] += [0.5, 0.0, 0.0]  # one frame 50 cm off
-    with_median = smooth_joints(spiked, FPS, 4.0, 0.1)
+    with_median = smooth_joints(spiked, FPS, 4.0, 0.1)[0]
     assert np.abs(with_median - clean).max() < 0.005
-    without = smooth_joints(spiked, FPS, 4.0, 0.0)  # the low-pass alone shares it with the frames around
+    without = smooth_joints(spiked, FPS, 4.0, 0.0)[0]  # the low-pass alone shares it with the frames around
     assert np.abs(without[37:44, 0, 0] - clean[37:44, 0, 0]).min() > 0.01  # 3 frames each way
 
 
@@ -56,10 +64,10 @@ def test_a_first_frame_in_another_pose_is_left_out_not_spread_into_the_next():
     calibrated = clean.copy()
     calibrated[0] += [0.0, 0.0, 0.4]  # a clip's calibration pose: 40 cm from the motion's first frame, 12 m/s
     assert end_jumps(calibrated, FPS, 6.0) == (True, False) and end_jumps(clean, FPS, 6.0) == (False, False)
-    out = smooth_joints(calibrated, FPS, 4.0, 0.1, jump_speed=6.0)
+    out = smooth_joints(calibrated, FPS, 4.0, 0.1, jump_speed=6.0)[0]
     np.testing.assert_array_equal(out[0], calibrated[0])
-    np.testing.assert_allclose(out[1:], smooth_joints(clean[1:], FPS, 4.0, 0.1))
-    spread = smooth_joints(calibrated, FPS, 4.0, 0.1)  # without the test the jump leaks into the frames after it
+    np.testing.assert_allclose(out[1:], smooth_joints(clean[1:], FPS, 4.0, 0.1)[0])
+    spread = smooth_joints(calibrated, FPS, 4.0, 0.1)[0]  # without the test the jump leaks into the frames after it
     assert np.abs(spread[1:4, :, 2] - clean[1:4, :, 2]).max() > 0.05
 
 def test_failed_frames_stay_failed_and_each_run_is_filtered_on_its_own():
@@ -67,20 +75,20 @@ def test_failed_frames_stay_failed_and_each_run_is_filtered_on_its_own():
     stepped = clean.copy()
     stepped[30:] += [0.0, 0.0, 0.4]  # the person jumps 40 cm while frame 29 failed
     stepped[29] = np.nan
-    out = smooth_joints(stepped, FPS, 4.0, 0.1)
+    out = smooth_joints(stepped, FPS, 4.0, 0.1)[0]
     assert np.isnan(out[29]).all()
-    np.testing.assert_allclose(out[:29], smooth_joints(stepped[:29], FPS, 4.0, 0.1))
-    np.testing.assert_allclose(out[30:], smooth_joints(stepped[30:], FPS, 4.0, 0.1))
+    np.testing.assert_allclose(out[:29], smooth_joints(stepped[:29], FPS, 4.0, 0.1)[0])
+    np.testing.assert_allclose(out[30:], smooth_joints(stepped[30:], FPS, 4.0, 0.1)[0])
     assert np.abs(out[30:, :, 2] - stepped[30:, :, 2]).max() < 0.002  # no frame of the run before leaks into it
 
 
 def test_a_cut_off_over_the_nyquist_frequency_only_takes_the_median_and_bad_values_are_refused():
     _, noisy = _trajectory(noise=0.02)
-    np.testing.assert_array_equal(smooth_joints(noisy, 10.0, 6.0, 0.0), noisy)  # 6 Hz >= 10 fps / 2
+    np.testing.assert_array_equal(smooth_joints(noisy, 10.0, 6.0, 0.0)[0], noisy)  # 6 Hz >= 10 fps / 2
     with pytest.raises(InputError, match=r"\(F, J, 3\) joints, got shape \(90, 6\)"):
-        smooth_joints(noisy.reshape(90, 6), FPS, 4.0)
+        smooth_joints(noisy.reshape(90, 6), FPS, 4.0)[0]
     with pytest.raises(InputError, match="a cut-off > 0 Hz"):
-        smooth_joints(noisy, FPS, 0.0)
+        smooth_joints(noisy, FPS, 0.0)[0]
 
 
 def test_results_get_filtered_joints_and_a_mark_the_failed_and_the_cylinders_stay():
@@ -88,8 +96,9 @@ def test_results_get_filtered_joints_and_a_mark_the_failed_and_the_cylinders_sta
     joints = np.repeat(noisy[:, :1], 15, axis=1)
     results = [FrameResult(index=i, status="ok", pose=Pose(joints[i], (), 0.8, {"overlap": 0.6})) for i in range(12)]
     results[5] = FrameResult(index=5, status="failed", error="no person found")
-    out = smooth_results(results, FPS, SequenceParams(smooth_hz=4.0, smooth_median=0.1))
-    want = smooth_joints(np.where(np.arange(12)[:, None, None] == 5, np.nan, joints), FPS, 4.0, 0.1)
+    params = SequenceParams(smooth_hz=4.0, smooth_median=0.1)
+    out = smooth_results(results, FPS, params)
+    want = sequence_smoothing(np.where(np.arange(12)[:, None, None] == 5, np.nan, joints), FPS, params)[0]
     for r, w in zip(out, want):
         if r.index == 5:
             assert r.status == "failed" and r.pose is None
@@ -102,6 +111,24 @@ def test_results_get_filtered_joints_and_a_mark_the_failed_and_the_cylinders_sta
 def test_settings_that_cannot_work_are_refused_before_a_run():
     check_params(SequenceParams())
     check_params(SequenceParams(smooth_hz=0))
-    for bad in ({"smooth_hz": -1.0}, {"smooth_median": -0.1}, {"smooth_jump_speed": 0.0}, {"smooth_hz": float("nan")}):
+    for bad in ({"smooth_hz": -1.0}, {"smooth_median": -0.1}, {"smooth_jump_speed": 0.0}, {"smooth_hz": float("nan")},
+                {"smooth_outlier": -0.1}):
         with pytest.raises(InputError, match="--smooth-hz must be >= 0 Hz"):
             check_params(SequenceParams(**bad))
+
+
+def test_a_misfit_run_of_frames_is_replaced_by_the_trajectory_around_it():
+    clean, noisy = _trajectory(90, noise=0.005)
+    wrong = noisy.copy()
+    wrong[44:47] += [0.4, 0.0, 0.0]  # three frames fitted 40 cm off: more than a 3-frame median takes out
+    out, replaced = smooth_joints(wrong, FPS, 4.0, 0.1, outlier=0.1)
+    # the three, and the frame either side that the filtered trajectory was pulled from (interpolated from the rest)
+    assert np.flatnonzero(replaced).tolist() == [43, 44, 45, 46, 47]
+    assert np.abs(out - clean).max() < 0.02
+    spread, none = smooth_joints(wrong, FPS, 4.0, 0.1)  # the filter alone shares the 40 cm with the frames around
+    assert not none.any() and np.abs(spread[42:49, 0, 0] - clean[42:49, 0, 0]).max() > 0.1
+    kept, _ = smooth_joints(noisy, FPS, 4.0, 0.1, outlier=0.1)  # nothing that far off: the same as without the test
+    np.testing.assert_array_equal(kept, smooth_joints(noisy, FPS, 4.0, 0.1)[0])
+    joints, marked = sequence_smoothing(wrong, FPS, SequenceParams(smooth_hz=4.0, smooth_median=0.1, smooth_outlier=0.1))
+    np.testing.assert_array_equal(joints, out)
+    np.testing.assert_array_equal(marked, replaced)

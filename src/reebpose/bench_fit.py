@@ -30,7 +30,7 @@ from .core import JOINT_NAMES, Voxels
 from .quality import suspect_mask
 from .relabel import NAMINGS, side_namings
 from .reseed import reseed_targets
-from .smooth import smooth_joints
+from .smooth import sequence_smoothing
 
 
 def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
@@ -100,7 +100,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
                                sequence.relabel_others)
         joints = np.stack([j[NAMINGS[n]] for j, n in zip(joints, namings)]) if len(joints) else joints
     if fps is not None and sequence.smooth_hz > 0 and len(joints):
-        joints = smooth_joints(joints, fps, sequence.smooth_hz, sequence.smooth_median, jump_speed=sequence.smooth_jump_speed)
+        joints, _ = sequence_smoothing(joints, fps, sequence)
     return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings,
             "reseeded": reseeded}
 

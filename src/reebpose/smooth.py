@@ -62,13 +62,18 @@ def median_width(fps: float, seconds: float) -> int:
 
 
 def smooth_joints(joints: np.ndarray, fps: float, cutoff_hz: float, median_s: float = 0.0,
-                  index: np.ndarray | None = None, jump_speed: float = np.inf) -> np.ndarray:
+                  index: np.ndarray | None = None, jump_speed: float = np.inf, outlier: float = 0.0,
+                  outlier_ratio: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
     """Each good run (``good_runs``) of ``joints`` filtered, less an end frame that jumps faster than ``jump_speed``
-    m/s (``end_jumps``): a running median ``median_s`` seconds wide
-    (``median_width``; its ends repeat the first and last frames), then a second-order Butterworth low-pass at
-    ``cutoff_hz`` run forward and back (no delay; the ends padded by their odd reflection, as
-    ``scipy.signal.filtfilt`` does). A cut-off at or over the Nyquist frequency (fps / 2) filters nothing;
-    runs of fewer than 4 frames only get the median.
+    m/s (``end_jumps``): a running median ``median_s`` seconds wide (``median_width``; its ends repeat the first
+    and last frames), then a second-order Butterworth low-pass at ``cutoff_hz`` run forward and back (no delay;
+    the ends padded by their odd reflection, as ``scipy.signal.filtfilt`` does). A cut-off at or over the Nyquist
+    frequency (fps / 2) filters nothing; runs of fewer than 4 frames only get the median.
+
+    With ``outlier`` > 0 (m), a frame whose joints lie on average further than that, and ``outlier_ratio`` times
+    the run's median, from the filtered trajectory is taken for a misfit: its joints are replaced by the
+    interpolation, joint by joint in time, of the run's other frames, and the run is filtered again (a fit
+    that took a limb for another lies 0.2-0.6 m off, the filter alone only shares that with its neighbours).
 
     Parameters
     ----------
@@ -78,53 +83,85 @@ def smooth_joints(joints: np.ndarray, fps: float, cutoff_hz: float, median_s: fl
 
     Returns
     -------
-    (F, J, 3) the filtered joints (failed rows as they came).
+    joints : (F, J, 3) the filtered joints (failed rows as they came).
+    replaced : (F,) bool, the frames taken for misfits.
     """
-    from scipy.ndimage import median_filter
-    from scipy.signal import butter, filtfilt
-
     J = np.asarray(joints, dtype=float)
     if J.ndim != 3 or J.shape[2] != 3:
         raise InputError(f"smooth_joints needs (F, J, 3) joints, got shape {J.shape}")
     if not (np.isfinite(fps) and fps > 0 and np.isfinite(cutoff_hz) and cutoff_hz > 0 and median_s >= 0):
         raise InputError(f"smooth_joints needs fps > 0, a cut-off > 0 Hz and a median >= 0 s, got {fps}, {cutoff_hz}, {median_s}")
-    out = J.copy()
-    width = median_width(fps, median_s)
-    low = cutoff_hz < fps / 2
-    b, a = butter(2, cutoff_hz / (fps / 2)) if low else (None, None)
+    out, replaced = J.copy(), np.zeros(len(J), dtype=bool)
+    filtered = _run_filter(fps, cutoff_hz, median_s)
     for run in good_runs(np.isfinite(J).all(axis=(1, 2)), index):
         first, last = end_jumps(J[run], fps, jump_speed)
         run = slice(run.start + first, run.stop - last)
         x = J[run]
+        y = filtered(x)
+        if outlier > 0 and len(x) >= 3:
+            off = np.linalg.norm(x - y, axis=2).mean(axis=1)
+            bad = off > max(outlier, outlier_ratio * float(np.median(off)))
+            keep = np.flatnonzero(~bad)
+            if bad.any() and len(keep) >= 2:
+                x = x.copy()
+                t = np.arange(len(x))
+                for k in np.flatnonzero(bad):
+                    x[k] = [[np.interp(t[k], keep, x[keep, j, c]) for c in range(3)] for j in range(x.shape[1])]
+                y = filtered(x)
+                replaced[run] = bad
+        out[run] = y
+    return out, replaced
+
+
+def _run_filter(fps: float, cutoff_hz: float, median_s: float):
+    """The median then the low-pass of ``smooth_joints``, as one function of a run (N, J, 3)."""
+    from scipy.ndimage import median_filter
+    from scipy.signal import butter, filtfilt
+
+    width = median_width(fps, median_s)
+    low = cutoff_hz < fps / 2
+    b, a = butter(2, cutoff_hz / (fps / 2)) if low else (None, None)
+
+    def run(x: np.ndarray) -> np.ndarray:
         if width > 1:
             x = median_filter(x, size=(width, 1, 1), mode="nearest")
         if low and len(x) >= 4:
             x = filtfilt(b, a, x, axis=0, padlen=min(3 * max(len(a), len(b)), len(x) - 1))
-        out[run] = x
-    return out
+        return x
+
+    return run
+
+
+def sequence_smoothing(joints: np.ndarray, fps: float, params: SequenceParams = SequenceParams(),
+                       index: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``smooth_joints`` with the settings of ``params`` (``smooth_*``), as poses.json gets it."""
+    return smooth_joints(joints, fps, params.smooth_hz, params.smooth_median, index, params.smooth_jump_speed,
+                         params.smooth_outlier, params.smooth_outlier_ratio)
 
 
 def check_params(params: SequenceParams) -> None:
     """Refuse smoothing settings that cannot work, before a run starts (not once its frames are done)."""
     hz, median, speed = params.smooth_hz, params.smooth_median, params.smooth_jump_speed
-    if not (np.isfinite(hz) and hz >= 0 and np.isfinite(median) and median >= 0 and speed > 0):
-        raise InputError(f"--smooth-hz must be >= 0 Hz (0 = off), --smooth-median >= 0 s and --smooth-jump-speed > 0 m/s, "
-                         f"got {hz:g}, {median:g} and {speed:g}")
+    outlier, ratio = params.smooth_outlier, params.smooth_outlier_ratio
+    if not (np.isfinite(hz) and hz >= 0 and np.isfinite(median) and median >= 0 and speed > 0 and outlier >= 0 and ratio >= 0):
+        raise InputError(f"--smooth-hz must be >= 0 Hz (0 = off), --smooth-median >= 0 s, --smooth-jump-speed > 0 m/s and "
+                         f"--smooth-outlier, --smooth-outlier-ratio >= 0, got {hz:g}, {median:g}, {speed:g}, {outlier:g} and {ratio:g}")
 
 
 def smooth_results(results: Sequence[FrameResult], fps: float, params: SequenceParams = SequenceParams()) -> list[FrameResult]:
-    """The results with their poses' joints filtered over the sequence (``smooth_joints`` at
-    ``params.smooth_hz`` with a ``params.smooth_median`` s median; the cylinders stay as fitted), each marked
-    ``extras["smoothed_hz"]``; as they came when ``params.smooth_hz`` is 0."""
+    """The results with their poses' joints filtered over the sequence (``sequence_smoothing``; the cylinders stay
+    as fitted), each marked ``extras["smoothed_hz"]`` and the frames taken for misfits ``extras["interpolated"]``;
+    as they came when ``params.smooth_hz`` is 0."""
     if params.smooth_hz <= 0:
         return list(results)
     joints, _ = stack_results(results)
     index = np.array([r.index for r in results], dtype=int)
-    smoothed = smooth_joints(joints, fps, params.smooth_hz, params.smooth_median, index, params.smooth_jump_speed)
+    smoothed, replaced = sequence_smoothing(joints, fps, params, index)
     out = []
-    for r, j in zip(results, smoothed):
+    for r, j, interpolated in zip(results, smoothed, replaced):
         if r.ok and r.pose is not None:
-            r = replace(r, pose=replace(r.pose, joints=j, extras={**r.pose.extras, "smoothed_hz": params.smooth_hz}))
+            extras = {**r.pose.extras, "smoothed_hz": params.smooth_hz, **({"interpolated": True} if interpolated else {})}
+            r = replace(r, pose=replace(r.pose, joints=j, extras=extras))
         out.append(r)
     return out
 
