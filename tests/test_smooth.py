@@ -132,3 +132,26 @@ def test_a_misfit_run_of_frames_is_replaced_by_the_trajectory_around_it():
     joints, marked = sequence_smoothing(wrong, FPS, SequenceParams(smooth_hz=4.0, smooth_median=0.1, smooth_outlier=0.1))
     np.testing.assert_array_equal(joints, out)
     np.testing.assert_array_equal(marked, replaced)
+
+
+def test_the_store_writes_the_filtered_joints_and_names_the_misfits(tmp_path):
+    from reebpose.core import SequenceInfo
+    from reebpose.io.poses import read_poses_json
+    from reebpose.sequence.store import FrameStore
+
+    _, noisy = _trajectory(40, noise=0.005)
+    joints = np.repeat(noisy[:, :1], 15, axis=1)
+    joints[20] += [0.5, 0.0, 0.0]  # one frame fitted 50 cm off
+    joints[21] += [0.5, 0.0, 0.0]  # and the next: more than the median takes out
+    store = FrameStore(tmp_path)
+    store.start("seq", 40, resume=False)
+    for i in range(40):
+        store.write(FrameResult(index=i, status="ok", pose=Pose(joints[i], (), 0.8, {"overlap": 0.6})))
+    _, notes = store.assemble(range(40), SequenceInfo(frames=40, fps=FPS), sequence=SequenceParams(relabel_sides=False))
+    _, back = read_poses_json(tmp_path / "poses.json")
+    marked = [r.index for r in back if r.pose.extras.get("interpolated")]
+    assert {20, 21} <= set(marked) and len(marked) <= 4
+    assert any(n.startswith(f"{len(marked)} frames taken for misfits") for n in notes)
+    assert all(r.pose.extras["smoothed_hz"] == 4.0 for r in back)
+    assert np.abs(back[20].pose.joints[:, 0] - noisy[20, 0, 0]).max() < 0.05
+    np.testing.assert_array_equal(store.read(20).pose.joints, joints[20])  # the frame file keeps the fit's

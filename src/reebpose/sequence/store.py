@@ -114,6 +114,11 @@ class FrameStore:
                              f"(\"relabelled\" in poses.json): {_shown(renamed)}")
         if sequence.smooth_hz > 0:
             results = smooth_results(results, info.fps, sequence)
+            interpolated = [r.index for r in results if r.pose is not None and r.pose.extras.get("interpolated")]
+            if interpolated:
+                notes.append(f"{_frames(interpolated)} taken for misfits, their joints interpolated from the frames around "
+                             f"(over {sequence.smooth_outlier:g} m from the filtered trajectory; \"interpolated\" in poses.json): "
+                             f"{_shown(interpolated)}")
             if sequence.smooth_hz >= info.fps / 2:
                 notes.append(f"joints not low-pass filtered: the cut-off {sequence.smooth_hz:g} Hz is not under half the "
                              f"sequence's {info.fps:g} fps (--smooth-hz)")
