@@ -36,7 +36,7 @@ def test_runs_are_consecutive_good_frames_broken_by_a_failure_or_a_gap_in_the_in
 
 
 def test_the_median_is_a_whole_odd_number_of_frames_wide():
-    assert (median_width(30, 0.1), median_width(10, 0.1), median_width(60, 0.1), median_width(30, 0)) == (3, 1, 5, 1)
+    assert (median_width(30, 0.1), median_width(10, 0.1), median_width(60, 0.1), median_width(20, 0.1), median_width(30, 0)) == (3, 1, 5, 1, 1)
 
 
 def test_a_slow_motion_passes_and_the_jitter_goes():

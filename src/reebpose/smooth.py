@@ -9,8 +9,13 @@ out single-frame outliers. Both have a finite reach in time, so a frame's error 
 spreads over the sequence: it is shared with the frames within a fraction of a second.
 
 Only runs of consecutive good frames are filtered, each on its own: a failed frame, or a gap in
-the frame indices, ends a run. The frame files keep the fit's own joints; poses.json/csv/bvh
-get the filtered ones.
+the frame indices, ends a run. A frame the fit got wrong (a limb taken for another: its joints far
+from the filtered trajectory) has its joints interpolated from the frames around it, and the run
+is filtered again. The frame files keep the fit's own joints; poses.json/csv/bvh get the
+filtered ones.
+
+Measured (README): the 420 CMU frames at 10 fps 41.1 -> 39.8 mm, cmu_05_06's cartwheel at 30 fps
+117 -> 91 mm, the held-out bodies at 10 fps 48.8 -> 43.4 mm; chosen on 30 fps clips only.
 """
 
 from __future__ import annotations
@@ -56,14 +61,15 @@ def end_jumps(run: np.ndarray, fps: float, speed: float) -> tuple[bool, bool]:
 
 
 def median_width(fps: float, seconds: float) -> int:
-    """Frames in a running median ``seconds`` wide at ``fps``: the nearest odd number, 1 (none) below 1.5 frames."""
+    """Frames in a running median ``seconds`` wide at ``fps``: the nearest whole number, made odd by one less
+    (0.1 s: 3 frames at 30 fps, 5 at 60, 1 (none) at 10 or 20)."""
     n = int(round(seconds * fps))
     return max(1, n if n % 2 else n - 1)
 
 
 def smooth_joints(joints: np.ndarray, fps: float, cutoff_hz: float, median_s: float = 0.0,
                   index: np.ndarray | None = None, jump_speed: float = np.inf, outlier: float = 0.0,
-                  outlier_ratio: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
+                  outlier_ratio: float = SequenceParams().smooth_outlier_ratio) -> tuple[np.ndarray, np.ndarray]:
     """Each good run (``good_runs``) of ``joints`` filtered, less an end frame that jumps faster than ``jump_speed``
     m/s (``end_jumps``): a running median ``median_s`` seconds wide (``median_width``; its ends repeat the first
     and last frames), then a second-order Butterworth low-pass at ``cutoff_hz`` run forward and back (no delay;
