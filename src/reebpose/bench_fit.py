@@ -64,7 +64,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
     "" where the fit's names are kept. With ``sequence.reseed_suspects`` (the improved fit) the suspect frames are
     fitted again from their neighbours' first fits (``reseed``), as the sequence runner does: ``reseeded`` lists
     the frames whose new fit was kept, and a frame's CPU seconds are both its fits'. With ``fps`` (the frames' rate)
-    and ``sequence.smooth_hz`` the joints are then low-pass filtered over the frames (``smooth.smooth_joints``), as
+    and ``sequence.smooth_hz`` the joints are then low-pass filtered over the frames (``smooth.sequence_smoothing``), as
     poses.json has them."""
     from .baseline import fit_from_previous
     from .fit import fit_pose
