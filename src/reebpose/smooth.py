@@ -109,10 +109,11 @@ def smooth_joints(joints: np.ndarray, fps: float, cutoff_hz: float, median_s: fl
             bad = off > max(outlier, outlier_ratio * float(np.median(off)))
             keep = np.flatnonzero(~bad)
             if bad.any() and len(keep) >= 2:
-                x = x.copy()
-                t = np.arange(len(x))
-                for k in np.flatnonzero(bad):
-                    x[k] = [[np.interp(t[k], keep, x[keep, j, c]) for c in range(3)] for j in range(x.shape[1])]
+                flat = x.reshape(len(x), -1).copy()  # one column per joint coordinate
+                lost = np.flatnonzero(bad)
+                for c in range(flat.shape[1]):
+                    flat[lost, c] = np.interp(lost, keep, flat[keep, c])
+                x = flat.reshape(x.shape)
                 y = filtered(x)
                 replaced[run] = bad
         out[run] = y
