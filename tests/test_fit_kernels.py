@@ -223,7 +223,8 @@ def test_covered_grid_matches_cylinder_mask_on_every_cell():
             Cylinder("c", np.array([0.05, -0.05, -0.1]), np.array([0.2, 0.05, 0.12]), 0.03),  # oblique, rising
             Cylinder("d", np.array([0.3, -0.12, 0.08]), np.array([0.12, 0.0, -0.04]), 0.045),  # oblique, falling
             Cylinder("e", np.array([0.2, 0.0, 0.13]), np.array([0.2, 0.0, -0.12]), 0.03),  # along the grid's columns
-            Cylinder("f", np.array([0.0, 0.1, 0.05]), np.array([0.3, 0.1, 0.05]), 0.03)]  # across them
+            Cylinder("f", np.array([0.0, 0.1, 0.05]), np.array([0.3, 0.1, 0.05]), 0.03),  # across them
+            Cylinder("g", np.array([5.0, 5.0, 5.0]), np.array([5.2, 5.0, 5.0]), 0.03)]  # off the grid: marks nothing
     grid_points = np.stack(np.meshgrid(*[vox.origin[a] + vox.spacing * np.arange(vox.shape[a]) for a in range(3)],
                                        indexing="ij"), -1).reshape(-1, 3)
     want = np.zeros(len(grid_points), bool)

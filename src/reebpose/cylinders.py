@@ -68,27 +68,26 @@ def covered_grid(voxels: Voxels, cylinders: Sequence[Cylinder], occupied_only: b
 
     Each cylinder only visits the block of the grid around its bounding box.
     """
+    return _cover(voxels, cylinders, occupied_only)[0]
+
+
+def _cover(voxels: Voxels, cylinders: Sequence[Cylinder], occupied_only: bool) -> tuple[np.ndarray, int]:
+    """``covered_grid`` and how many cells it holds."""
     out = np.zeros(voxels.shape, bool)
-    shape = np.array(voxels.shape)
-    for c in cylinders:
-        ends = np.array([c.start, c.end], dtype=float)
-        lo = np.floor((ends.min(0) - c.radius - voxels.origin) / voxels.spacing).astype(int)
-        hi = np.ceil((ends.max(0) + c.radius - voxels.origin) / voxels.spacing).astype(int) + 1
-        lo, hi = np.clip(lo, 0, shape), np.clip(hi, 0, shape)
-        if np.any(hi <= lo):
-            continue
-        axis = ends[1] - ends[0]
-        length = vector_length(axis)
-        fit_kernels.cover_block(out, voxels.occupancy if occupied_only else None, lo.astype(np.int64), hi.astype(np.int64), voxels.origin, voxels.spacing, ends[0],
-                                axis / length if length else axis, length, float(c.radius))
-    return out
+    if not len(cylinders):
+        return out, 0
+    ends = np.array([(c.start, c.end) for c in cylinders], dtype=float)
+    marked = fit_kernels.cover_grid(out, voxels.occupancy if occupied_only else None, _vec(voxels.origin),
+                                    float(voxels.spacing), ends[:, 0].copy(), ends[:, 1].copy(),
+                                    np.array([c.radius for c in cylinders], dtype=float))
+    return out, marked
 
 
 def coverage(voxels: Voxels, cylinders: Sequence[Cylinder]) -> float:
     """Paper eq. 11: E_f = V_f / V, the share of voxels inside at least one cylinder (nan if no voxels)."""
     if voxels.count == 0:
         return float("nan")
-    return float(np.count_nonzero(covered_grid(voxels, cylinders, occupied_only=True)) / voxels.count)
+    return float(_cover(voxels, cylinders, occupied_only=True)[1] / voxels.count)
 
 
 def cylinder_overlap(cloud: VoxelCloud, cylinders: Sequence[Cylinder]) -> float:

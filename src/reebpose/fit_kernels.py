@@ -527,9 +527,10 @@ def _column_span(px, py, axis, length, radius, a2, z0, spacing, lo, hi):
 @njit(cache=True, nogil=True)
 def cover_block(out, occupancy, lo, hi, origin, spacing, start, axis, length, radius):
     """Mark ``out`` where a grid cell of the block lo..hi has its centre inside the cylinder (``covered_grid``);
-    only where ``occupancy`` is set, when it is given (not None)."""
+    only where ``occupancy`` is set, when it is given (not None). Returns how many cells it marked."""
     r2 = radius * radius
     a2 = 1.0 - axis[2] * axis[2]  # the squared distance from the axis is a2 z^2 + b z + c along a grid column
+    marked = 0
     for i in range(lo[0], hi[0]):
         px = (origin[0] + spacing * i) - start[0]
         for j in range(lo[1], hi[1]):
@@ -541,3 +542,30 @@ def cover_block(out, occupancy, lo, hi, origin, spacing, start, axis, length, ra
                 pz = (origin[2] + spacing * m) - start[2]
                 if _in_cylinder(px, py, pz, axis, length, r2):
                     out[i, j, m] = True
+                    marked += 1
+    return marked
+
+
+@njit(cache=True, nogil=True)
+def cover_grid(out, occupancy, origin, spacing, starts, ends, radii):
+    """``cover_block`` for each cylinder starts[c]..ends[c] (C, 3), radii (C,), on the block of the grid ``out``
+    around its bounding box; returns how many cells they marked (``covered_grid``, ``coverage``)."""
+    marked = 0
+    lo, hi, axis = np.empty(3, np.int64), np.empty(3, np.int64), np.empty(3)
+    for c in range(starts.shape[0]):
+        r = radii[c]
+        empty = False
+        for a in range(3):
+            s, e = starts[c, a], ends[c, a]
+            lo[a] = min(max(int(math.floor((min(s, e) - r - origin[a]) / spacing)), 0), out.shape[a])
+            hi[a] = min(max(int(math.ceil((max(s, e) + r - origin[a]) / spacing)) + 1, 0), out.shape[a])
+            empty = empty or hi[a] <= lo[a]
+            axis[a] = e - s
+        if empty:
+            continue
+        length = math.sqrt(_sq(axis[0], axis[1], axis[2]))
+        if length:
+            for a in range(3):
+                axis[a] /= length
+        marked += cover_block(out, occupancy, lo, hi, origin, spacing, starts[c], axis, length, r)
+    return marked
