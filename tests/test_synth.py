@@ -100,6 +100,77 @@ def test_3ds_max_names_map_to_the_rig_names():
 
 
 
+#: The routine's MotionBuilder names as other conventions write them ({S}: the side's mark; {s}: lower case).
+CONVENTIONS = {
+    "CMU ASF": {"Hips": "root", "LowerBack": "lowerback", "Spine": "upperback", "Spine1": "thorax", "Neck": "lowerneck",
+                "Neck1": "upperneck", "Head": "head", "{S}HipJoint": "{s}hipjoint", "{L}UpLeg": "{s}femur", "{L}Leg": "{s}tibia",
+                "{L}Foot": "{s}foot", "{L}ToeBase": "{s}toes", "{L}Shoulder": "{s}clavicle", "{L}Arm": "{s}humerus",
+                "{L}ForeArm": "{s}radius", "{L}Hand": "{s}wrist", "{L}FingerBase": "{s}hand", "{L}HandIndex1": "{s}fingers"},
+    "SMPL": {"Hips": "Pelvis", "LowerBack": "Spine1", "Spine": "Spine2", "Spine1": "Spine3", "Neck": "Neck", "Neck1": "Neck_2",
+             "{L}UpLeg": "{S}_Hip", "{L}Leg": "{S}_Knee", "{L}Foot": "{S}_Ankle", "{L}ToeBase": "{S}_Foot",
+             "{L}Shoulder": "{S}_Collar", "{L}Arm": "{S}_Shoulder", "{L}ForeArm": "{S}_Elbow", "{L}Hand": "{S}_Wrist",
+             "{L}FingerBase": "{S}_Hand"},
+    "rigify": {"Hips": "pelvis", "LowerBack": "spine", "Spine": "spine.001", "Spine1": "chest", "Neck": "neck",
+               "Neck1": "neck.001", "Head": "head", "{L}UpLeg": "thigh.{S}", "{L}Leg": "shin.{S}", "{L}Foot": "foot.{S}",
+               "{L}ToeBase": "toe.{S}", "{L}Shoulder": "shoulder.{S}", "{L}Arm": "upper_arm.{S}", "{L}ForeArm": "forearm.{S}",
+               "{L}Hand": "hand.{S}"},
+    "Unity, a namespace": {"{L}UpLeg": "rig:{L}UpperLeg", "{L}Leg": "rig:{L}LowerLeg", "{L}Foot": "rig:{L}Foot",
+                           "{L}ToeBase": "rig:{L}Toes", "{L}Arm": "rig:{L}UpperArm", "{L}ForeArm": "rig:{L}LowerArm",
+                           "{L}Hand": "rig:{L}Hand", "{L}Shoulder": "rig:{L}Shoulder", "Spine": "rig:Chest", "Spine1": "rig:UpperChest"},
+}
+#: The joints the retarget lays bones along (``retarget.BONE_MAP``) and the hip offsets.
+RIG_JOINTS = ("Hips", "LowerBack", "Spine", "Spine1", "Neck", "Neck1", "Head", *(f"{S}{p}" for S in ("Left", "Right") for p in (
+    "UpLeg", "Leg", "Foot", "ToeBase", "Shoulder", "Arm", "ForeArm", "Hand")))
+
+
+def _renamed(motion, convention: dict[str, str]):
+    from dataclasses import replace
+
+    table = {}
+    for mb, own in convention.items():
+        for side, mark in (("Left", "L"), ("Right", "R")):
+            table[mb.format(L=side, S=mark)] = own.format(L=side, S=mark, s=mark.lower())
+    return replace(motion, names=tuple(table.get(n, n) for n in motion.names))
+
+
+@pytest.mark.parametrize("convention", sorted(CONVENTIONS))
+def test_other_naming_conventions_map_to_the_same_joints(convention):
+    m = routine()
+    want = canonical_names(m)
+    got = canonical_names(_renamed(m, CONVENTIONS[convention]))
+    for rig in RIG_JOINTS:  # (Unity's spine Hips > LowerBack > Chest > UpperChest is laid first, middle, last)
+        assert got[rig] == want[rig], (convention, rig, m.names[got[rig]], m.names[want[rig]])
+    if convention == "CMU ASF":
+        assert got["LHipJoint"] == want["LHipJoint"]
+
+
+def test_one_neck_and_one_chest_still_reach_the_head():
+    from reebpose.synth.retarget import _spine_names
+
+    m = routine()
+    # Biovision-style: Hips > Chest > Neck > Head (the routine's LowerBack, Spine and Neck1 dropped from the path)
+    keep = [m.index(n) for n in ("Hips", "Spine1", "Neck", "Head")]
+    parents = m.parents.copy()
+    parents[keep[1]], parents[keep[2]], parents[keep[3]] = keep[0], keep[1], keep[2]
+    from dataclasses import replace
+
+    names = list(m.names)
+    names[keep[1]] = "Chest"
+    spine = _spine_names(replace(m, parents=parents, names=tuple(names)), keep[0], keep[3])
+    assert spine == {"LowerBack": keep[1], "Spine": keep[1], "Spine1": keep[1], "Neck": keep[2], "Neck1": keep[2]}
+
+
+def test_a_file_without_legs_is_refused_by_name():
+    from dataclasses import replace
+
+    from reebpose.errors import InputError
+    from reebpose.synth.retarget import retarget
+
+    m = routine()
+    bad = replace(m, names=tuple(f"bone{j}" for j in range(len(m.names))))
+    with pytest.raises(InputError, match="cannot retarget: no joints for"):
+        retarget(bad, None)
+
 def test_a_body_spec_names_a_body_or_gives_anny_phenotype_values():
     from reebpose.errors import InputError
     from reebpose.synth.body import BODIES, body_phenotype
@@ -404,3 +475,14 @@ def test_bundled_sample_is_small_complete_and_ours():
     assert seq.ground_truth.tips is not None
     assert json.loads((SAMPLE / "synth.json").read_text())["source"] == "reebpose routine"
     assert seq.frame(60).silhouettes[0].any()
+
+
+@anny
+def test_a_file_in_smpl_names_poses_the_body_as_its_motionbuilder_twin(bodies):
+    from reebpose.synth.retarget import retarget
+
+    m = routine()
+    want, got = retarget(m, bodies["default"], frames=slice(0, 60, 10)), retarget(_renamed(m, CONVENTIONS["SMPL"]), bodies["default"], frames=slice(0, 60, 10))
+    assert got.mapped == want.mapped
+    np.testing.assert_allclose(got.rotations, want.rotations, atol=1e-12)
+    np.testing.assert_allclose(got.root, want.root, atol=1e-12)

@@ -24,13 +24,23 @@ from ..errors import InputError
 from ..io.bvh import BvhMotion, forward_kinematics, guess_scale, guess_up, rest_positions, rotation_between, up_rotation
 from .body import Body
 
-#: 3ds Max / CMU-ASF-style names -> the MotionBuilder-style names of the cmu_mb rig (both sides).
-_MAX_STYLE = {
-    "{S}Hip": "{S}UpLeg", "{S}Knee": "{S}Leg", "{S}Ankle": "{S}Foot", "{S}Toe": "{S}ToeBase",
-    "{S}Collar": "{S}Shoulder", "{S}Shoulder": "{S}Arm", "{S}Elbow": "{S}ForeArm", "{S}Wrist": "{S}Hand",
-    "{s}hand": "{S}FingerBase", "{s}Fingers": "{S}HandIndex1",
-    "lowerback": "LowerBack", "Chest": "Spine", "Chest2": "Spine1", "lowerneck": "Neck", "Neck": "Neck1",
+#: A limb joint's word (lower case, no separators or side) -> its part in the MotionBuilder-style names of the
+#: cmu_mb rig, whatever convention the file uses: MotionBuilder (LeftUpLeg, LeftArm), 3ds Max / Biovision
+#: (LeftHip, LeftElbow, LeftUpArm), CMU's ASF (lfemur, lhumerus), SMPL (L_Knee, left_wrist), Unity (LeftUpperLeg),
+#: Blender's rigify (thigh.L, upper_arm.L). "shoulder", "hand" and "foot" depend on the file (``_limb_names``).
+_LIMB_WORDS = {
+    "upleg": "UpLeg", "upperleg": "UpLeg", "thigh": "UpLeg", "femur": "UpLeg", "hip": "UpLeg",
+    "leg": "Leg", "lowerleg": "Leg", "lowleg": "Leg", "knee": "Leg", "shin": "Leg", "calf": "Leg", "tibia": "Leg",
+    "ankle": "Foot", "foot": "Foot", "toebase": "ToeBase", "toe": "ToeBase", "toes": "ToeBase",
+    "collar": "Shoulder", "clavicle": "Shoulder", "shoulder": "Shoulder",
+    "arm": "Arm", "uparm": "Arm", "upperarm": "Arm", "humerus": "Arm",
+    "forearm": "ForeArm", "lowarm": "ForeArm", "lowerarm": "ForeArm", "elbow": "ForeArm", "radius": "ForeArm",
+    "wrist": "Hand", "hand": "Hand", "hipjoint": "HipJoint",
 }
+#: The limbs' parts the rig needs by name (``retarget`` refuses a file without them; with them the names are read as they are).
+_MB_LIMBS = ("LeftUpLeg", "LeftLeg", "LeftFoot", "LeftArm", "LeftForeArm", "RightUpLeg", "RightLeg", "RightFoot")
+_ROOT_WORDS = ("hips", "pelvis", "hip", "root")
+
 #: anny bone -> (BVH joint, candidate BVH segment ends): the first end present and at least
 #: MIN_SEGMENT away wins; None = the joint's only child. Blender exports give some joints
 #: zero-length segments (Spine1 -> Neck, LeftHand -> LeftFingerBase in cmu_55_01).
@@ -59,14 +69,91 @@ class Retargeted:
 
 
 def canonical_names(motion: BvhMotion) -> dict[str, int]:
-    """MotionBuilder-style joint name -> BVH joint index, whatever convention the file uses."""
-    bare = {n.split(":")[-1]: j for j, n in enumerate(motion.names) if not motion.end_site[j]}
-    if "LeftForeArm" in bare or "LeftElbow" not in bare:
+    """MotionBuilder-style joint name -> BVH joint index, whatever convention the file uses.
+
+    A file with the MotionBuilder limbs' names (``_MB_LIMBS``, after any ``namespace:`` prefix) is read as it is.
+    Otherwise each limb joint is told by its side (a ``left`` / ``l`` / ``right`` / ``r`` before or after the word)
+    and its word (``_LIMB_WORDS``); the root is the joint named hips, pelvis, hip or root (else the file's first),
+    the head the joint named head, and the joints between them are the spine (the neck where named so), laid on
+    the rig's LowerBack, Spine, Spine1, Neck, Neck1 (``_spine_names``). Joints not told keep their own names.
+    """
+    bare = {n.split(":")[-1].split("|")[-1]: j for j, n in enumerate(motion.names) if not motion.end_site[j]}
+    if all(n in bare for n in _MB_LIMBS):
         return bare
-    table = {}
-    for S, s in (("Left", "l"), ("Right", "r")):
-        table.update({k.format(S=S, s=s): v.format(S=S, s=s) for k, v in _MAX_STYLE.items()})
-    return {table.get(n, n): j for n, j in bare.items()}
+    out = {n: j for n, j in bare.items()}
+    told = _limb_names(bare)
+    root = next((j for w in _ROOT_WORDS for n, j in bare.items() if n.lower() == w), min(bare.values(), default=0))
+    head = next((j for n, j in bare.items() if _squash(n) == "head"), None)
+    spine = {} if head is None else _spine_names(motion, root, head)
+    for j in {*told.values(), *spine.values(), root, *(() if head is None else (head,))}:
+        out = {n: k for n, k in out.items() if k != j}  # a told joint answers to its rig name only
+    out.update(told)
+    out.update(spine)
+    out["Hips"] = root
+    if head is not None:
+        out["Head"] = head
+    return out
+
+
+def _squash(name: str) -> str:
+    """A joint name in lower case, without separators."""
+    return "".join(c for c in name.lower() if c.isalnum())
+
+
+def _side_word(name: str) -> tuple[str, str] | None:
+    """("Left" | "Right", limb word) when ``name`` is a side and a ``_LIMB_WORDS`` word (either order)."""
+    low = _squash(name)
+    for side, marks in (("Left", ("left", "l")), ("Right", ("right", "r"))):
+        for mark in marks:
+            if low.startswith(mark) and low[len(mark):] in _LIMB_WORDS:
+                return side, low[len(mark):]
+            if low.endswith(mark) and low[: -len(mark)] in _LIMB_WORDS:
+                return side, low[: -len(mark)]
+    return None
+
+
+def _limb_names(bare: dict[str, int]) -> dict[str, int]:
+    """The limb joints' rig names. "shoulder" is the upper arm where the side has no other upper-arm word (3ds Max,
+    SMPL: shoulder, elbow, wrist), else the clavicle; "hand" is the fingers' base where a wrist is named, and
+    "foot" the toes where an ankle is."""
+    words: dict[str, dict[str, int]] = {"Left": {}, "Right": {}}
+    for n, j in bare.items():
+        sw = _side_word(n)
+        if sw is not None:
+            words[sw[0]].setdefault(sw[1], j)
+    out = {}
+    for side, got in words.items():
+        for word, j in got.items():
+            part = _LIMB_WORDS[word]
+            if word == "shoulder" and not any(_LIMB_WORDS[w] == "Arm" for w in got if w != "shoulder"):
+                part = "Arm"
+            elif word == "hand" and "wrist" in got:
+                part = "FingerBase"
+            elif word == "foot" and "ankle" in got:
+                part = "ToeBase"
+            name = (side[0] if part == "HipJoint" else side) + part  # the rig's hip offsets: LHipJoint, RHipJoint
+            out.setdefault(name, j)
+    return out
+
+
+def _spine_names(motion: BvhMotion, root: int, head: int) -> dict[str, int]:
+    """The joints from ``root`` up to ``head`` on the rig's spine: the ones named neck on Neck and Neck1 (one neck:
+    both, so the neck bends as one), the rest on LowerBack, Spine and Spine1 (first, middle, last)."""
+    path, j = [], int(motion.parents[head])
+    while j >= 0 and j != root:
+        path.append(j)
+        j = int(motion.parents[j])
+    if j != root:
+        return {}
+    path = path[::-1]
+    necks = [j for j in path if "neck" in _squash(motion.names[j])]
+    trunk = [j for j in path if j not in necks]
+    out = {}
+    if trunk:
+        out.update(LowerBack=trunk[0], Spine=trunk[(len(trunk) - 1) // 2] if len(trunk) > 2 else trunk[0], Spine1=trunk[-1])
+    if necks:
+        out.update(Neck=necks[0], Neck1=necks[-1])
+    return out
 
 
 def retarget(motion: BvhMotion, body: Body, align_hip_offsets: bool = False, frames=None) -> Retargeted:
