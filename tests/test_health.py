@@ -117,6 +117,19 @@ def test_frame_health_reports_cameras_only_for_silhouette_input(rig_and_masks):
     assert set(both) == {"volume", "cameras"} and set(both["cameras"]["unexplained"]) == set(rig.names)
 
 
+def test_frame_health_says_whether_a_mesh_input_was_closed():
+    import trimesh
+
+    from reebpose.core import Mesh
+
+    box = trimesh.creation.box(extents=(0.4, 0.3, 1.7))
+    closed, holed = Mesh(box.vertices, box.faces), Mesh(box.vertices, box.faces[1:])
+    vox = Voxels(np.ones((4, 4, 4), bool), np.zeros(3), 0.1)
+    assert frame_health(vox, FrameInput(0, voxels=vox, mesh=closed), None, 1.7)["mesh"]["boundary_edges"] == 0
+    got = frame_health(vox, FrameInput(0, voxels=vox, mesh=holed), None, 1.7)["mesh"]
+    assert got["boundary_edges"] == 3 and "two of three" in got["voxelised"]
+
+
 def test_the_pipeline_fits_the_person_not_the_ball_and_records_the_health_check(rig_and_masks):
     from reebpose import degrade
     from reebpose.body import default_body

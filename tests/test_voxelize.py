@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
@@ -92,3 +94,58 @@ def test_small_chunks_give_the_same_grid(monkeypatch, unit_cube):
     whole = voxelize_mesh(sphere, 0.01)
     monkeypatch.setattr(vz, "_PAIRS_PER_CHUNK", 7)
     np.testing.assert_array_equal(voxelize_mesh(sphere, 0.01).occupancy, whole.occupancy)
+
+
+def test_boundary_edges_count_the_holes(unit_cube):
+    from reebpose.voxelize import boundary_edges
+
+    assert boundary_edges(unit_cube) == 0
+    assert boundary_edges(Mesh(unit_cube.vertices, unit_cube.faces[1:])) == 3  # one triangle gone: its 3 edges open
+
+
+@pytest.mark.parametrize("shape", ["sphere", "torus", "rotated box"])
+def test_the_three_axis_vote_gives_a_closed_mesh_its_own_voxels(shape):
+    tm = {"sphere": lambda: trimesh.creation.icosphere(subdivisions=4, radius=0.3),
+          "torus": lambda: trimesh.creation.torus(major_radius=0.4, minor_radius=0.1, major_sections=48,
+                                                  minor_sections=24).apply_translation((0.0013, 0.0021, 0.0037)),  # off the centres
+          "rotated box": lambda: trimesh.creation.box(extents=(0.8, 0.5, 0.3)).apply_transform(
+              trimesh.transformations.random_rotation_matrix(np.random.default_rng(0).random(3)))}[shape]()
+    mesh = _mesh(tm)
+    z = voxelize_mesh(mesh, 0.01)  # closed: z rays alone
+    np.testing.assert_array_equal(voxelize_mesh(mesh, 0.01, z.grid, vote=True).occupancy, z.occupancy)
+
+
+def test_a_hole_in_the_top_face_leaves_no_streak(unit_cube):
+    grid = Grid(origin=(-0.05, -0.05, -0.05), spacing=0.1, shape=(12, 12, 15))
+    top = int(np.flatnonzero(unit_cube.vertices[unit_cube.faces].min(axis=1)[:, 2] > 0.99)[0])  # a triangle of the top face
+    holed = Mesh(unit_cube.vertices, np.delete(unit_cube.faces, top, axis=0))
+    closed = voxelize_mesh(unit_cube, 0.1, grid).occupancy
+    z_only = voxelize_mesh(holed, 0.1, grid, vote=False).occupancy
+    streak = z_only & ~closed  # the columns through the hole: every centre above the cube taken for inside
+    assert streak.sum() >= 3 * 4 and not streak[:, :, :11].any() and not (closed & ~z_only).any()
+    np.testing.assert_array_equal(voxelize_mesh(holed, 0.1, grid).occupancy, closed)  # open: voted, exact again
+
+
+@pytest.mark.parametrize("frame", [0, 60])
+def test_a_body_scan_with_holes_keeps_its_voxels(frame):
+    """A scanner's open mesh: the bundled routine's body surface (anny) with ten 8 cm holes cut out of it."""
+    from reebpose.io.sequence import SequenceDir
+    from reebpose.surface import extract_surface
+
+    vox = SequenceDir(Path(__file__).resolve().parents[1] / "src" / "reebpose" / "data" / "sample").frame(frame).voxels
+    body = extract_surface(vox)
+    centres = body.vertices[body.faces].mean(axis=1)
+    keep = np.ones(len(body.faces), bool)
+    for f in np.random.default_rng(frame).choice(len(body.faces), 10, replace=False):
+        keep &= np.linalg.norm(centres - centres[f], axis=1) > 0.04
+    holed = Mesh(body.vertices, body.faces[keep])
+    whole = voxelize_mesh(body, 0.01, vox.grid).occupancy
+
+    def iou(occ):
+        return np.sum(occ & whole) / np.sum(occ | whole)
+
+    # measured on this grid: z rays alone 0.85 / 0.92 with 5748 / 4576 voxels out in the air (streaks from the
+    # holes), the vote 0.996 / 0.995 with 64 / 40
+    z_only, voted = (voxelize_mesh(holed, 0.01, vox.grid, vote=v).occupancy for v in (False, None))
+    assert iou(z_only) < 0.93 and (z_only & ~whole).sum() > 4000
+    assert iou(voted) > 0.99 and (voted & ~whole).sum() < 200

@@ -1,4 +1,4 @@
-"""A watertight mesh -> the voxels whose centres lie inside it.
+"""A triangle mesh -> the voxels whose centres lie inside it.
 
 Inside test by ray parity: from below each (x, y) column of voxel centres a ray goes up
 along +z; a centre is inside when the ray has crossed the surface an odd number of times
@@ -6,6 +6,19 @@ under it. Rays that pass exactly through a shared edge or vertex are counted onc
 the rule of a symbolic perturbation of the ray (Edelsbrunner & Muecke's simulation of
 simplicity): the column point is taken as (x + eps, y + eps^2), so it never lies on an
 edge, and the test is evaluated the same way by both triangles of an edge.
+
+A scanner's mesh is often open (holes at the crown, the soles, the armpits): a ray through
+a hole misses one crossing, and every centre beyond it flips, a streak of voxels out into
+the air. An open mesh (an edge not shared by an even number of triangles, ``boundary_edges``)
+is therefore tested along x, y and z and a centre kept where at least two of the three
+agree it is inside (the vote of Nooruddin and Turk's volumetric repair): a hole only
+misleads the rays that pass through it. Where a ray's whole line crosses the surface an odd
+number of times it surely passed a hole, and it only votes where no such line is left.
+Measured with ten holes of 10 cm cut into anny meshes (two frames of cmu_05_06, against the
+closed mesh's voxels): z parity alone IoU 0.91 / 0.88, the vote 0.988 / 0.986; the routine's body
+surface with ten 8 cm holes (``tests/test_voxelize.py``): 0.85-0.92 and 0.995-0.998, the air
+voxels 3200-5700 and 40-110. A closed mesh is tested along z alone, as before (the vote gives
+it the same voxels); the vote takes 2-3x the time (60-130 ms for a 27k-triangle body at 1 cm).
 """
 
 from __future__ import annotations
@@ -18,15 +31,18 @@ from .errors import InputError
 _PAIRS_PER_CHUNK = 2_000_000  # (triangle, column) candidates held at once: ~100 MB of temporaries
 
 
-def voxelize_mesh(mesh: Mesh, spacing: float, grid: Grid | None = None) -> Voxels:
-    """The voxels of ``grid`` whose centres are inside the closed surface ``mesh``.
+def voxelize_mesh(mesh: Mesh, spacing: float, grid: Grid | None = None, vote: bool | None = None) -> Voxels:
+    """The voxels of ``grid`` whose centres are inside the surface ``mesh``.
 
     Parameters
     ----------
-    mesh : a watertight triangle mesh (winding does not matter), world coordinates in metres.
+    mesh : a triangle mesh (winding does not matter), world coordinates in metres; closed, or open
+        with holes (module doc).
     spacing : voxel edge in metres; ignored when ``grid`` is given.
     grid : the grid to fill; by default voxel centres on multiples of ``spacing``,
         covering the mesh's bounding box with one empty voxel of margin.
+    vote : True: rays along x, y and z, a centre inside where two of them say so; False: along z
+        alone (exact for a closed mesh); None: the vote for an open mesh only.
 
     Returns
     -------
@@ -36,6 +52,41 @@ def voxelize_mesh(mesh: Mesh, spacing: float, grid: Grid | None = None) -> Voxel
         raise InputError("cannot voxelise a mesh without triangles")
     grid = grid or mesh_grid(mesh, spacing)
     tri = mesh.vertices[mesh.faces]  # (F, 3 corners, 3 xyz)
+    if vote is None:
+        vote = boundary_edges(mesh) > 0
+    if not vote:
+        return Voxels(_parity(tri, grid)[0], grid.origin, grid.spacing)
+    inside, trusted = zip(*(_parity_along(tri, grid, axis) for axis in (0, 1, 2)))
+    ins = np.stack(inside).astype(np.int8)
+    ok = np.stack([np.broadcast_to(t, grid.shape) for t in trusted]).astype(np.int8)
+    n_ok, yes = ok.sum(0), (ins * ok).sum(0)
+    occupancy = np.where(n_ok > 0, 2 * yes >= n_ok, ins.sum(0) >= 2)  # ties between two trusted rays: inside
+    return Voxels(occupancy, grid.origin, grid.spacing)
+
+
+def boundary_edges(mesh: Mesh) -> int:
+    """How many of the mesh's edges are not shared by an even number of triangles (0: closed, every ray's parity holds)."""
+    f = np.asarray(mesh.faces, dtype=np.int64)
+    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges[:, 0] * (int(f.max()) + 1) + edges[:, 1], return_counts=True)
+    return int(np.count_nonzero(counts % 2))
+
+
+def _parity_along(tri: np.ndarray, grid: Grid, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """``_parity`` with the rays along ``axis`` (the coordinates turned so that axis is the third, and back): the
+    (X, Y, Z) parity and where a ray's whole line crossed an even number of times (broadcastable to the grid)."""
+    order = [(1, 2, 0), (2, 0, 1), (0, 1, 2)][axis]  # the axes as _parity sees them; the last is the ray's
+    turned = Grid(origin=np.asarray(grid.origin)[list(order)], spacing=grid.spacing,
+                  shape=tuple(grid.shape[k] for k in order))
+    parity, even = _parity(tri[:, :, list(order)], turned)
+    back = np.argsort(order)
+    return np.transpose(parity, back), np.transpose(even[:, :, None], back)
+
+
+def _parity(tri: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """(X, Y, Z) bool: the centres whose upward (+z) ray has crossed the triangles ``tri`` (F, 3, 3) an odd number of
+    times; and (X, Y) bool: the columns whose line crossed them an even number of times, as every line through a
+    closed surface does (an odd count: the line passed a hole, and its parities beyond it are wrong)."""
     nx, ny, nz = grid.shape
     flips = np.zeros(nx * ny * (nz + 1), dtype=np.int64)
     for chunk in _chunks(tri, grid):
@@ -43,8 +94,8 @@ def voxelize_mesh(mesh: Mesh, spacing: float, grid: Grid | None = None) -> Voxel
         # a crossing at height z toggles every voxel centre above it: the first is k = ceil((z - oz) / s)
         k = np.clip(np.ceil((z - grid.origin[2]) / grid.spacing), 0, nz).astype(np.int64)
         flips += np.bincount((i * ny + j) * (nz + 1) + k, minlength=flips.size)
-    parity = np.cumsum(flips.reshape(nx, ny, nz + 1) & 1, axis=2)[:, :, :nz] & 1
-    return Voxels(parity.astype(bool), grid.origin, grid.spacing)
+    running = np.cumsum(flips.reshape(nx, ny, nz + 1) & 1, axis=2)
+    return (running[:, :, :nz] & 1).astype(bool), (running[:, :, nz] & 1) == 0
 
 
 def mesh_grid(mesh: Mesh, spacing: float) -> Grid:
