@@ -171,8 +171,8 @@ def test_fit_bench_takes_any_fit_setting_from_the_command_line(monkeypatch, caps
 
     from reebpose.config import SequenceParams
 
-    def run(dirs, methods, frames, body, params=FitParams(), sequence=SequenceParams()):
-        seen.update(dirs=list(dirs), methods=list(methods), params=params, sequence=sequence)
+    def run(dirs, methods, frames, body, params=FitParams(), sequence=SequenceParams(), shape="hull"):
+        seen.update(dirs=list(dirs), methods=list(methods), params=params, sequence=sequence, shape=shape)
         return {"methods": list(methods), "sequences": {}}
 
     monkeypatch.setattr(bf, "run", run)
@@ -182,7 +182,32 @@ def test_fit_bench_takes_any_fit_setting_from_the_command_line(monkeypatch, caps
     assert seen["params"].root_pass_candidates == 2 and seen["params"].min_fill == 0.3
     assert seen["params"].candidates == FitParams().candidates  # the others keep their defaults
     assert seen["sequence"] == SequenceParams(reseed_suspects=False)  # the steps over a sequence too
-    bf.main(["some/seq"])
-    assert seen["params"] == FitParams() and seen["sequence"] == SequenceParams()
+    assert seen["shape"] == "hull"
+    bf.main(["some/seq", "--shape", "body"])
+    assert seen["params"] == FitParams() and seen["sequence"] == SequenceParams() and seen["shape"] == "body"
     with pytest.raises(SystemExit):  # the runner's own settings are not the bench's
         bf.main(["some/seq", "--workers", "2"])
+
+
+def test_fit_bench_fits_the_body_voxels_of_a_rendered_sequence(tmp_path):
+    from reebpose.bench_fit import _graphs
+    from reebpose.core import SequenceInfo, Voxels
+    from reebpose.errors import InputError
+    from reebpose.io.sequence import SequenceDir, write_frame_voxels, write_sequence_info
+
+    grid = np.indices((30, 30, 60)).transpose(1, 2, 3, 0)
+    hull = Voxels(np.linalg.norm((grid - (15, 15, 30)) / (12, 12, 25), axis=-1) <= 1, np.zeros(3), 0.02)  # a fat ellipsoid
+    body = Voxels(np.linalg.norm((grid - (15, 15, 30)) / (8, 8, 25), axis=-1) <= 1, np.zeros(3), 0.02)  # inside it
+    write_sequence_info(SequenceInfo(frames=1, voxel_size=0.02), tmp_path / "sequence.json")
+    write_frame_voxels(tmp_path, 0, hull)
+    seq = SequenceDir(tmp_path)
+    with pytest.raises(InputError, match="no body_voxels/"):
+        _graphs(seq, 1, "body")
+    (tmp_path / "body_voxels").mkdir()
+    from reebpose.io.voxels import write_npz
+
+    write_npz(body, tmp_path / "body_voxels" / "000000.npz")
+    (got_hull,), _, _ = _graphs(seq, 1)
+    (got_body,), (graph,), _ = _graphs(seq, 1, "body")
+    assert got_hull.count == hull.count and got_body.count == body.count < hull.count
+    assert graph.n_nodes > 0

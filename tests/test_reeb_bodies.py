@@ -114,3 +114,42 @@ def test_torso_cross_section_gives_the_hip_line_on_the_routine(sample):
         axis = lateral_from_torso(VoxelCloud(seq.frame(i).voxels), pelvis, neck - pelvis, body.lengths[1], body.radii[1])
         angles.append(np.degrees(np.arccos(abs(axis @ hips) / np.linalg.norm(hips))))
     assert max(angles) < 8, np.round(angles)  # measured 0-3 deg on these 13 frames (on the fitted torso of 160 CMU frames: median 9)
+
+
+@pytest.mark.slow
+def test_head_leaf_on_an_exact_body_shape(cmu_sequence):
+    """A scan's exact shape (the rendered clip's body_voxels/) grows a face leaf below the crown; the head test takes
+    the crown (``headleaf.outer_leaves``)."""
+    from reebpose.body import body_from_joints
+    from reebpose.cylinders import VoxelCloud
+    from reebpose.headleaf import head_leaf
+    from reebpose.io.voxels import read_npz
+
+    seq = SequenceDir(cmu_sequence)
+    gt = seq.ground_truth
+    height = body_from_joints(gt.joints).height
+    off = []
+    for i in range(0, len(seq), 3):
+        vox = read_npz(cmu_sequence / "body_voxels" / f"{i:06d}.npz")
+        mesh = extract_surface(vox)
+        graph = reeb_graph(mesh, integral_geodesic(mesh))
+        n = head_leaf(graph, VoxelCloud(vox), height)
+        off.append(np.inf if n is None else np.linalg.norm(graph.positions[n] - gt.tips[i][0]))
+    # measured: 10 of 10 frames, 0.5-1.7 cm from the crown (without the merge: one frame took a face leaf 16 cm
+    # below it, one found no head)
+    assert max(off) < 0.05, np.round(off, 3)
+
+
+def test_outer_leaves_keep_one_leaf_per_tip():
+    from reebpose.core import ReebGraph
+    from reebpose.headleaf import outer_leaves
+
+    # root 0 (waist) > 1 (neck) > 2 (head) > 3 (crown leaf); 2 > 4 (face leaf, 16 cm below the crown); 1 > 5 > 6 (a
+    # hand raised beside the head, 10 cm from the crown, reached down the arm); 0 > 7 (foot); 8: a piece cut off
+    # beside the crown, 9: one cut off far away
+    pos = np.array([[0, 0, 1.0], [0, 0, 1.45], [0, 0, 1.6], [0, 0, 1.75], [0, 0.08, 1.6], [0.3, 0, 1.45], [0.1, 0, 1.75],
+                    [0, 0, 0.1], [0.02, 0, 1.7], [1.5, 0, 1.0]])
+    edges = np.array([[0, 1], [1, 2], [2, 3], [2, 4], [1, 5], [5, 6], [0, 7]])
+    g = ReebGraph(pos, np.linspace(0, 1, 10), np.zeros((10, 2)), np.ones(10), edges, 0, (3, 4, 6, 7, 8, 9))
+    assert list(outer_leaves(g, 0.45)) == [3, 6, 7, 9]
+    assert list(outer_leaves(g, 0.0)) == [3, 4, 6, 7, 8, 9]  # off: every leaf

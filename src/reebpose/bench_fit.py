@@ -27,21 +27,36 @@ import numpy as np
 from .body import BodyModel, estimate_body, read_body
 from .config import FitParams, SequenceParams
 from .core import JOINT_NAMES, Voxels
+from .errors import InputError
 from .quality import suspect_mask
 from .relabel import NAMINGS, side_namings
 from .reseed import reseed_targets
 from .smooth import sequence_smoothing
 
+#: What the bench fits: each frame's carved visual hull (or given voxels), or the body's own exact voxels.
+SHAPES: tuple[str, ...] = ("hull", "body")
 
-def _graphs(seq, count: int) -> tuple[list[Voxels], list, list[float]]:
+
+def _graphs(seq, count: int, shape: str = "hull") -> tuple[list[Voxels], list, list[float]]:
+    """Each frame's voxels, Reeb graph and graph CPU seconds; ``shape`` "body": the voxels of synth's ``body_voxels/``
+    (the posed body on the carving grid: what a scanner's closed mesh gives) instead of the hull."""
     from .geodesic import integral_geodesic
+    from .io.sequence import frame_name
+    from .io.voxels import read_npz
     from .reeb import reeb_graph
     from .surface import extract_surface
 
+    if shape not in SHAPES:
+        raise InputError(f"shape must be one of {list(SHAPES)}, got {shape!r}")
+    if shape == "body" and not (seq.path / "body_voxels").is_dir():
+        raise InputError(f"{seq.path}: no body_voxels/ (the body's own voxels, written by reebpose synth); "
+                         "--shape body needs a rendered sequence")
     voxels, graphs, seconds = [], [], []
     for i in range(count):
-        frame = seq.frame(i)
-        if frame.voxels is None:
+        frame = None if shape == "body" else seq.frame(i)
+        if frame is None:
+            v = read_npz(seq.path / "body_voxels" / frame_name(i, ".npz"))
+        elif frame.voxels is None:
             from .hull import carve
 
             v = carve(frame.cameras, frame.silhouettes, seq.info.grid)
@@ -152,16 +167,17 @@ def score(result: dict, truth: np.ndarray | None, up: np.ndarray | None = None) 
 
 def run(sequence_dirs: Sequence[str | Path], methods: Sequence[str] = ("paper", "improved", "baseline"),
         frames: int | None = None, body: BodyModel | str | Path | None = None, params: FitParams = FitParams(),
-        sequence: SequenceParams = SequenceParams()) -> dict:
+        sequence: SequenceParams = SequenceParams(), shape: str = "hull") -> dict:
     """Fit and score each method on each sequence; ``body`` None = estimated from the sequence's voxels; ``sequence``:
-    the steps over the sequence (the suspect frames fitted again, the sides renamed: ``fit_sequence``)."""
+    the steps over the sequence (the suspect frames fitted again, the sides renamed: ``fit_sequence``); ``shape``:
+    the voxels fitted (``_graphs``)."""
     from .io.sequence import SequenceDir
 
     report: dict = {"methods": list(methods), "sequences": {}}
     for path in sequence_dirs:
         seq = SequenceDir(path)
         count = len(seq) if frames is None else min(frames, len(seq))
-        voxels, graphs, graph_s = _graphs(seq, count)
+        voxels, graphs, graph_s = _graphs(seq, count, shape)
         up = seq.info.up_vector
         b = read_body(body) if isinstance(body, (str, Path)) else body
         b = estimate_body(voxels, graphs, up=up) if b is None else b
@@ -314,6 +330,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--body", default=None, help="a body JSON file (default: estimated from the voxels)")
     ap.add_argument("--out", default=None, help="write the full results as JSON here")
+    ap.add_argument("--shape", default="hull", choices=SHAPES,
+                    help="fit the carved hull (default) or the body's own voxels (body_voxels/: a scanner's exact shape)")
     from .commands import add_params, params_from
 
     add_params(ap, FitParams, skip=("method",))  # every fit setting, to measure one against the defaults
@@ -324,7 +342,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not labelled and not args.sequences:
         ap.error("give sequence directories or --clips")
     report = run([*args.sequences, *(d for _, d in labelled)], args.methods.split(","), args.frames, args.body, params,
-                 params_from(args, SequenceParams))
+                 params_from(args, SequenceParams), args.shape)
     for label, d in labelled:
         report["sequences"][str(d)]["label"] = label
     print(summary_table(report))

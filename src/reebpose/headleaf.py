@@ -10,6 +10,8 @@ and by the body estimate (the head-to-foot length along the graph).
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from .config import FitParams
 from .core import ReebGraph
@@ -27,7 +29,7 @@ def head_leaf(graph: ReebGraph, cloud: VoxelCloud, height: float = 1.75, params:
     params : ``head_cue_reach``, ``head_cue_ratio`` (the head's voxels over any other tip's) and
         ``head_cue_growth`` (the range of the wider sphere's voxels over the sphere's).
     """
-    leaves = np.asarray(graph.leaves, dtype=int)
+    leaves = outer_leaves(graph, params.head_cue_merge * height / 1.75)
     if leaves.size < 2:
         return None
     reach = params.head_cue_reach * height / 1.75
@@ -39,3 +41,29 @@ def head_leaf(graph: ReebGraph, cloud: VoxelCloud, height: float = 1.75, params:
     if not params.head_cue_growth[0] <= growth <= params.head_cue_growth[1]:
         return None
     return int(leaves[order[0]])
+
+
+def outer_leaves(graph: ReebGraph, within: float) -> np.ndarray:
+    """The graph's leaves, less those of one tip but the outermost: of two leaves joined by a graph path shorter than
+    ``within`` (m), the one nearer the root (graph distance) is dropped.
+
+    An exact body shape (a scan's mesh, the voxels of a posed body) grows leaves on the face (nose, chin) 15-20 cm
+    below the crown, where a visual hull's head is one round tip; the face leaf's sphere holds the head, the neck
+    and the shoulders' top and outweighs the crown's. A hand near the head is a long path away (down the arm,
+    across the shoulders), so it stays. A leaf the root cannot reach (a piece the graph left apart, seen on the
+    face of an exact shape) is dropped too when a leaf the root reaches lies within ``within`` of it."""
+    leaves = np.asarray(graph.leaves, dtype=int)
+    if leaves.size < 2 or within <= 0:
+        return leaves
+    P = np.asarray(graph.positions, dtype=float)
+    e = np.asarray(graph.edges, dtype=int).reshape(-1, 2)
+    w = np.linalg.norm(P[e[:, 0]] - P[e[:, 1]], axis=1)
+    adjacency = coo_matrix((np.r_[w, w] + 1e-12, (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(len(P),) * 2)
+    dist = dijkstra(adjacency.tocsr(), indices=np.r_[graph.root, leaves])
+    from_root, between = dist[0, leaves], dist[1:, leaves]
+    near = np.linalg.norm(P[leaves][:, None] - P[leaves][None], axis=2) < within
+    inner = [i for i in range(leaves.size) if any(
+        (between[i, j] < within and from_root[j] > from_root[i])  # one tip, j the outer leaf
+        or (not np.isfinite(from_root[i]) and np.isfinite(from_root[j]) and near[i, j])  # i cut off from the graph beside j
+        for j in range(leaves.size) if j != i)]
+    return np.delete(leaves, inner)
