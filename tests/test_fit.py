@@ -331,15 +331,21 @@ def test_an_inverted_body_may_move_further_to_put_its_crown_on_the_head_leaf():
     assert head_anchor(f, down) == pytest.approx(-0.33, abs=1e-6)  # the crown lands on the leaf
 
 
-def test_the_head_leaf_anchors_the_crown_even_when_the_head_cylinder_points_astray():
-    from reebpose.fit_improved import Fitter, head_anchor
+def _stick_fitter():
+    """A ``Fitter`` on the stick figure (1.75 m body), its head leaf's node and position, and up."""
+    from reebpose.fit_improved import Fitter
     from reebpose.headleaf import head_leaf
 
     _, graph, cloud, _ = _stick_figure()
     node = head_leaf(graph, cloud)
-    leaf, up = graph.positions[node], np.array([0, 0, 1.0])
     body = default_body(1.75)
-    f = Fitter(graph, cloud, body, FitParams())
+    return Fitter(graph, cloud, body, FitParams()), body, node, graph.positions[node], np.array([0, 0, 1.0])
+
+
+def test_the_head_leaf_anchors_the_crown_even_when_the_head_cylinder_points_astray():
+    from reebpose.fit_improved import head_anchor
+
+    f, body, node, leaf, up = _stick_fitter()
     f.state.dirs[1] = up
     f.state.dirs[2] = [1.0, 0, 0]  # a head that found no branch (4 cameras' phantoms), lying sideways
     f.state.root = leaf - body.lengths[1] * up - body.lengths[2] * f.state.dirs[2] + 0.1 * up  # the crown 10 cm high
@@ -605,3 +611,18 @@ def test_with_a_root_pass_the_first_limbs_only_place_the_body_and_the_limbs_are_
     seen.clear()
     fit_pose(graph, vox, state.body, replace(params, root_pass_candidates=0))
     assert all(s[0] == 3 for s in seen)  # off: the first fit is the full one (a second pass only after a big move)
+
+
+def test_a_head_whose_branch_is_short_only_because_its_crown_sits_on_the_leaf_is_no_failure():
+    f, body, node, leaf, up = _stick_fitter()
+    f.state.dirs[1] = f.state.dirs[2] = up
+    f.state.root = leaf - (body.lengths[1] + body.lengths[2] - 0.02) * up  # the leaf 2 cm short of the head's length
+    assert not f.head_on_leaf()  # no head leaf known yet
+    f.head_node = node
+    assert f.head_on_leaf()
+    f.accept(2, f.wg.root, None, up)  # no sphere crossing: searched in the voxels, not named a failure
+    assert f.failed == []
+    f.state.root = leaf - (body.lengths[1] + body.lengths[2] + 0.05) * up  # the leaf out of the head's reach
+    assert not f.head_on_leaf()
+    f.accept(2, f.wg.root, None, up)
+    assert f.failed == ["head"]

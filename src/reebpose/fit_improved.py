@@ -126,6 +126,13 @@ class Fitter:
                 out.append((s, d, None))
         return sorted(out, key=lambda o: -o[0])
 
+    def head_on_leaf(self) -> bool:
+        """The head leaf lies within the head's length of the neck: the graph's head branch is there, only short."""
+        if self.head_node is None:
+            return False
+        reach = float(np.linalg.norm(self.wg.pos[self.head_node] - self.state.start(2)))
+        return reach <= self.body.lengths[2] * (1.0 + 1e-9)
+
     def prior(self, i: int) -> np.ndarray | None:
         """Where a limb hangs when the graph shows no branch for it: arms and legs down the spine, forearm and
         shank along their upper part."""
@@ -136,9 +143,14 @@ class Fitter:
         return None
 
     def accept(self, i: int, start_node: int, option: tuple[float, np.ndarray, tuple] | None, fallback: np.ndarray) -> None:
-        """Set part ``i``'s axis, claim its sub-skeleton, mark its voxels explained."""
+        """Set part ``i``'s axis, claim its sub-skeleton, mark its voxels explained.
+
+        Without an option the part is searched in the voxels from ``fallback`` and named in ``failed``, unless it is
+        the head whose crown was put on the head leaf (``head_anchor``): its branch is then shorter than the head by
+        construction (41 % of the 420 CMU frames), no failure."""
         if option is None:
-            self.failed.append(self.body.names[i])
+            if not (i == 2 and self.head_on_leaf()):
+                self.failed.append(self.body.names[i])
             d, _ = self.search(i, fallback, first=45.0, limit=self.limit(i))
             self.state.dirs[i] = d
             self.ends[i] = self.wg.attach(self.state.end(i))
