@@ -43,6 +43,7 @@ def _graphs(seq, count: int, shape: str = "hull") -> tuple[list[Voxels], list, l
     from .geodesic import integral_geodesic
     from .io.sequence import frame_name
     from .io.voxels import read_npz
+    from .pipeline import PipelineParams, Stages, frame_voxels
     from .reeb import reeb_graph
     from .surface import extract_surface
 
@@ -53,15 +54,10 @@ def _graphs(seq, count: int, shape: str = "hull") -> tuple[list[Voxels], list, l
                          "--shape body needs a rendered sequence")
     voxels, graphs, seconds = [], [], []
     for i in range(count):
-        frame = None if shape == "body" else seq.frame(i)
-        if frame is None:
+        if shape == "body":
             v = read_npz(seq.path / "body_voxels" / frame_name(i, ".npz"))
-        elif frame.voxels is None:
-            from .hull import carve
-
-            v = carve(frame.cameras, frame.silhouettes, seq.info.grid)
-        else:
-            v = frame.voxels
+        else:  # as the pipeline reads a frame: its voxels, else carved from its silhouettes
+            v = frame_voxels(seq.frame(i), seq.info.grid, PipelineParams(), Stages())
         t0 = time.process_time()
         mesh = extract_surface(v)
         graphs.append(reeb_graph(mesh, integral_geodesic(mesh)))

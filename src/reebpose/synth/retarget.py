@@ -80,13 +80,12 @@ def canonical_names(motion: BvhMotion) -> dict[str, int]:
     bare = {n.split(":")[-1].split("|")[-1]: j for j, n in enumerate(motion.names) if not motion.end_site[j]}
     if all(n in bare for n in _MB_LIMBS):
         return bare
-    out = {n: j for n, j in bare.items()}
     told = _limb_names(bare)
     root = next((j for w in _ROOT_WORDS for n, j in bare.items() if n.lower() == w), min(bare.values(), default=0))
     head = next((j for n, j in bare.items() if _squash(n) == "head"), None)
     spine = {} if head is None else _spine_names(motion, root, head)
-    for j in {*told.values(), *spine.values(), root, *(() if head is None else (head,))}:
-        out = {n: k for n, k in out.items() if k != j}  # a told joint answers to its rig name only
+    named = {*told.values(), *spine.values(), root, *(() if head is None else (head,))}
+    out = {n: j for n, j in bare.items() if j not in named}  # a told joint answers to its rig name only
     out.update(told)
     out.update(spine)
     out["Hips"] = root
