@@ -153,3 +153,8 @@ def test_outer_leaves_keep_one_leaf_per_tip():
     g = ReebGraph(pos, np.linspace(0, 1, 10), np.zeros((10, 2)), np.ones(10), edges, 0, (3, 4, 6, 7, 8, 9))
     assert list(outer_leaves(g, 0.45)) == [3, 6, 7, 9]
     assert list(outer_leaves(g, 0.0)) == [3, 4, 6, 7, 8, 9]  # off: every leaf
+    from_root, between = g.leaf_paths  # the graph distances, computed once per graph
+    np.testing.assert_allclose(from_root[:4], [0.75, 0.68, 0.75 + np.hypot(0.2, 0.3), 0.9])
+    assert np.isinf(from_root[4:]).all() and np.isinf(between[4, :4]).all() and between[4, 4] == 0
+    np.testing.assert_allclose(between[0, 1], 0.15 + 0.08)
+    assert g.leaf_paths is g.leaf_paths

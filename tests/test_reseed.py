@@ -11,7 +11,7 @@ from reebpose.config import FitParams, SequenceParams
 from reebpose.core import Pose
 from reebpose.fit import fit_pose
 from reebpose.kinematics import rotation_between
-from reebpose.reseed import reseed_targets
+from reebpose.reseed import reseed_targets, reseed_won
 
 
 def test_reseed_targets_are_the_suspect_frames_with_their_nearest_fitted_neighbours():
@@ -35,6 +35,12 @@ def _handstand(body, turn_deg=0.0, shift=(0.0, 0.0, 0.0)):
     s.dirs = state.dirs @ turn.T
     s.root = s.root + np.asarray(shift)
     return s
+
+
+def test_a_seeded_fit_wins_only_when_it_overlaps_the_voxels_more():
+    pose = Pose(np.zeros((15, 3)), (), 0.9, extras={"overlap": 0.8})
+    assert reseed_won(pose, 0.7) and not reseed_won(pose, 0.8) and not reseed_won(pose, np.nan)
+    assert not reseed_won(Pose(np.zeros((15, 3)), (), 0.9), 0.1)  # a fit without an overlap never wins
 
 
 def test_a_neighbours_fit_as_a_seed_finds_the_handstand_the_fit_alone_misses():

@@ -97,10 +97,8 @@ def test_small_chunks_give_the_same_grid(monkeypatch, unit_cube):
 
 
 def test_boundary_edges_count_the_holes(unit_cube):
-    from reebpose.voxelize import boundary_edges
-
-    assert boundary_edges(unit_cube) == 0
-    assert boundary_edges(Mesh(unit_cube.vertices, unit_cube.faces[1:])) == 3  # one triangle gone: its 3 edges open
+    assert unit_cube.boundary_edges == 0
+    assert Mesh(unit_cube.vertices, unit_cube.faces[1:]).boundary_edges == 3  # one triangle gone: its 3 edges open
 
 
 @pytest.mark.parametrize("shape", ["sphere", "torus", "rotated box"])

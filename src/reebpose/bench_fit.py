@@ -30,7 +30,7 @@ from .core import JOINT_NAMES, Voxels
 from .errors import InputError
 from .quality import suspect_mask
 from .relabel import NAMINGS, side_namings
-from .reseed import reseed_targets
+from .reseed import reseed_targets, reseed_won
 from .smooth import sequence_smoothing
 
 #: What the bench fits: each frame's carved visual hull (or given voxels), or the body's own exact voxels.
@@ -101,7 +101,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
             t0 = time.process_time()
             pose = fit_pose(graphs[i], voxels[i], body, p, up, seeds=[poses[j] for j in around])
             cpu[i] += time.process_time() - t0  # the frame's fit time is both fits'
-            if pose.extras["overlap"] > overlap[i]:
+            if reseed_won(pose, overlap[i]):
                 joints[i], cov[i], overlap[i] = pose.joints, pose.coverage, pose.extras["overlap"]
                 status[i] = pose.extras.get("status", "ok")
                 reseeded.append(i)

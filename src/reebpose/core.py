@@ -286,6 +286,17 @@ class Mesh:
         return np.bincount(self.faces.ravel(), weights=np.repeat(self.face_areas / 3.0, 3), minlength=len(self.vertices))
 
     @cached_property
+    def boundary_edges(self) -> int:
+        """How many edges are not shared by an even number of triangles (0: closed, every ray's parity holds; counted
+        once per mesh: ``voxelize_mesh`` chooses its rays by it and the frame's health reports it)."""
+        f = self.faces
+        if len(f) == 0:
+            return 0
+        e = np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        _, counts = np.unique(e[:, 0] * (int(f.max()) + 1) + e[:, 1], return_counts=True)
+        return int(np.count_nonzero(counts % 2))
+
+    @cached_property
     def edges(self) -> np.ndarray:
         """(E, 2) unique undirected edges, smaller index first."""
         e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
@@ -317,6 +328,21 @@ class ReebGraph:
     @property
     def n_nodes(self) -> int:
         return int(len(self.positions))
+
+    @cached_property
+    def leaf_paths(self) -> tuple[np.ndarray, np.ndarray]:
+        """Graph distances (m, along the edges; inf where no path): (L,) from the root to each of ``leaves`` and
+        (L, L) between them. Computed once per graph (the head test asks twice on a frame it is unsure of)."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        leaves = np.asarray(self.leaves, dtype=int)
+        P = np.asarray(self.positions, dtype=float)
+        e = np.asarray(self.edges, dtype=int).reshape(-1, 2)
+        w = np.linalg.norm(P[e[:, 0]] - P[e[:, 1]], axis=1) + 1e-12  # a zero weight would read as no edge
+        adjacency = coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(len(P),) * 2)
+        dist = dijkstra(adjacency.tocsr(), indices=np.r_[self.root, leaves])
+        return dist[0, leaves], dist[1:, leaves]
 
     def neighbours(self) -> list[list[int]]:
         """Adjacency lists, one per node."""

@@ -10,8 +10,6 @@ and by the body estimate (the head-to-foot length along the graph).
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from .config import FitParams
 from .core import ReebGraph
@@ -56,11 +54,7 @@ def outer_leaves(graph: ReebGraph, within: float) -> np.ndarray:
     if leaves.size < 2 or within <= 0:
         return leaves
     P = np.asarray(graph.positions, dtype=float)
-    e = np.asarray(graph.edges, dtype=int).reshape(-1, 2)
-    w = np.linalg.norm(P[e[:, 0]] - P[e[:, 1]], axis=1)
-    adjacency = coo_matrix((np.r_[w, w] + 1e-12, (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(len(P),) * 2)
-    dist = dijkstra(adjacency.tocsr(), indices=np.r_[graph.root, leaves])
-    from_root, between = dist[0, leaves], dist[1:, leaves]
+    from_root, between = graph.leaf_paths
     near = np.linalg.norm(P[leaves][:, None] - P[leaves][None], axis=2) < within
     inner = [i for i in range(leaves.size) if any(
         (between[i, j] < within and from_root[j] > from_root[i])  # one tip, j the outer leaf

@@ -177,15 +177,13 @@ def camera_check(cameras: Cameras, masks: Sequence[np.ndarray], grid: Grid,
 
 def frame_health(voxels: Voxels, frame, grid: Grid | None, height: float, params: HealthParams = HealthParams()) -> dict:
     """The health record of one frame: the volume check, for silhouette input the camera check, and for mesh input
-    whether the mesh was closed (``voxelize.boundary_edges``: an open one was voxelised by the three-axis vote).
+    whether the mesh was closed (``Mesh.boundary_edges``: an open one was voxelised by the three-axis vote).
 
     ``voxels`` are the chosen person's; ``frame`` is the ``core.FrameInput`` they came from.
     """
     out = {"volume": volume_check(voxels, height, params)}
     if frame.mesh is not None:
-        from .voxelize import boundary_edges
-
-        open_edges = boundary_edges(frame.mesh)
+        open_edges = frame.mesh.boundary_edges  # counted once: voxelize_mesh chose its rays by it
         out["mesh"] = {"boundary_edges": open_edges,
                        "voxelised": "rays along x, y and z, two of three (an open mesh)" if open_edges else "rays along z (closed)"}
     if params.check_cameras and frame.silhouettes is not None and frame.cameras is not None and grid is not None:

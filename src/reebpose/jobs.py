@@ -73,7 +73,9 @@ class ReseedTask:
         stages = run_stages(seq.frame(index), task.body, task.params, seq.info.grid, seq.info.up_vector,
                             seeds=self.seeds[index])
         result = task.finish(index, stages)
-        kept = bool(stages.pose.extras.get("overlap", -np.inf) > self.before[index])
+        from .reseed import reseed_won
+
+        kept = reseed_won(stages.pose, self.before[index])
         return replace(result, extras={**result.extras, "reseed": {"from": list(self.around[index]), "kept": kept}})
 
 

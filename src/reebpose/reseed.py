@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .core import FrameResult
+from .core import FrameResult, Pose
 from .quality import suspect_mask
 
 
@@ -25,6 +25,12 @@ def reseed_of(result: FrameResult) -> dict:
     extras = result.pose.extras if result.ok and result.pose is not None else result.extras
     value = extras.get("reseed")
     return value if isinstance(value, dict) else {}
+
+
+def reseed_won(pose: Pose, before: float) -> bool:
+    """Whether a frame's fit with its neighbours' seeds overlaps its voxels more than its first fit (``before``):
+    then a neighbour's start won and the new fit replaces the first (the sequence runner, the fit bench)."""
+    return bool(pose.extras.get("overlap", -np.inf) > before)
 
 
 def reseed_targets(overlaps: Sequence[float] | np.ndarray, drop: float) -> dict[int, list[int]]:

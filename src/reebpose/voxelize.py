@@ -9,7 +9,7 @@ edge, and the test is evaluated the same way by both triangles of an edge.
 
 A scanner's mesh is often open (holes at the crown, the soles, the armpits): a ray through
 a hole misses one crossing, and every centre beyond it flips, a streak of voxels out into
-the air. An open mesh (an edge not shared by an even number of triangles, ``boundary_edges``)
+the air. An open mesh (an edge not shared by an even number of triangles, ``Mesh.boundary_edges``)
 is therefore tested along x, y and z and a centre kept where at least two of the three
 agree it is inside (the vote of Nooruddin and Turk's volumetric repair): a hole only
 misleads the rays that pass through it. Where a ray's whole line crosses the surface an odd
@@ -53,7 +53,7 @@ def voxelize_mesh(mesh: Mesh, spacing: float, grid: Grid | None = None, vote: bo
     grid = grid or mesh_grid(mesh, spacing)
     tri = mesh.vertices[mesh.faces]  # (F, 3 corners, 3 xyz)
     if vote is None:
-        vote = boundary_edges(mesh) > 0
+        vote = mesh.boundary_edges > 0
     if not vote:
         return Voxels(_parity(tri, grid)[0], grid.origin, grid.spacing)
     inside, trusted = zip(*(_parity_along(tri, grid, axis) for axis in (0, 1, 2)))
@@ -62,14 +62,6 @@ def voxelize_mesh(mesh: Mesh, spacing: float, grid: Grid | None = None, vote: bo
     n_ok, yes = ok.sum(0), (ins * ok).sum(0)
     occupancy = np.where(n_ok > 0, 2 * yes >= n_ok, ins.sum(0) >= 2)  # ties between two trusted rays: inside
     return Voxels(occupancy, grid.origin, grid.spacing)
-
-
-def boundary_edges(mesh: Mesh) -> int:
-    """How many of the mesh's edges are not shared by an even number of triangles (0: closed, every ray's parity holds)."""
-    f = np.asarray(mesh.faces, dtype=np.int64)
-    edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-    _, counts = np.unique(edges[:, 0] * (int(f.max()) + 1) + edges[:, 1], return_counts=True)
-    return int(np.count_nonzero(counts % 2))
 
 
 def _parity_along(tri: np.ndarray, grid: Grid, axis: int) -> tuple[np.ndarray, np.ndarray]:
