@@ -5,7 +5,7 @@ import pytest
 
 from reebpose import bench
 from reebpose.commands import bench as bench_cmd
-from reebpose.core import Voxels
+from reebpose.core import Pose, Voxels
 
 # A plus sign of 1-cm voxels: two 5x5-voxel bars crossing at the centre, arm ends 0.2 m from it.
 _OCC = np.zeros((50, 50, 9), bool)
@@ -141,6 +141,28 @@ def test_fit_bench_pools_sequences_and_tables_hard_frames():
     assert "| none of these |" in text and "| upside down | 0 | - | - |" in text
     assert "| a | 0 | 0 | 0 |" in text and "| b | 0 | 8 | 0 |" in text  # 4 frames a sequence: too few to mark any
 
+
+
+def test_fit_bench_tables_where_the_error_comes_from():
+    from figure import posed_state
+    from reebpose.bench_fit import sources_table
+    from reebpose.body import default_body
+
+    states = [posed_state(default_body(1.75), name) for name in ("kick", "arms_up", "t_pose")]
+    truth = np.stack([s.joints() for s in states])
+    fitted = []
+    for k, s in enumerate(states):
+        s = s.copy()
+        s.root = s.root + [0.0, 0.01 * (k + 1), 0.0]  # 10, 20, 30 mm aside
+        fitted.append(s.to_pose(0.8))
+    fitted[2] = Pose(fitted[2].joints + [0.5, 0, 0], fitted[2].cylinders)  # 500 mm off: not among the well-fitted
+    report = {"methods": ["improved"], "sequences": {"s": {"label": "s", "_raw": {
+        "truth": truth, "up": None, "body": states[0].body, "improved": {"poses": [*fitted, None]}}}}}
+    rows = sources_table(report)
+    assert rows[0].startswith("| where the error comes from (improved, 2 of 3 frames within 100 mm)")
+    assert "| the fit (its own joints) | 15.0 |" in rows and "| + the fit's root alone | +15.0 |" in rows
+    assert "| + the fit's left shank axis alone | +0.0 |" in rows
+    assert "| + the fit's root, rotation and chest axis together | +15.0 |" in rows
 
 
 def test_fit_bench_records_the_command_that_measures_not_where_it_wrote():

@@ -108,3 +108,38 @@ def test_coverage_is_the_share_of_voxels_inside_the_cylinders():
     lower = Cylinder("lower", np.array([0.045, 0.045, -0.005]), np.array([0.045, 0.045, 0.0945]), radius=1.0)
     assert metrics.coverage(voxels, [lower]) == pytest.approx(0.5)  # layers z = 0 .. 0.09 of 20
     assert metrics.coverage(voxels, []) == 0.0
+
+
+def _known_state(name="kick"):
+    from figure import posed_state
+    from reebpose.body import default_body
+
+    return posed_state(default_body(1.75), name)
+
+
+def test_the_model_posed_to_its_own_joints_finds_them():
+    from reebpose.kinematics import fit_to_joints
+
+    state = _known_state()
+    got = fit_to_joints(state.body, state.joints())  # started from the joints alone
+    assert np.linalg.norm(got.joints() - state.joints(), axis=1).max() < 1e-4
+    np.testing.assert_allclose(got.root, state.root, atol=1e-4)
+
+
+def test_error_sources_name_what_the_fit_got_wrong():
+    from reebpose.kinematics import rotation_between
+
+    truth_state = _known_state()
+    truth = truth_state.joints()
+    moved = truth_state.copy()
+    moved.root = moved.root + [0.03, 0.0, 0.0]  # the whole body 3 cm aside: every joint 30 mm off
+    got = metrics.error_sources(moved, truth)
+    assert abs(got["fit"] - 0.03) < 1e-6 and got["floor"] < 1e-4 and abs(got["root"] - 0.03) < 1e-4
+    assert all(abs(v) < 1e-4 for k, v in got.items() if k not in ("fit", "root", "torso"))
+    assert abs(got["torso"] - 0.03) < 1e-4
+    bent = truth_state.copy()
+    bent.dirs[8] = rotation_between([0, 0, 1.0], [0, np.sin(0.2), np.cos(0.2)]) @ bent.dirs[8]  # the left shank 11 deg off
+    got = metrics.error_sources(bent, truth)
+    assert got["left_shank"] > 0.004 and abs(got["left_shank"] - got["fit"]) < 1e-4  # only the ankle moved
+    assert abs(got["root"]) < 1e-4 and abs(got["left_thigh"]) < 1e-4 and abs(got["torso"]) < 1e-4
+    assert abs(got["limbs"] - got["left_shank"]) < 1e-9

@@ -70,7 +70,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
                  up: np.ndarray | None, params: FitParams = FitParams(), sequence: SequenceParams = SequenceParams(),
                  fps: float | None = None) -> dict:
     """Fit every frame with ``method``: joints (F, 15, 3) (nan = failed), coverage, status, CPU seconds, the fit's
-    overlap with the voxels, and each frame's left/right naming (``relabel``): with ``sequence.relabel_sides`` the
+    overlap with the voxels, its Pose (None = failed; the reseeded fit where it won), and each frame's left/right naming (``relabel``): with ``sequence.relabel_sides`` the
     joints are named as poses.json names them (the suspect frames' sides made to agree with the frames around them),
     "" where the fit's names are kept. With ``sequence.reseed_suspects`` (the improved fit) the suspect frames are
     fitted again from their neighbours' first fits (``reseed``), as the sequence runner does: ``reseeded`` lists
@@ -102,6 +102,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
             pose = fit_pose(graphs[i], voxels[i], body, p, up, seeds=[poses[j] for j in around])
             cpu[i] += time.process_time() - t0  # the frame's fit time is both fits'
             if reseed_won(pose, overlap[i]):
+                poses[i] = pose
                 joints[i], cov[i], overlap[i] = pose.joints, pose.coverage, pose.extras["overlap"]
                 status[i] = pose.extras.get("status", "ok")
                 reseeded.append(i)
@@ -113,7 +114,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
     if fps is not None and sequence.smooth_hz > 0 and len(joints):
         joints, _ = sequence_smoothing(joints, fps, sequence)
     return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings,
-            "reseeded": reseeded}
+            "reseeded": reseeded, "poses": poses}
 
 
 HARD: tuple[str, ...] = ("hands_on_hips", "arms_crossed", "feet_together", "crouch", "upside_down")
@@ -180,7 +181,7 @@ def run(sequence_dirs: Sequence[str | Path], methods: Sequence[str] = ("paper", 
         gt = seq.ground_truth
         truth = None if gt is None else gt.joints
         entry = {"graph_ms_median": float(np.median(graph_s) * 1000), "body_height": b.height, "label": Path(path).name,
-                 "_raw": {"truth": truth, "up": up}}
+                 "_raw": {"truth": truth, "up": up, "body": b}}
         for m in methods:
             fitted = fit_sequence(voxels, graphs, b, m, up, params, sequence, seq.info.fps)
             entry["_raw"][m] = fitted
@@ -288,6 +289,41 @@ def suspect_table(report: dict, methods: Sequence[str]) -> list[str]:
     return rows
 
 
+#: The rows of ``sources_table`` beyond the parts: what the fit places besides the part axes.
+_SOURCE_ROWS = ("root", "rotation")
+
+
+def sources_table(report: dict, method: str = "improved", below: float = 0.1) -> list[str]:
+    """Markdown rows: where ``method``'s joint error comes from (``metrics.error_sources``), mean over the frames
+    whose fit's own joints are within ``below`` (m, mean over the joints) of the truth: the fit's error, the error
+    of the model posed to the true joints with the same body (the floor), and how much that rises with each of the
+    fit's values put in alone."""
+    from .body import PART_NAMES
+    from .kinematics import state_from_pose
+    from .metrics import error_sources
+
+    rows, total = [], 0
+    for e in report["sequences"].values():
+        raw = e["_raw"]
+        for pose, truth in zip(raw[method]["poses"], raw["truth"] if raw["truth"] is not None else []):
+            if pose is None:
+                continue
+            total += 1
+            if np.linalg.norm(pose.joints - truth, axis=1).mean() < below:
+                rows.append(error_sources(state_from_pose(raw["body"], pose), truth))
+    if not rows:
+        return []
+    mean = {k: float(np.mean([r[k] for r in rows])) * 1000 for k in rows[0]}
+    out = [f"| where the error comes from ({method}, {len(rows)} of {total} frames within {below * 1000:.0f} mm) | mm |",
+           "|---|---|", f"| the fit (its own joints) | {mean['fit']:.1f} |",
+           f"| the model posed to the true joints, the same body (the floor) | {mean['floor']:.1f} |"]
+    out += [f"| + the fit's {name.replace('_', ' ')}{' axis' if name in PART_NAMES else ''} alone | {round(mean[name], 1) + 0.0:+.1f} |"
+            for name in (*_SOURCE_ROWS, *PART_NAMES[1:])]
+    out += [f"| + the fit's root, rotation and chest axis together | {round(mean['torso'], 1) + 0.0:+.1f} |",
+            f"| + the fit's head and limb axes together | {round(mean['limbs'], 1) + 0.0:+.1f} |"]
+    return out
+
+
 def clip_sequences(clips: str, bodies: str, spread: str) -> list[tuple[str, Path]]:
     """(label, sequence dir) of each clip x body, rendered once (``synth.cached_sequence``), frames ``A:B:S``."""
     from .synth import cached_sequence
@@ -326,6 +362,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--body", default=None, help="a body JSON file (default: estimated from the voxels)")
     ap.add_argument("--out", default=None, help="write the full results as JSON here")
+    ap.add_argument("--sources", action="store_true",
+                    help="also print where the improved fit's error comes from: the model posed to the true joints "
+                         "(the floor), and the error each of the fit's values adds alone (metrics.error_sources)")
     ap.add_argument("--shape", default="hull", choices=SHAPES,
                     help="fit the carved hull (default) or the body's own voxels (body_voxels/: a scanner's exact shape)")
     from .commands import add_params, params_from
@@ -342,6 +381,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for label, d in labelled:
         report["sequences"][str(d)]["label"] = label
     print(summary_table(report))
+    if args.sources and "improved" in report["methods"]:
+        print("\n".join(["", *sources_table(report, "improved")]))
     if args.update_readme:
         from .commands.bench import update_readme
 

@@ -238,3 +238,25 @@ def state_from_pose(body: BodyModel, pose: Pose) -> PoseState:
     for i, (a, b) in ends.items():  # the cylinders' own axes where the pose has them (the hip joints sit off the thighs')
         state.dirs[i] = unit(axes[PART_NAMES[i]] if PART_NAMES[i] in axes else j[b] - j[a])
     return state
+
+
+def fit_to_joints(body: BodyModel, joints: np.ndarray, start: PoseState | None = None) -> PoseState:
+    """The model with ``body``'s sizes posed to lie nearest ``joints`` (15, 3): the root, its rotation and the ten
+    part axes whose ``PoseState.joints`` are nearest them (least squares, metres), searched from ``start`` (default:
+    read off the joints, ``state_from_pose``). The best any fit with these sizes can do on a frame whose true joints
+    are ``joints`` (``metrics.error_sources``)."""
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
+
+    target = np.asarray(joints, dtype=float)
+    s0 = start if start is not None else state_from_pose(body, Pose(target))
+    R0 = s0.R
+
+    def posed(x: np.ndarray) -> PoseState:
+        s = PoseState(body, x[:3], Rotation.from_rotvec(x[3:6]).as_matrix() @ R0)
+        s.dirs[1:] = unit(x[6:].reshape(-1, 3))
+        return s
+
+    x0 = np.concatenate([s0.root, np.zeros(3), np.nan_to_num(s0.dirs[1:], nan=0.0).ravel() + 1e-9])
+    best = least_squares(lambda x: (posed(x).joints() - target).ravel(), x0, x_scale="jac")
+    return posed(best.x)

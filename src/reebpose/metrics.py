@@ -168,6 +168,46 @@ def detect_swaps(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return out
 
 
+def error_sources(fitted, truth: np.ndarray) -> dict[str, float]:
+    """Where one frame's joint error comes from (metres, mean over the 15 joints): ``"fit"`` the fitted state's own
+    error; ``"floor"`` the error of the model posed to the true joints with the same sizes
+    (``kinematics.fit_to_joints``: what no fit with this body can beat); and for the root's place (``"root"``), its
+    rotation (``"rotation"``) and each part's axis (``body.PART_NAMES``) how much the error of that posed model rises
+    with the fit's value put in alone; ``"torso"``: the root, its rotation and the chest's axis put in together (their
+    errors partly cancel: a waist off to one side with the chest leaning back), ``"limbs"``: the head's and the eight
+    limbs' axes together.
+
+    ``fitted``: a ``kinematics.PoseState`` (``state_from_pose`` of a fitted Pose); ``truth``: (15, 3) joints.
+    """
+    from .body import PART_NAMES
+    from .kinematics import fit_to_joints
+
+    truth = np.asarray(truth, dtype=float)
+    best = fit_to_joints(fitted.body, truth, fitted)
+
+    def error(state) -> float:
+        return float(np.linalg.norm(state.joints() - truth, axis=1).mean())
+
+    def put(names) -> float:
+        s = best.copy()
+        for name in names:
+            if name == "root":
+                s.root = fitted.root.copy()
+            elif name == "rotation":
+                s.set_root_rotation(fitted.R)
+            else:
+                k = PART_NAMES.index(name)
+                s.dirs[k] = fitted.dirs[k]
+        return error(s) - floor
+
+    floor = error(best)
+    out = {"fit": error(fitted), "floor": floor}
+    out.update({name: put([name]) for name in ("root", "rotation", *PART_NAMES[1:])})
+    out["torso"] = put(["root", "rotation", "chest"])  # the three together: their errors partly cancel
+    out["limbs"] = put([n for n in PART_NAMES[2:]])  # the head and the eight limb axes together
+    return out
+
+
 def worst_frames(frame_error: np.ndarray, count: int = 5) -> list[int]:
     """Positions of the ``count`` worst frames: failed ones first, then by falling error."""
     fe = np.nan_to_num(np.asarray(frame_error, dtype=float), nan=np.inf)
