@@ -93,9 +93,17 @@ def test_the_fit_bench_fits_the_suspect_frames_again_from_their_neighbours(monke
     assert asked[7:] == [(3, [first[2].joints[0].round(3).tolist(), first[4].joints[0].round(3).tolist()])]
     np.testing.assert_allclose(out["joints"], np.stack([s.joints() for s in good]))
     assert out["overlap"][3] == 0.58
+    np.testing.assert_allclose(out["poses"][3].joints, good[3].joints())  # the fit kept, for --sources
     off = bench_fit.fit_sequence(list(range(7)), [None] * 7, body, "improved", None,
                                  sequence=SequenceParams(reseed_suspects=False))
     assert off["reseeded"] == [] and np.allclose(off["joints"][3], first[3].joints)
+    first[4] = Pose(good[4].joints() @ tilt.T, (), 0.5, {"overlap": 0.4})  # two suspects side by side
+    asked.clear()
+    out = bench_fit.fit_sequence(list(range(7)), [None] * 7, body, "improved", None)
+    assert out["reseeded"] == [3, 4]
+    # frame 4 is seeded from frame 3's first fit, not from its new one: the frames can be fitted again in any order
+    assert asked[7:] == [(3, [first[2].joints[0].round(3).tolist(), first[4].joints[0].round(3).tolist()]),
+                         (4, [first[3].joints[0].round(3).tolist(), first[5].joints[0].round(3).tolist()])]
 
 
 # --- real data: the cartwheel of cmu_05_06 on the anny body ------------------------------------------------

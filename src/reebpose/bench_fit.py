@@ -95,14 +95,14 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
         previous = poses[i] = pose
         joints[i], cov[i], overlap[i] = pose.joints, pose.coverage, pose.extras.get("overlap", np.nan)
         status.append(pose.extras.get("status", "ok"))
-    reseeded = []
+    reseeded, kept = [], list(poses)
     if method == "improved" and sequence.reseed_suspects:  # as the sequence runner does (jobs.reseed_sequence)
         for i, around in reseed_targets(overlap, sequence.suspect_drop).items():
             t0 = time.process_time()
             pose = fit_pose(graphs[i], voxels[i], body, p, up, seeds=[poses[j] for j in around])
             cpu[i] += time.process_time() - t0  # the frame's fit time is both fits'
             if reseed_won(pose, overlap[i]):
-                poses[i] = pose
+                kept[i] = pose  # the seeds stay the first fits (poses), as the sequence runner's
                 joints[i], cov[i], overlap[i] = pose.joints, pose.coverage, pose.extras["overlap"]
                 status[i] = pose.extras.get("status", "ok")
                 reseeded.append(i)
@@ -114,7 +114,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
     if fps is not None and sequence.smooth_hz > 0 and len(joints):
         joints, _ = sequence_smoothing(joints, fps, sequence)
     return {"joints": joints, "coverage": cov, "cpu": cpu, "status": status, "overlap": overlap, "relabelled": namings,
-            "reseeded": reseeded, "poses": poses}
+            "reseeded": reseeded, "poses": kept}
 
 
 HARD: tuple[str, ...] = ("hands_on_hips", "arms_crossed", "feet_together", "crouch", "upside_down")
