@@ -58,3 +58,32 @@ def test_hand_values_hold_without_the_files():
     pred = np.stack([TRUTH + [0.036, 0.048, 0.0], metrics.swap_left_right(TRUTH), np.full_like(TRUTH, np.nan)])
     ev = metrics.evaluate(pred, np.stack([TRUTH] * 3))
     assert ev.mpjpe_mm == pytest.approx(150.0) and ev.pcp == pytest.approx(16 / 30)
+
+
+def test_evaluate_says_where_the_error_comes_from(tmp_path, capsys):
+    """A run whose cylinders sit 2 cm aside of the truth on every frame: all of it is the waist's place."""
+    from figure import posed_state
+    from reebpose.body import default_body, write_body
+    from reebpose.core import FrameResult, GroundTruth
+    from reebpose.io.ground_truth import write_ground_truth
+    from reebpose.io.poses import write_poses_json
+
+    states = [posed_state(default_body(1.75), name) for name in ("kick", "arms_up")]
+    truth = np.stack([s.joints() for s in states])
+    results = []
+    for k, s in enumerate(states):
+        s = s.copy()
+        s.root = s.root + [0.0, 0.02, 0.0]
+        results.append(FrameResult(k, "ok", s.to_pose(0.8)))
+    out = tmp_path / "out"
+    out.mkdir()
+    write_poses_json(results, out / "poses.json", 30.0)
+    write_ground_truth(GroundTruth(truth), tmp_path / "ground_truth.json")
+    assert cli.main(["evaluate", str(out), str(tmp_path), "--sources", "--no-plot"]) == 1  # no body.json: says so
+    assert "--sources needs the body the run fitted" in capsys.readouterr().err
+    write_body(states[0].body, out / "body.json")
+    assert cli.main(["evaluate", str(out), str(tmp_path), "--sources", "--no-plot"]) == 0
+    text = capsys.readouterr().out
+    assert "| where the error comes from (fitted cylinders, 2 of 2 frames within 100 mm) | mm |" in text
+    assert "| the fit (its own joints) | 20.0 |" in text and "| + the fit's root alone | +20.0 |" in text
+    assert "| + the fit's chest axis alone | +0.0 |" in text

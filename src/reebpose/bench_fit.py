@@ -289,39 +289,13 @@ def suspect_table(report: dict, methods: Sequence[str]) -> list[str]:
     return rows
 
 
-#: The rows of ``sources_table`` beyond the parts: what the fit places besides the part axes.
-_SOURCE_ROWS = ("root", "rotation")
-
-
 def sources_table(report: dict, method: str = "improved", below: float = 0.1) -> list[str]:
-    """Markdown rows: where ``method``'s joint error comes from (``metrics.error_sources``), mean over the frames
-    whose fit's own joints are within ``below`` (m, mean over the joints) of the truth: the fit's error, the error
-    of the model posed to the true joints with the same body (the floor), and how much that rises with each of the
-    fit's values put in alone."""
-    from .body import PART_NAMES
-    from .kinematics import state_from_pose
-    from .metrics import error_sources
+    """Markdown rows: where ``method``'s joint error comes from over the report's frames (``metrics.sources_table``)."""
+    from .metrics import sources_table as table
 
-    rows, total = [], 0
-    for e in report["sequences"].values():
-        raw = e["_raw"]
-        for pose, truth in zip(raw[method]["poses"], raw["truth"] if raw["truth"] is not None else []):
-            if pose is None:
-                continue
-            total += 1
-            if np.linalg.norm(pose.joints - truth, axis=1).mean() < below:
-                rows.append(error_sources(state_from_pose(raw["body"], pose), truth))
-    if not rows:
-        return []
-    mean = {k: float(np.mean([r[k] for r in rows])) * 1000 for k in rows[0]}
-    out = [f"| where the error comes from ({method}, {len(rows)} of {total} frames within {below * 1000:.0f} mm) | mm |",
-           "|---|---|", f"| the fit (its own joints) | {mean['fit']:.1f} |",
-           f"| the model posed to the true joints, the same body (the floor) | {mean['floor']:.1f} |"]
-    out += [f"| + the fit's {name.replace('_', ' ')}{' axis' if name in PART_NAMES else ''} alone | {round(mean[name], 1) + 0.0:+.1f} |"
-            for name in (*_SOURCE_ROWS, *PART_NAMES[1:])]
-    out += [f"| + the fit's root, rotation and chest axis together | {round(mean['torso'], 1) + 0.0:+.1f} |",
-            f"| + the fit's head and limb axes together | {round(mean['limbs'], 1) + 0.0:+.1f} |"]
-    return out
+    pairs = [(e["_raw"]["body"], pose, truth) for e in report["sequences"].values() if e["_raw"]["truth"] is not None
+             for pose, truth in zip(e["_raw"][method]["poses"], e["_raw"]["truth"])]
+    return table(pairs, method, below)
 
 
 def clip_sequences(clips: str, bodies: str, spread: str) -> list[tuple[str, Path]]:

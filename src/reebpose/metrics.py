@@ -208,6 +208,33 @@ def error_sources(fitted, truth: np.ndarray) -> dict[str, float]:
     return out
 
 
+def sources_table(frames: Sequence[tuple], label: str = "improved", below: float = 0.1) -> list[str]:
+    """Markdown rows: where the error comes from (``error_sources``), mean over the frames whose fit's own joints are
+    within ``below`` (m, mean over the joints) of the truth: the fit's error, the floor, and how much each of the
+    fit's values adds alone. ``frames``: (body, Pose or None, true joints (15, 3)) per frame; [] when none is within."""
+    from .body import PART_NAMES
+    from .kinematics import state_from_pose
+
+    rows, total = [], 0
+    for body, pose, truth in frames:
+        if pose is None:
+            continue
+        total += 1
+        if np.linalg.norm(pose.joints - truth, axis=1).mean() < below:
+            rows.append(error_sources(state_from_pose(body, pose), truth))
+    if not rows:
+        return []
+    mean = {k: float(np.mean([r[k] for r in rows])) * 1000 for k in rows[0]}
+    signed = lambda name: f"{round(mean[name], 1) + 0.0:+.1f}"  # noqa: E731 - no "-0.0"
+    return [f"| where the error comes from ({label}, {len(rows)} of {total} frames within {below * 1000:.0f} mm) | mm |",
+            "|---|---|", f"| the fit (its own joints) | {mean['fit']:.1f} |",
+            f"| the model posed to the true joints, the same body (the floor) | {mean['floor']:.1f} |",
+            *(f"| + the fit's {name.replace('_', ' ')}{' axis' if name in PART_NAMES else ''} alone | {signed(name)} |"
+              for name in ("root", "rotation", *PART_NAMES[1:])),
+            f"| + the fit's root, rotation and chest axis together | {signed('torso')} |",
+            f"| + the fit's head and limb axes together | {signed('limbs')} |"]
+
+
 def worst_frames(frame_error: np.ndarray, count: int = 5) -> list[int]:
     """Positions of the ``count`` worst frames: failed ones first, then by falling error."""
     fe = np.nan_to_num(np.asarray(frame_error, dtype=float), nan=np.inf)

@@ -19,7 +19,12 @@ ground_truth.json (or the sequence directory that holds it). Prints a table; --j
 figure; a plot of the error per frame goes next to poses.json (or to --plot).
 
 MPJPE is over the frames that have a pose; for PCK and PCP a failed frame counts as wrong.
-PCP: a limb is correct when the mean error of its two ends is at most half its true length."""
+PCP: a limb is correct when the mean error of its two ends is at most half its true length.
+
+--sources also says where the error comes from, over the frames within 10 cm: the model with the run's
+body (body.json beside poses.json, or --body) posed to the true joints (the floor no fit with these
+sizes can beat), and how much each of the fitted cylinders' values (the waist's place, its rotation,
+each part's axis) adds put in alone."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="PNG", help="error-per-frame plot (default: error_per_frame.png beside poses.json)")
     parser.add_argument("--no-plot", action="store_true", help="do not draw the error-per-frame plot")
     parser.add_argument("--worst", type=int, default=5, metavar="N", help="how many worst frames to list (default: 5)")
+    parser.add_argument("--sources", action="store_true",
+                        help="also say where the error comes from (the model posed to the true joints, each fitted value alone)")
+    parser.add_argument("--body", metavar="BODY.json", help="with --sources: the body the run fitted (default: body.json beside poses.json)")
 
 
 def _resolve(path: str, name: str) -> Path:
@@ -89,6 +97,24 @@ def suspect_line(summary: dict, frames: int) -> str:
             + f", mean frame error {fmt(errors['marked'])}; the other {frames - len(summary['frames'])} frames {fmt(errors['others'])}")
 
 
+def error_sources_lines(results, truth, poses_path: Path, body_path: str | None) -> list[str]:
+    """``metrics.sources_table`` over a run's frames that have cylinders, with the run's body (``body_path``, else
+    body.json beside poses.json); a note when no frame can say."""
+    from ..body import read_body
+    from ..errors import InputError
+    from ..metrics import sources_table
+
+    path = Path(body_path) if body_path else poses_path.with_name("body.json")
+    if not path.exists():
+        raise InputError(f"--sources needs the body the run fitted: {path} does not exist "
+                         "(reebpose estimate writes it beside poses.json); give --body BODY.json")
+    body = read_body(path)
+    frames = [(body, r.pose if r.ok and r.pose is not None and r.pose.cylinders else None, truth.joints[r.index])
+              for r in results if 0 <= r.index < len(truth.joints)]
+    rows = sources_table(frames, "fitted cylinders")
+    return rows or ["where the error comes from: no frame with cylinders within 100 mm of the truth"]
+
+
 def run(args: argparse.Namespace) -> int:
     from ..io.ground_truth import read_ground_truth
     from ..io.poses import read_poses_json
@@ -101,6 +127,9 @@ def run(args: argparse.Namespace) -> int:
     suspect = suspect_summary(results, ev)
     print(format_table(ev))
     print(suspect_line(suspect, len(results)))
+    sources = error_sources_lines(results, truth, poses_path, args.body) if args.sources else []
+    if sources:
+        print("\n".join(["", *sources]))
     if args.json:
         from ..io.atomic import atomic_write_text
 
