@@ -258,5 +258,23 @@ def fit_to_joints(body: BodyModel, joints: np.ndarray, start: PoseState | None =
         return s
 
     x0 = np.concatenate([s0.root, np.zeros(3), np.nan_to_num(s0.dirs[1:], nan=0.0).ravel() + 1e-9])
-    best = least_squares(lambda x: (posed(x).joints() - target).ravel(), x0, x_scale="jac")
+    best = least_squares(lambda x: (posed(x).joints() - target).ravel(), x0, x_scale="jac", jac_sparsity=_JOINTS_MOVED)
     return posed(best.x)
+
+
+def _joints_moved() -> np.ndarray:
+    """(45, 36) which joint coordinates each of ``fit_to_joints``' unknowns can move (the root's place, its rotation,
+    the ten axes' three components): the root, its rotation and the chest move every joint (the joints' own frame,
+    ``offset_joints``, hangs on the hips and the neck); an axis moves the joints below it, a head's the neck too
+    (``neck_bend_offset``), a thigh's its hip and the pelvis (``hip_bend_offset``). Told to the solver, it needs 15
+    evaluations of the joints per step instead of 36."""
+    moved = {1: range(15), 2: (1, 2), 3: (4, 5), 4: (5,), 5: (7, 8), 6: (8,), 7: (0, 9, 10, 11), 8: (11,),
+             9: (0, 12, 13, 14), 10: (14,)}
+    out = np.zeros((15, 3, 12, 3), bool)  # joint, xyz; unknown (root, rotation, axes 1-10), component
+    out[:, :, :2] = True
+    for part, joints in moved.items():
+        out[list(joints), :, part + 1] = True
+    return out.reshape(45, 36)
+
+
+_JOINTS_MOVED = _joints_moved()
