@@ -82,8 +82,10 @@ def test_evaluate_says_where_the_error_comes_from(tmp_path, capsys):
     assert cli.main(["evaluate", str(out), str(tmp_path), "--sources", "--no-plot"]) == 1  # no body.json: says so
     assert "--sources needs the body the run fitted" in capsys.readouterr().err
     write_body(states[0].body, out / "body.json")
-    assert cli.main(["evaluate", str(out), str(tmp_path), "--sources", "--no-plot"]) == 0
+    assert cli.main(["evaluate", str(out), str(tmp_path), "--sources", "--no-plot", "--json", str(tmp_path / "ev.json")]) == 0
     text = capsys.readouterr().out
+    sources = json.loads((tmp_path / "ev.json").read_text())["sources"]
+    assert sources["frames"] == sources["of"] == 2 and sources["mm"]["root"] == pytest.approx(20.0, abs=0.01)
     assert "| where the error comes from (fitted cylinders, 2 of 2 frames within 100 mm) | mm |" in text
     assert "| the fit (its own joints) | 20.0 |" in text and "| + the fit's root alone | +20.0 |" in text
     assert "| + the fit's chest axis alone | +0.0 |" in text

@@ -291,11 +291,12 @@ def suspect_table(report: dict, methods: Sequence[str]) -> list[str]:
 
 def sources_table(report: dict, method: str = "improved", below: float = 0.1) -> list[str]:
     """Markdown rows: where ``method``'s joint error comes from over the report's frames (``metrics.sources_table``)."""
+    from .metrics import mean_sources
     from .metrics import sources_table as table
 
-    pairs = [(e["_raw"]["body"], pose, truth) for e in report["sequences"].values() if e["_raw"]["truth"] is not None
-             for pose, truth in zip(e["_raw"][method]["poses"], e["_raw"]["truth"])]
-    return table(pairs, method, below)
+    frames = [(e["_raw"]["body"], pose, truth) for e in report["sequences"].values() if e["_raw"]["truth"] is not None
+              for pose, truth in zip(e["_raw"][method]["poses"], e["_raw"]["truth"])]
+    return table(*mean_sources(frames, below), method, below)
 
 
 def clip_sequences(clips: str, bodies: str, spread: str) -> list[tuple[str, Path]]:

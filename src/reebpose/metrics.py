@@ -208,11 +208,10 @@ def error_sources(fitted, truth: np.ndarray) -> dict[str, float]:
     return out
 
 
-def sources_table(frames: Sequence[tuple], label: str = "improved", below: float = 0.1) -> list[str]:
-    """Markdown rows: where the error comes from (``error_sources``), mean over the frames whose fit's own joints are
-    within ``below`` (m, mean over the joints) of the truth: the fit's error, the floor, and how much each of the
-    fit's values adds alone. ``frames``: (body, Pose or None, true joints (15, 3)) per frame; [] when none is within."""
-    from .body import PART_NAMES
+def mean_sources(frames: Sequence[tuple], below: float = 0.1) -> tuple[dict[str, float], int, int]:
+    """``error_sources`` averaged (mm) over the frames whose fit's own joints are within ``below`` (m, mean over the
+    joints) of the truth; with how many frames that was and how many had a pose. ``frames``: (body, Pose or None,
+    true joints (15, 3)) per frame; the dict is empty when no frame is within."""
     from .kinematics import state_from_pose
 
     rows, total = [], 0
@@ -222,11 +221,19 @@ def sources_table(frames: Sequence[tuple], label: str = "improved", below: float
         total += 1
         if np.linalg.norm(pose.joints - truth, axis=1).mean() < below:
             rows.append(error_sources(state_from_pose(body, pose), truth))
-    if not rows:
+    mean = {k: float(np.mean([r[k] for r in rows])) * 1000 for k in rows[0]} if rows else {}
+    return mean, len(rows), total
+
+
+def sources_table(mean: dict[str, float], used: int, total: int, label: str = "improved", below: float = 0.1) -> list[str]:
+    """Markdown rows of ``mean_sources``: the fit's error, the floor, and how much each of the fit's values adds
+    alone; [] when no frame was within ``below``."""
+    from .body import PART_NAMES
+
+    if not mean:
         return []
-    mean = {k: float(np.mean([r[k] for r in rows])) * 1000 for k in rows[0]}
     signed = lambda name: f"{round(mean[name], 1) + 0.0:+.1f}"  # noqa: E731 - no "-0.0"
-    return [f"| where the error comes from ({label}, {len(rows)} of {total} frames within {below * 1000:.0f} mm) | mm |",
+    return [f"| where the error comes from ({label}, {used} of {total} frames within {below * 1000:.0f} mm) | mm |",
             "|---|---|", f"| the fit (its own joints) | {mean['fit']:.1f} |",
             f"| the model posed to the true joints, the same body (the floor) | {mean['floor']:.1f} |",
             *(f"| + the fit's {name.replace('_', ' ')}{' axis' if name in PART_NAMES else ''} alone | {signed(name)} |"

@@ -97,12 +97,12 @@ def suspect_line(summary: dict, frames: int) -> str:
             + f", mean frame error {fmt(errors['marked'])}; the other {frames - len(summary['frames'])} frames {fmt(errors['others'])}")
 
 
-def error_sources_lines(results, truth, poses_path: Path, body_path: str | None) -> list[str]:
-    """``metrics.sources_table`` over a run's frames that have cylinders, with the run's body (``body_path``, else
-    body.json beside poses.json); a note when no frame can say."""
+def run_sources(results, truth, poses_path: Path, body_path: str | None) -> dict:
+    """``metrics.mean_sources`` over a run's frames that have cylinders, with the run's body (``body_path``, else
+    body.json beside poses.json): {"frames": how many were within 100 mm, "of": how many had a pose, "mm": the means}."""
     from ..body import read_body
     from ..errors import InputError
-    from ..metrics import sources_table
+    from ..metrics import mean_sources
 
     path = Path(body_path) if body_path else poses_path.with_name("body.json")
     if not path.exists():
@@ -111,8 +111,8 @@ def error_sources_lines(results, truth, poses_path: Path, body_path: str | None)
     body = read_body(path)
     frames = [(body, r.pose if r.ok and r.pose is not None and r.pose.cylinders else None, truth.joints[r.index])
               for r in results if 0 <= r.index < len(truth.joints)]
-    rows = sources_table(frames, "fitted cylinders")
-    return rows or ["where the error comes from: no frame with cylinders within 100 mm of the truth"]
+    mean, used, total = mean_sources(frames)
+    return {"frames": used, "of": total, "mm": mean}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -127,13 +127,17 @@ def run(args: argparse.Namespace) -> int:
     suspect = suspect_summary(results, ev)
     print(format_table(ev))
     print(suspect_line(suspect, len(results)))
-    sources = error_sources_lines(results, truth, poses_path, args.body) if args.sources else []
-    if sources:
-        print("\n".join(["", *sources]))
+    sources = run_sources(results, truth, poses_path, args.body) if args.sources else None
+    if sources is not None:
+        from ..metrics import sources_table
+
+        rows = sources_table(sources["mm"], sources["frames"], sources["of"], "fitted cylinders")
+        print("\n".join(["", *(rows or ["where the error comes from: no frame with cylinders within 100 mm of the truth"])]))
     if args.json:
         from ..io.atomic import atomic_write_text
 
-        atomic_write_text(args.json, json.dumps({**ev.to_dict(), "suspect": suspect}, indent=1) + "\n")
+        extra = {"sources": sources} if sources is not None else {}
+        atomic_write_text(args.json, json.dumps({**ev.to_dict(), "suspect": suspect, **extra}, indent=1) + "\n")
         print(f"wrote {args.json}")
     if not args.no_plot:
         plot = Path(args.plot) if args.plot else poses_path.with_name("error_per_frame.png")
