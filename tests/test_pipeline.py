@@ -74,3 +74,38 @@ def test_a_sequence_run_writes_poses_report_and_figure(tmp_path):
 
     img = np.asarray(Image.open(out / "fig10_000002.png").convert("L"))
     assert img.shape[1] > 2 * img.shape[0] and img.std() > 10
+
+
+def test_a_sequence_without_up_finds_it_and_says_so(tmp_path):
+    """The sample's voxels with "up" left out of sequence.json: the run takes the up from the head's direction
+    (the routine's true up is z) and notes it; the fit is as near the truth as with the up given."""
+    import shutil
+    from dataclasses import replace
+
+    from reebpose.body import read_body
+    from reebpose.config import SequenceParams
+    from reebpose.io.sequence import SequenceDir, read_sequence_info, write_sequence_info
+    from reebpose.jobs import EstimateTask, estimate_sequence
+
+    src, seq = sample_dir(), tmp_path / "seq"
+    (seq / "voxels").mkdir(parents=True)
+    for i in range(0, 121, 20):  # 7 frames over the routine, 1.5 a second
+        shutil.copy(src / "voxels" / f"{i:06d}.npz", seq / "voxels" / f"{i // 20:06d}.npz")
+    truth = read_ground_truth(src / "ground_truth.json").joints[::20]
+    errors = {}
+    for up in ("z", None):
+        write_sequence_info(replace(read_sequence_info(src), frames=7, fps=1.5, up=up, voxel_size=None, bounds=None), seq)
+        out = tmp_path / f"out_{up}"
+        summary = estimate_sequence(seq, out, sequence=SequenceParams(workers=1), progress=False, scene=False)
+        joints = np.array([f["joints"] for f in json.loads((out / "poses.json").read_text())["frames"]])
+        errors[up] = np.linalg.norm(joints - truth, axis=2).mean(axis=1)
+    note = summary.notes[0]
+    assert note.startswith('sequence.json gives no "up": the fit takes (') and "the direction from the waist to the head" in note
+    up = np.array([float(x) for x in note.split("takes (")[1].split(")")[0].split(",")])
+    assert up[2] > np.cos(np.radians(10)), note
+    # measured: the same joints on every frame (32-57 mm off the truth) as with "up": "z"; with no up at all the
+    # fit is worse (the 420 CMU frames 41.8 mm against 39.8)
+    assert np.abs(errors[None] - errors["z"]).max() < 0.01, (errors["z"], errors[None])
+    task = EstimateTask(read_body(tmp_path / "out_None" / "body.json"), up=tuple(up))
+    np.testing.assert_allclose(task.world_up(SequenceDir(seq)), up)  # what the workers fit with
+    assert replace(task, up=None).world_up(SequenceDir(seq)) is None

@@ -158,3 +158,27 @@ def test_outer_leaves_keep_one_leaf_per_tip():
     assert np.isinf(from_root[4:]).all() and np.isinf(between[4, :4]).all() and between[4, 4] == 0
     np.testing.assert_allclose(between[0, 1], 0.15 + 0.08)
     assert g.leaf_paths is g.leaf_paths
+
+
+def test_the_world_up_is_found_from_the_head_on_a_real_body():
+    """The bundled routine's voxels (an anny body, z up), and the same with y and z exchanged (y up): the mean
+    direction from the waist to the head leaf over nine frames spread over the clip."""
+    from reebpose.config import BodyParams
+    from reebpose.core import Voxels
+    from reebpose.headleaf import up_from_head_leaves
+    from reebpose.io.voxels import read_npz
+    from reebpose.synth import sample_dir
+
+    frames = [read_npz(sample_dir() / "voxels" / f"{i:06d}.npz") for i in range(0, 121, 15)]
+    turned = [Voxels(v.occupancy.transpose(0, 2, 1), np.asarray(v.origin)[[0, 2, 1]], v.spacing) for v in frames]
+    for voxels, axis in ((frames, 2), (turned, 1)):
+        graphs = []
+        for v in voxels:
+            mesh = extract_surface(v)
+            graphs.append(reeb_graph(mesh, integral_geodesic(mesh)))
+        up, votes = up_from_head_leaves(graphs, voxels)
+        # measured: 9 of 9 frames, 1.6 deg from z (2.5 from y turned: the graph is not the same on the turned grid)
+        assert votes >= 7 and up[axis] > np.cos(np.radians(10)), (votes, up)
+    none, votes = up_from_head_leaves(graphs[:2], turned[:2])
+    assert none is None and votes <= 2  # too few frames to say
+    assert up_from_head_leaves(graphs[:2], turned[:2], BodyParams(up_votes=2))[0] is not None

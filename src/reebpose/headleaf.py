@@ -3,15 +3,16 @@
 The head is the thickest tip: a sphere around its leaf holds about twice the voxels
 of one around a hand or a foot, and a sphere twice as wide holds 3-5 times as many
 again (a head on a neck; two feet together grow less, a hand on the body more).
-Used by the improved fit (the torso toward the head when it lies below the waist)
-and by the body estimate (the head-to-foot length along the graph).
+Used by the improved fit (the torso toward the head when it lies below the waist),
+by the body estimate (the head-to-foot length along the graph) and, when a sequence does not
+say which way is up, to find it (``up_from_head_leaves``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .config import FitParams
+from .config import BodyParams, FitParams
 from .core import ReebGraph
 from .cylinders import VoxelCloud
 
@@ -61,3 +62,24 @@ def outer_leaves(graph: ReebGraph, within: float) -> np.ndarray:
         or (not np.isfinite(from_root[i]) and np.isfinite(from_root[j]) and near[i, j])  # i cut off from the graph beside j
         for j in range(leaves.size) if j != i)]
     return np.delete(leaves, inner)
+
+
+def up_from_head_leaves(graphs, voxels, params: BodyParams = BodyParams(), fit_params: FitParams = FitParams()
+                        ) -> tuple[np.ndarray | None, int]:
+    """The world's up from a few frames of one sequence: the mean direction from each graph's root (the waist) to
+    its head leaf (``head_leaf``), and on how many frames the head test found the leaf. None when it did on fewer
+    than ``params.up_votes`` frames or their directions disagree (their mean of unit vectors shorter than
+    ``params.up_agreement``): a person stands, walks or bends most of the time, so the crown is above the waist on
+    most frames, whatever the world's axes are."""
+    votes = []
+    for graph, vox in zip(graphs, voxels):
+        node = head_leaf(graph, VoxelCloud(vox, fit_params.cell), params=fit_params)
+        d = None if node is None else np.asarray(graph.positions[node], float) - graph.positions[graph.root]
+        if d is not None and np.linalg.norm(d) > 0:
+            votes.append(d / np.linalg.norm(d))
+    if len(votes) < max(params.up_votes, 1):
+        return None, len(votes)
+    mean = np.mean(votes, axis=0)
+    if np.linalg.norm(mean) < params.up_agreement:
+        return None, len(votes)
+    return mean / np.linalg.norm(mean), len(votes)

@@ -37,11 +37,17 @@ class EstimateTask:
     scene: bool = True
     scene_params: SceneParams = SceneParams()
     frame_source: str | None = None  # voxels, silhouettes or meshes; None = the sequence's default
+    up: tuple[float, float, float] | None = None  # the world's up when sequence.json does not say (sequence_setup)
 
     def __call__(self, source: str, index: int) -> FrameResult:
         seq = open_sequence(source, self.frame_source)
         frame = seq.frame(index)
-        return self.finish(index, run_stages(frame, self.body, self.params, seq.info.grid, seq.info.up_vector))
+        return self.finish(index, run_stages(frame, self.body, self.params, seq.info.grid, self.world_up(seq)))
+
+    def world_up(self, seq) -> np.ndarray | None:
+        """sequence.json's up, else the one the run found (``up``), else None."""
+        up = seq.info.up_vector
+        return up if up is not None or self.up is None else np.asarray(self.up, dtype=float)
 
     def finish(self, index: int, stages: Stages) -> FrameResult:
         """Write the frame's scene file for the viewer (when asked) and return its result."""
@@ -70,7 +76,7 @@ class ReseedTask:
     def __call__(self, source: str, index: int) -> FrameResult:
         task = self.inner
         seq = open_sequence(source, task.frame_source)
-        stages = run_stages(seq.frame(index), task.body, task.params, seq.info.grid, seq.info.up_vector,
+        stages = run_stages(seq.frame(index), task.body, task.params, seq.info.grid, task.world_up(seq),
                             seeds=self.seeds[index])
         result = task.finish(index, stages)
         from .reseed import reseed_won
@@ -110,15 +116,37 @@ def reseed_sequence(source: str, out: Path, task: EstimateTask, sequence: Sequen
 def sequence_body(source: str, body_file: str | None, params: PipelineParams,
                   frame_source: str | None = None) -> BodyModel:
     """The body model of a run: the user's file, or one estimated from a few frames spread over the sequence."""
-    if body_file:
-        return read_body(body_file)
+    return sequence_setup(source, body_file, params, frame_source)[0]
+
+
+def sequence_setup(source: str, body_file: str | None, params: PipelineParams,
+                   frame_source: str | None = None) -> tuple[BodyModel, np.ndarray | None, str]:
+    """A run's body model (the user's file, or estimated from ``params.body.sample_frames`` frames spread over the
+    sequence), the world's up, and a note on it ("" when sequence.json gives the up): with no "up" there, it is
+    found from the head's direction on those frames (``headleaf.up_from_head_leaves``), or None if they do not say."""
     seq = open_sequence(source, frame_source)
+    up = seq.info.up_vector
+    if body_file and up is not None:
+        return read_body(body_file), up, ""
     picks = np.unique(np.linspace(0, max(seq.info.frames - 1, 0), params.body.sample_frames).round().astype(int))
-    return body_from_frames((seq.frame(int(i)) for i in picks), params, seq.info.grid, seq.info.up_vector)
+    voxels, graphs = frame_skeletons((seq.frame(int(i)) for i in picks), params, seq.info.grid)
+    note = ""
+    if up is None:
+        from .headleaf import up_from_head_leaves
+
+        up, votes = up_from_head_leaves(graphs, voxels, params.body, params.fit)
+        note = ("sequence.json gives no \"up\": " + (
+            f"the fit takes ({up[0]:.2f}, {up[1]:.2f}, {up[2]:.2f}), the direction from the waist to the head on {votes} "
+            f"of {len(voxels)} frames" if up is not None else
+            f"the head was found on {votes} of {len(voxels)} frames, too few to say which way is up: the fit runs without one")
+            + "; poses.bvh is written as if z is up (give \"up\" in sequence.json)")
+    body = read_body(body_file) if body_file else estimate_body(voxels, graphs, up, params.body, params.fit)
+    return body, up, note
 
 
-def body_from_frames(frames: Iterable[FrameInput], params: PipelineParams, grid=None, up=None) -> BodyModel:
-    """``body.estimate_body`` over the frames' voxels and Reeb graphs; a frame that fails just doesn't vote."""
+def frame_skeletons(frames: Iterable[FrameInput], params: PipelineParams, grid=None) -> tuple[list, list]:
+    """The frames' voxels and Reeb graphs (``pipeline.skeleton_stages``); a frame that fails is left out, and none
+    left is an ``InputError``."""
     voxels, graphs = [], []
     for frame in frames:
         try:
@@ -129,7 +157,12 @@ def body_from_frames(frames: Iterable[FrameInput], params: PipelineParams, grid=
         graphs.append(stages.graph)
     if not voxels:
         raise InputError("no frame could be read to measure the person's size from; give --body BODY.json")
-    return estimate_body(voxels, graphs, up, params.body, params.fit)
+    return voxels, graphs
+
+
+def body_from_frames(frames: Iterable[FrameInput], params: PipelineParams, grid=None, up=None) -> BodyModel:
+    """``body.estimate_body`` over the frames' voxels and Reeb graphs; a frame that fails just doesn't vote."""
+    return estimate_body(*frame_skeletons(frames, params, grid), up, params.body, params.fit)
 
 
 def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineParams = PipelineParams(),
@@ -143,12 +176,15 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
     began = time.perf_counter()
     source = str(Path(source).resolve())
     out = Path(out_dir)
-    body = sequence_body(source, body_file, params, frame_source)
+    body, up, up_note = sequence_setup(source, body_file, params, frame_source)
+    if up_note and progress:
+        print(f"  note: {up_note}", file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     from .body import write_body
 
     write_body(body, out / "body.json")
-    task = EstimateTask(body=body, params=params, out_dir=str(out), scene=scene, frame_source=frame_source)
+    task = EstimateTask(body=body, params=params, out_dir=str(out), scene=scene, frame_source=frame_source,
+                        up=None if up is None or up_note == "" else tuple(float(x) for x in up))
     if params.fit.method == "baseline":
         summary = _track_sequence(source, out, task, resume, progress, bvh, sequence)
     else:
@@ -160,6 +196,8 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
                 summary = replace(summary, notes=tuple(notes), seconds=time.perf_counter() - began)
                 if progress:
                     print("\n".join(f"  note: {n}" for n in notes), file=sys.stderr)
+    if up_note:
+        summary = replace(summary, notes=(up_note, *summary.notes))
     write_run_report(source, out, params.fit.method)
     return summary
 
@@ -218,7 +256,7 @@ class _TrackTask:
         seq = open_sequence(source, self.inner.frame_source)
         try:
             stages = run_stages(seq.frame(index), self.inner.body, self.inner.params, seq.info.grid,
-                                seq.info.up_vector, previous=self.previous)
+                                self.inner.world_up(seq), previous=self.previous)
         except Exception:
             self.previous = None
             raise
