@@ -109,3 +109,37 @@ def test_a_sequence_without_up_finds_it_and_says_so(tmp_path):
     task = EstimateTask(read_body(tmp_path / "out_None" / "body.json"), up=tuple(up))
     np.testing.assert_allclose(task.world_up(SequenceDir(seq)), up)  # what the workers fit with
     assert replace(task, up=None).world_up(SequenceDir(seq)) is None
+    # within 20 deg of z: poses.bvh is written with z up, as with the up given (run.json keeps the run's axis)
+    assert json.loads((tmp_path / "out_None" / "run.json").read_text())["up"] == "z" and "with z up" in note
+    assert (tmp_path / "out_None" / "poses.bvh").read_text() == (tmp_path / "out_z" / "poses.bvh").read_text()
+    write_sequence_info(replace(read_sequence_info(src), frames=7, fps=1.5, voxel_size=None, bounds=None), seq)
+    assert cli.main(["estimate", str(seq), "-o", str(tmp_path / "out_y"), "--up", "y", "--no-progress"]) == 1
+
+
+def test_a_single_file_in_a_y_up_world_is_fitted_with_up(tmp_path, capsys):
+    """One frame of the sample (standing) turned so that y is up, (x, y, z) -> (x, z, -y), as a scanner's y-up file:
+    `--up y`."""
+    from reebpose.core import Voxels
+    from reebpose.io.voxels import read_npz, write_npz
+
+    v = read_npz(sample_dir() / "voxels" / "000000.npz")
+    far_y = v.origin[1] + v.spacing * (v.occupancy.shape[1] - 1)
+    turned = Voxels(v.occupancy.transpose(0, 2, 1)[:, :, ::-1], [v.origin[0], v.origin[2], -far_y], v.spacing)
+    write_npz(turned, tmp_path / "scan.npz")
+    j = read_ground_truth(sample_dir() / "ground_truth.json").joints[0]
+    truth = np.stack([j[:, 0], j[:, 2], -j[:, 1]], axis=1)
+    errors = {}
+    for up in ("y", None):
+        out = tmp_path / f"out_{up}"
+        assert cli.main(["estimate", str(tmp_path / "scan.npz"), "-o", str(out), *(["--up", up] if up else [])]) == 0
+        joints = np.array(json.loads((out / "poses.json").read_text())["frames"][0]["joints"])
+        errors[up] = float(np.linalg.norm(joints - truth, axis=1).mean())
+    assert errors["y"] < 0.08, errors  # measured: 44.9 mm (47.6 without --up: the fit's up is only a prior)
+    from reebpose.io.bvh import parse_bvh
+    from reebpose.io.bvh_export import joints_from_motion
+
+    fitted = np.array(json.loads((tmp_path / "out_y" / "poses.json").read_text())["frames"][0]["joints"])
+    for up, near in (("y", True), ("z", False)):  # poses.bvh was written with y up: read as if z, it lies down
+        back = joints_from_motion(parse_bvh((tmp_path / "out_y" / "poses.bvh").read_text()), up)[0]
+        assert (np.linalg.norm(back - fitted, axis=1).max() < 0.03) == near
+

@@ -184,6 +184,7 @@ class BodyParams:
     length_bias: float = 1.03  # with several scales: the chosen scale's lengths made this much longer (measured against 1.0 with the margin above: 1.0 took the bundled routine 108.9 -> 80.0 mm, left 420 CMU frames at 112.7 mm, but made cmu_55_01's 4-camera run 1.52x -> 2.87x and its colour run 0.81x -> 1.91x the clean MPJPE: not better everywhere, so 1.03 stays)
     up_votes: int = 3  # with no "up" in sequence.json, the world's up is the mean direction from the graph's root to the head leaf over the body's sample frames (headleaf.up_from_head_leaves), when the head test finds it on at least this many; without: the fit runs with no up. Measured on the 420 CMU frames: no up 41.83 mm, this 39.78, the true up 39.78 (the cartwheel clip's up came out 7-10 deg off)
     up_agreement: float = 0.7  # ... and when their mean is at least this long (unit votes: they agree within ~45 deg)
+    up_snap_deg: float = 20.0  # ... and poses.bvh is written with the world axis within this of it as up (else as if z were)
     radius_quantile: float = 0.9  # each part's radius holds this share of the voxels nearest its axis (0.95: coverage 0.79 -> 0.83 but MPJPE 100.5 -> 117.6 on the sample)
 
 

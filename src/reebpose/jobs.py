@@ -17,7 +17,7 @@ import numpy as np
 
 from .body import BodyModel, estimate_body, read_body
 from .config import BvhParams, SceneParams, SequenceParams
-from .core import FrameInput, FrameResult, SequenceInfo
+from .core import UP_AXES, FrameInput, FrameResult, SequenceInfo
 from .errors import InputError, ReebposeError
 from .pipeline import PipelineParams, Stages, result_of, run_stages, skeleton_stages
 from .sequence import FrameStore, RunSummary, rerun_frames, run_sequence
@@ -120,28 +120,51 @@ def sequence_body(source: str, body_file: str | None, params: PipelineParams,
 
 
 def sequence_setup(source: str, body_file: str | None, params: PipelineParams,
-                   frame_source: str | None = None) -> tuple[BodyModel, np.ndarray | None, str]:
+                   frame_source: str | None = None, up_axis: str | None = None) -> tuple[BodyModel, np.ndarray | None, str]:
     """A run's body model (the user's file, or estimated from ``params.body.sample_frames`` frames spread over the
-    sequence), the world's up, and a note on it ("" when sequence.json gives the up): with no "up" there, it is
-    found from the head's direction on those frames (``headleaf.up_from_head_leaves``), or None if they do not say."""
+    sequence), the world's up, and a note on it ("" when sequence.json gives the up). With no "up" there, it is
+    ``up_axis`` (the user's, ``--up``) or found from the head's direction on those frames
+    (``headleaf.up_from_head_leaves``), or None if they do not say. An ``up_axis`` other than sequence.json's is an
+    ``InputError``."""
     seq = open_sequence(source, frame_source)
     up = seq.info.up_vector
+    if up_axis is not None and seq.info.up not in (None, up_axis):
+        raise InputError(f"--up {up_axis}, but {Path(source) / 'sequence.json'} says \"up\": \"{seq.info.up}\"; "
+                         "give the same, or leave --up out")
+    if up is None and up_axis is not None:
+        up, note = axis_vector(up_axis), f"sequence.json gives no \"up\": {up_axis} is up (--up)"
+    else:
+        note = ""
     if body_file and up is not None:
-        return read_body(body_file), up, ""
+        return read_body(body_file), up, note
     picks = np.unique(np.linspace(0, max(seq.info.frames - 1, 0), params.body.sample_frames).round().astype(int))
     voxels, graphs = frame_skeletons((seq.frame(int(i)) for i in picks), params, seq.info.grid)
-    note = ""
     if up is None:
         from .headleaf import up_from_head_leaves
 
         up, votes = up_from_head_leaves(graphs, voxels, params.body, params.fit)
+        axis = nearest_axis(up, params.body.up_snap_deg)
         note = ("sequence.json gives no \"up\": " + (
             f"the fit takes ({up[0]:.2f}, {up[1]:.2f}, {up[2]:.2f}), the direction from the waist to the head on {votes} "
             f"of {len(voxels)} frames" if up is not None else
             f"the head was found on {votes} of {len(voxels)} frames, too few to say which way is up: the fit runs without one")
-            + "; poses.bvh is written as if z is up (give \"up\" in sequence.json)")
+            + (f"; poses.bvh is written with {axis} up" if axis else
+               "; poses.bvh is written as if z were up (give \"up\" in sequence.json, or --up)"))
     body = read_body(body_file) if body_file else estimate_body(voxels, graphs, up, params.body, params.fit)
     return body, up, note
+
+
+def axis_vector(axis: str) -> np.ndarray:
+    """The unit vector of a world axis name ("x", "y", "z")."""
+    return np.eye(3)[UP_AXES.index(axis)]
+
+
+def nearest_axis(up: np.ndarray | None, within_deg: float) -> str | None:
+    """The positive world axis ("x", "y", "z") within ``within_deg`` of ``up``, or None."""
+    if up is None:
+        return None
+    k = int(np.argmax(up))
+    return UP_AXES[k] if up[k] >= np.cos(np.radians(within_deg)) * np.linalg.norm(up) else None
 
 
 def frame_skeletons(frames: Iterable[FrameInput], params: PipelineParams, grid=None) -> tuple[list, list]:
@@ -168,28 +191,32 @@ def body_from_frames(frames: Iterable[FrameInput], params: PipelineParams, grid=
 def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineParams = PipelineParams(),
                       body_file: str | None = None, sequence: SequenceParams = SequenceParams(),
                       scheduler: str | None = None, resume: bool = False, progress: bool = True,
-                      scene: bool = True, bvh: BvhParams = BvhParams(), frame_source: str | None = None) -> RunSummary:
+                      scene: bool = True, bvh: BvhParams = BvhParams(), frame_source: str | None = None,
+                      up_axis: str | None = None) -> RunSummary:
     """Every frame of a sequence directory -> ``out_dir`` (poses.json/csv/bvh, frames/, scene/, body.json).
 
-    ``frame_source`` picks the input of a directory that has several (voxels, silhouettes, meshes).
+    ``frame_source`` picks the input of a directory that has several (voxels, silhouettes, meshes); ``up_axis`` the
+    world's up where sequence.json gives none (else it is found: ``sequence_setup``).
     """
     began = time.perf_counter()
     source = str(Path(source).resolve())
     out = Path(out_dir)
-    body, up, up_note = sequence_setup(source, body_file, params, frame_source)
+    body, up, up_note = sequence_setup(source, body_file, params, frame_source, up_axis)
     if up_note and progress:
         print(f"  note: {up_note}", file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     from .body import write_body
 
     write_body(body, out / "body.json")
+    found = up_note != ""  # sequence.json gives none: the run's own, for the fit and for poses.bvh (run.json)
     task = EstimateTask(body=body, params=params, out_dir=str(out), scene=scene, frame_source=frame_source,
-                        up=None if up is None or up_note == "" else tuple(float(x) for x in up))
+                        up=tuple(float(x) for x in up) if found and up is not None else None)
+    axis = nearest_axis(up, params.body.up_snap_deg) if found else None
     if params.fit.method == "baseline":
-        summary = _track_sequence(source, out, task, resume, progress, bvh, sequence)
+        summary = _track_sequence(source, out, task, resume, progress, bvh, sequence, axis)
     else:
         summary = run_sequence(source, out, task, sequence, scheduler=scheduler, resume=resume, progress=progress,
-                               bvh=bvh)
+                               bvh=bvh, up=axis)
         if params.fit.method == "improved" and sequence.reseed_suspects:
             _, notes = reseed_sequence(source, out, task, sequence, scheduler, progress, bvh)
             if notes:
@@ -220,14 +247,14 @@ def write_run_report(source: str, out: Path, method: str) -> Path:
 
 
 def _track_sequence(source: str, out: Path, inner: EstimateTask, resume: bool, progress: bool,
-                    bvh: BvhParams, sequence: SequenceParams) -> RunSummary:
+                    bvh: BvhParams, sequence: SequenceParams, up: str | None = None) -> RunSummary:
     """The baseline is a tracker: frames in order, each from the previous pose, so one process."""
     from tqdm import tqdm
 
     start = time.perf_counter()
     seq = open_sequence(source)
     store = FrameStore(out)
-    store.start(source, seq.info.frames, resume)
+    store.start(source, seq.info.frames, resume, up)
     task = _TrackTask(inner)
     failures = {}
     bar = tqdm(range(seq.info.frames), desc="baseline", unit="frame", disable=not (progress and sys.stderr.isatty()))
@@ -266,8 +293,9 @@ class _TrackTask:
 
 def estimate_file(path: str | Path, out_dir: str | Path, params: PipelineParams = PipelineParams(),
                   body_file: str | None = None, voxel_size: float | None = None, scene: bool = True,
-                  bvh: BvhParams = BvhParams()) -> FrameResult:
-    """One single-frame file (.npz, .npy, .binvox, mesh) -> ``out_dir`` with a one-frame poses.json/csv/bvh.
+                  bvh: BvhParams = BvhParams(), up_axis: str | None = None) -> FrameResult:
+    """One single-frame file (.npz, .npy, .binvox, mesh) -> ``out_dir`` with a one-frame poses.json/csv/bvh;
+    ``up_axis``: the world's up ("x", "y", "z"; a file does not say: None fits without one, poses.bvh as if z).
 
     A file that cannot be read raises (the CLI reports it); a frame that cannot be fitted is a failed frame.
     """
@@ -276,13 +304,14 @@ def estimate_file(path: str | Path, out_dir: str | Path, params: PipelineParams 
 
     out = Path(out_dir)
     frame = load_frame(path, voxel_size=voxel_size)
-    body = read_body(body_file) if body_file else body_from_frames([frame], params)
+    up = None if up_axis is None else axis_vector(up_axis)
+    body = read_body(body_file) if body_file else body_from_frames([frame], params, up=up)
     store = FrameStore(out)
     store.start(str(Path(path).resolve()), 1, resume=False)
-    task = _SingleFrame(frame, EstimateTask(body, params, str(out), scene))
+    task = _SingleFrame(frame, EstimateTask(body, params, str(out), scene, up=None if up is None else tuple(up)))
     result = run_frame(task, str(path), 0)
     store.write(result)
-    store.assemble([0], SequenceInfo(frames=1, fps=30.0), bvh)
+    store.assemble([0], SequenceInfo(frames=1, fps=30.0, up=up_axis), bvh)
     write_body(body, out / "body.json")
     return result
 
@@ -293,4 +322,5 @@ class _SingleFrame:
     inner: EstimateTask
 
     def __call__(self, source: str, index: int) -> FrameResult:
-        return self.inner.finish(index, run_stages(self.frame, self.inner.body, self.inner.params))
+        up = None if self.inner.up is None else np.asarray(self.inner.up, dtype=float)
+        return self.inner.finish(index, run_stages(self.frame, self.inner.body, self.inner.params, up=up))

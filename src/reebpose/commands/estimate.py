@@ -46,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="metres per voxel for a .npy grid or a mesh input")
     parser.add_argument("--source", choices=("voxels", "silhouettes", "meshes"), default=None,
                         help="which input of a sequence directory to use (default: voxels/, else silhouettes/, else meshes/)")
+    parser.add_argument("--up", choices=("x", "y", "z"), default=None,
+                        help="the world's up axis, for a single-frame file or a sequence whose sequence.json gives none "
+                             "(default there: found from the person, the waist-to-head direction; a file: none)")
     parser.add_argument("--no-scene", dest="scene", action="store_false",
                         help="do not write scene/ for the viewer (saves ~0.15 s a frame)")
     add_sequence_arguments(parser)
@@ -74,9 +77,10 @@ def run(args: argparse.Namespace) -> int:
     if source.is_dir():
         options = sequence_options(args)
         summary = jobs.estimate_sequence(source, args.output, params, args.body, sequence=options.pop("params"),
-                                         scene=args.scene, bvh=bvh, frame_source=args.source, **options)
+                                         scene=args.scene, bvh=bvh, frame_source=args.source, up_axis=args.up, **options)
         return 0 if summary.done + summary.skipped > 0 or summary.frames == 0 else 1  # a resume with all done succeeds
-    result = jobs.estimate_file(source, args.output, params, args.body, args.voxel_size, scene=args.scene, bvh=bvh)
+    result = jobs.estimate_file(source, args.output, params, args.body, args.voxel_size, scene=args.scene, bvh=bvh,
+                                up_axis=args.up)
     if result.ok:
         print(f"{source}: ok, coverage {result.pose.coverage:.3f} -> {args.output}/poses.json", file=sys.stderr)
         return 0

@@ -60,7 +60,7 @@ class RunSummary:
 
 def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, params: SequenceParams = SequenceParams(),
                  scheduler: str | None = None, resume: bool = False, progress: bool = True,
-                 frames: Iterable[int] | None = None, bvh: BvhParams = BvhParams()) -> RunSummary:
+                 frames: Iterable[int] | None = None, bvh: BvhParams = BvhParams(), up: str | None = None) -> RunSummary:
     """Run ``frame_fn(source, i)`` on every frame of the sequence directory ``source``; write ``out_dir``.
 
     Parameters
@@ -77,6 +77,8 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     progress : a progress bar on stderr (when it is a terminal) and the summary at the end.
     frames : a subset of frame indices (default: all).
     bvh : the up axis and units of poses.bvh.
+    up : the world's up axis where sequence.json gives none ("x", "y", "z"; kept in run.json, poses.bvh is
+        written with it).
     """
     if not callable(frame_fn):
         raise InputError(f"frame_fn must be callable as frame_fn(source, index), got {type(frame_fn).__name__}")
@@ -86,7 +88,7 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     info = open_sequence(source).info  # fails now, not once per frame, when frame files are missing
     indices = _indices(frames, info.frames, source)
     store = FrameStore(out_dir)
-    store.start(source, info.frames, resume)
+    store.start(source, info.frames, resume, up)
     skipped = store.done(indices) if resume else set()
     todo = [i for i in indices if i not in skipped]
     results = _execute(frame_fn, source, todo, params, scheduler)

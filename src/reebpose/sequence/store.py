@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from ..config import BvhParams, SequenceParams
-from ..core import FrameResult, SequenceInfo
+from ..core import UP_AXES, FrameResult, SequenceInfo
 from ..errors import EstimationError, FormatError, InputError
 from ..io.atomic import atomic_write_text
 from ..io.bvh_export import mark_filled, write_poses_bvh
@@ -37,12 +38,13 @@ class FrameStore:
     def path(self, index: int) -> Path:
         return self.frames_dir / f"{index:06d}.json"
 
-    def start(self, source: str, frames: int, resume: bool) -> None:
-        """Prepare the directory; on resume, check it holds frames of this same sequence."""
+    def start(self, source: str, frames: int, resume: bool, up: str | None = None) -> None:
+        """Prepare the directory; on resume, check it holds frames of this same sequence. ``up``: the world's up axis
+        the run found or was told where sequence.json gives none (poses.bvh is written with it)."""
         self.frames_dir.mkdir(parents=True, exist_ok=True)
-        manifest = {"source": source, "frames": frames}
+        manifest = {"source": source, "frames": frames, **({"up": up} if up else {})}
         old = self.manifest()
-        if resume and old is not None and old != manifest:
+        if resume and old is not None and {k: old.get(k) for k in ("source", "frames")} != {"source": source, "frames": frames}:
             raise InputError(f"{self.out_dir}: cannot resume: it holds a run of {old.get('source')!r} "
                              f"({old.get('frames')} frames), not of {source!r} ({frames} frames)")
         if not resume:
@@ -100,6 +102,9 @@ class FrameStore:
         ``sequence.smooth_hz`` the joints of poses.* are low-pass filtered over the frames (``smooth.smooth_results``;
         the frame files keep the fit's).
         """
+        manifest = self.manifest() or {}
+        if info.up is None and manifest.get("up") in UP_AXES:  # the run's own up (start): the BVH stands upright
+            info = replace(info, up=manifest["up"])
         results = mark_suspect(self.collect(indices), sequence.suspect_drop)
         written, notes = [], []
         suspect = [r.index for r in results if is_suspect(r)]
