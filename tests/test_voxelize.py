@@ -147,3 +147,18 @@ def test_a_body_scan_with_holes_keeps_its_voxels(frame):
     z_only, voted = (voxelize_mesh(holed, 0.01, vox.grid, vote=v).occupancy for v in (False, None))
     assert iou(z_only) < 0.93 and (z_only & ~whole).sum() > 4000
     assert iou(voted) > 0.99 and (voted & ~whole).sum() < 200
+
+
+def test_a_mesh_in_millimetres_is_refused_before_any_grid_is_made(tmp_path):
+    """A scanner's mesh in mm voxelised at 1 cm would ask for a grid of 1e14 voxels: the error says why."""
+    from reebpose.io.meshes import read_mesh_voxels
+
+    body = trimesh.creation.capsule(height=1.5, radius=0.15)
+    body.apply_translation([0, 0, 0.9])
+    body.apply_scale(1000.0)
+    body.export(tmp_path / "scan.ply")
+    with pytest.raises(InputError, match=r"scan.ply: a voxel grid of .* spans 300 x 300 x 1800 m.*millimetres"):
+        read_mesh_voxels(tmp_path / "scan.ply", 0.01)
+    with pytest.raises(InputError, match="world units are metres"):  # a sequence's bounds in mm likewise
+        Grid.from_bounds(np.array([[-1500.0, -1500, 0], [1500, 1500, 2200]]), 0.01)
+    assert Grid.from_bounds(np.array([[-1.5, -1.5, 0], [1.5, 1.5, 2.2]]), 0.002).shape == (1500, 1500, 1100)  # 2 mm: fine

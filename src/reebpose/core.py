@@ -56,6 +56,11 @@ def _fmt_shape(shape: tuple[int | None, ...]) -> str:
     return "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
 
 
+#: The most voxels a grid may hold (3 GB as bools): a person's capture volume at 1 cm holds ~2e7, and a 3 x 3 x 2.2 m
+#: studio at 2 mm ~2.5e9; far more means the input's units are not metres.
+MAX_GRID_VOXELS = 3_000_000_000
+
+
 @dataclass(frozen=True)
 class Grid:
     """A regular voxel grid: ``origin`` is the centre of voxel [0, 0, 0]."""
@@ -70,6 +75,13 @@ class Grid:
             raise FormatError(f"grid spacing must be a positive number, got {self.spacing}")
         object.__setattr__(self, "spacing", float(self.spacing))
         object.__setattr__(self, "shape", tuple(int(s) for s in self.shape))
+        voxels = math.prod(self.shape)
+        if voxels > MAX_GRID_VOXELS:  # before any array of that size is asked for (a millimetre mesh: petabytes)
+            extent = " x ".join(f"{n * self.spacing:.4g}" for n in self.shape)
+            raise InputError(f"a voxel grid of {' x '.join(map(str, self.shape))} voxels ({voxels:.3g}) at {self.spacing:g} m "
+                             f"spans {extent} m, far more than a person: world units are metres. Is the input in "
+                             f"millimetres or centimetres? Scale it to metres, or check --voxel-size (or the sequence's "
+                             f"voxel_size and bounds)")
 
     @classmethod
     def from_bounds(cls, bounds: np.ndarray, spacing: float) -> Grid:
