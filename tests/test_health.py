@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from reebpose import studio
 from reebpose.config import HealthParams
 from reebpose.core import Camera, Cameras, FrameInput, Grid, Voxels
+from reebpose.errors import InputError
 from reebpose.health import camera_check, expected_volume, frame_health, measure_parts, select_person, volume_check
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -69,6 +72,17 @@ def test_no_plausible_part_keeps_the_largest_and_says_so():
     _box(occ, (10, 10, 0), (20, 20, 10))
     person, record = select_person(Voxels(occ, np.zeros(3), 0.01), up=UP)
     assert person.count == 1000 and record["why"].startswith("no part looks like a person")
+
+
+@pytest.mark.parametrize("scale, units", [(1000.0, "to be in millimetres"), (100.0, "to be in centimetres"),
+                                          (1e6, "not to be in metres")])
+def test_voxels_in_other_units_than_metres_are_refused_with_the_likely_units(scale, units):
+    occ = _scene()
+    _box(occ, (10, 10, 0), (40, 30, 170))  # a 1.69 m person-sized box, then in mm / cm / km-ish units
+    with pytest.raises(InputError, match=re.escape(f"{1.69 * scale:.4g} m tall") + f".*look {units}"):
+        select_person(Voxels(occ, np.zeros(3), 0.01 * scale), up=UP)
+    person, _ = select_person(Voxels(occ, np.zeros(3), 0.01), up=UP)  # in metres: the person
+    assert person.count == 30 * 20 * 170
 
 
 def test_volume_check_against_the_expected_body():

@@ -55,6 +55,7 @@ class HealthParams:
     max_volume: float = 0.4  # m^3: larger parts are not one person (4 cameras' fat hull of a tall adult measured < 0.2)
     min_height: float = 0.6  # m: a crouching adult is about this tall; a 40 cm prop is not a person
     max_height: float = 2.6  # m: taller is not a person (raised arms of a 2 m adult ~2.5 m)
+    units_factor: float = 10.0  # the largest part this many times taller than max_height (or shorter than min_height / this) is no person in metres: the frame fails, saying the input's units look wrong (a scan in millimetres: 1000x)
     min_part_share: float = 0.001  # parts below this share of all voxels are carving specks: counted, not listed
     attach_distance: float = 0.1  # m: an implausible part this close to the chosen person's box is kept with it (a hand cut off by a hole)
     volume_low: float = 0.7  # hull volume under this share of the expected body volume: warn (parts carved away)

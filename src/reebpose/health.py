@@ -25,6 +25,7 @@ from scipy import ndimage
 from .body import voxel_extent
 from .config import CalibCheckParams, HealthParams
 from .core import Cameras, Grid, Voxels
+from .errors import InputError
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,7 @@ def select_person(voxels: Voxels, params: HealthParams = HealthParams(), centre:
     cropped to them; and ``{"parts": n, "measured": [...], "chosen": k, "why": str}``.
     """
     labels, parts, count = measure_parts(voxels, params, up)
+    check_units(parts, params)
     chosen, why = _choose(parts, centre, up)
     pick = parts[chosen]
     margin = int(np.ceil(params.attach_distance / voxels.spacing))
@@ -114,6 +116,21 @@ def select_person(voxels: Voxels, params: HealthParams = HealthParams(), centre:
     record = {"parts": count, "measured": [p.record() for p in parts], "chosen": chosen,
               "kept_with_it": len(keep) - 1, "why": why}
     return Voxels(occ, voxels.origin + voxels.spacing * lo, voxels.spacing), record
+
+
+def check_units(parts: Sequence[Part], params: HealthParams = HealthParams()) -> None:
+    """An ``InputError`` when no part is person-sized and the largest is ``params.units_factor`` times too tall or too
+    short for one: the voxels are not in metres (a scanner's millimetres), and every joint would be nonsense."""
+    if not parts or any(p.plausible for p in parts):
+        return
+    height, k = parts[0].height, params.units_factor
+    if params.min_height / k <= height <= params.max_height * k:
+        return
+    guess = next((f"to be in {name} (x {scale:g} gives metres)" for name, scale in (("millimetres", 1e-3), ("centimetres", 1e-2))
+                  if params.min_height <= height * scale <= params.max_height), "not to be in metres")
+    raise InputError(f"the largest part of the voxels is {height:.4g} m tall ({parts[0].volume * 1e3:.4g} L), no person in "
+                     f"metres: world units are metres, and these look {guess}. Scale the input (its voxel spacing, "
+                     f"origin or mesh vertices) to metres")
 
 
 def _choose(parts: Sequence[Part], centre: np.ndarray | None, up: np.ndarray | None) -> tuple[int, str]:

@@ -170,16 +170,18 @@ def nearest_axis(up: np.ndarray | None, within_deg: float) -> str | None:
 def frame_skeletons(frames: Iterable[FrameInput], params: PipelineParams, grid=None) -> tuple[list, list]:
     """The frames' voxels and Reeb graphs (``pipeline.skeleton_stages``); a frame that fails is left out, and none
     left is an ``InputError``."""
-    voxels, graphs = [], []
+    voxels, graphs, first = [], [], None
     for frame in frames:
         try:
             stages = skeleton_stages(frame, params, grid)
-        except ReebposeError:
+        except ReebposeError as exc:
+            first = first or f"frame {frame.index}: {exc}"
             continue
         voxels.append(stages.voxels)
         graphs.append(stages.graph)
     if not voxels:
-        raise InputError("no frame could be read to measure the person's size from; give --body BODY.json")
+        raise InputError(f"no frame could be read to measure the person's size from ({first or 'none given'}); "
+                         "mend that, or give --body BODY.json")
     return voxels, graphs
 
 
