@@ -161,3 +161,23 @@ def test_the_pipeline_fits_the_person_not_the_ball_and_records_the_health_check(
     assert abs(measured[1]["volume_l"] - 4 / 3 * np.pi * 0.2**3 * 1e3) < 8  # the ball's hull: a bit more than the ball
     assert result.pose.joints[:, 0].max() < 0.5  # no joint went to the ball at x = 0.7
     assert set(health["cameras"]["unexplained"]) == set(rig.names) and "volume_ratio" in health["volume"]
+
+
+def test_an_empty_hull_says_why(rig_and_masks):
+    """Carving that leaves nothing names the cause the masks show: all empty, some empty, or cameras that disagree
+    (here every camera's t in millimetres against bounds in metres)."""
+    from dataclasses import replace
+
+    from reebpose.pipeline import skeleton_stages
+
+    rig, masks, grid = rig_and_masks
+    frame = FrameInput(0, silhouettes=tuple(masks), cameras=rig)
+    assert skeleton_stages(frame, grid=grid, with_graph=False).voxels.count > 0
+    far = Cameras(tuple(replace(c, t=np.asarray(c.t) * 1000) for c in rig))
+    blank = [np.zeros_like(m) for m in masks]
+    for cameras, silhouettes, why in (
+            (far, masks, "no voxel of the grid lies inside every camera's silhouette: check that cameras.json"),
+            (rig, blank, "every camera's silhouette is empty"),
+            (rig, [blank[0], *masks[1:]], f"the silhouettes of {rig.names[0]} are empty")):
+        with pytest.raises(InputError, match=re.escape(f"8 silhouettes: no person found: {why}")):
+            skeleton_stages(FrameInput(0, silhouettes=tuple(silhouettes), cameras=cameras), grid=grid, with_graph=False)

@@ -58,8 +58,23 @@ def frame_voxels(frame: FrameInput, grid: Grid | None, params: PipelineParams, s
     if frame.silhouettes is not None and frame.cameras is not None:
         if grid is None:
             raise InputError(f"{frame.source}: silhouettes need 'voxel_size' and 'bounds' in sequence.json")
-        return stages.timed("hull", hull.carve, frame.cameras, frame.silhouettes, grid, params.hull)
+        carved = stages.timed("hull", hull.carve, frame.cameras, frame.silhouettes, grid, params.hull)
+        if carved.count == 0:
+            raise InputError(f"{len(frame.silhouettes)} silhouettes: no person found: {empty_hull_reason(frame)}")
+        return carved
     raise InputError(f"{frame.source or 'frame'}: frame {frame.index} has no voxels and no silhouettes with cameras")
+
+
+def empty_hull_reason(frame: FrameInput) -> str:
+    """Why carving the frame's silhouettes left no voxel, as far as the masks tell."""
+    empty = [name for name, mask in zip(frame.cameras.names, frame.silhouettes) if not np.any(mask)]
+    if len(empty) == len(frame.silhouettes):
+        return "every camera's silhouette is empty"
+    if empty:
+        return f"the silhouettes of {', '.join(empty)} are empty, and every camera must see the person"
+    return ("no voxel of the grid lies inside every camera's silhouette: check that cameras.json (K, R, t: t in metres, "
+            "as the bounds) and sequence.json's bounds hold the person; `reebpose calibration check SEQ` names a "
+            "camera that disagrees with the others")
 
 
 def skeleton_stages(frame: FrameInput, params: PipelineParams = PipelineParams(), grid: Grid | None = None,
