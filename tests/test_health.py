@@ -128,7 +128,7 @@ def test_frame_health_reports_cameras_only_for_silhouette_input(rig_and_masks):
     vox = Voxels(occ | True, np.zeros(3), 0.01)
     assert set(frame_health(vox, FrameInput(0, voxels=vox), grid, 1.7)) == {"volume"}
     both = frame_health(vox, FrameInput(0, silhouettes=tuple(masks), cameras=rig), grid, 1.7)
-    assert set(both) == {"volume", "cameras"} and set(both["cameras"]["unexplained"]) == set(rig.names)
+    assert set(both) == {"volume", "cameras", "bounds"} and set(both["cameras"]["unexplained"]) == set(rig.names)
 
 
 def test_frame_health_says_whether_a_mesh_input_was_closed():
@@ -181,3 +181,29 @@ def test_an_empty_hull_says_why(rig_and_masks):
             (rig, [blank[0], *masks[1:]], f"the silhouettes of {rig.names[0]} are empty")):
         with pytest.raises(InputError, match=re.escape(f"8 silhouettes: no person found: {why}")):
             skeleton_stages(FrameInput(0, silhouettes=tuple(silhouettes), cameras=cameras), grid=grid, with_graph=False)
+
+
+def test_bounds_that_cut_the_person_are_named_but_the_floor_is_not(rig_and_masks, tmp_path):
+    from reebpose.core import FrameResult, Pose, SequenceInfo
+    from reebpose.health import bounds_check, health_warnings
+    from reebpose.pipeline import skeleton_stages
+    from reebpose.sequence import FrameStore
+
+    rig, masks, _ = rig_and_masks
+    low = Grid.from_bounds(np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 1.5]]), 0.01)  # a ceiling at 1.5 m
+    frame = FrameInput(0, silhouettes=tuple(masks), cameras=rig)
+    person = skeleton_stages(frame, grid=low, with_graph=False).voxels
+    got = frame_health(person, frame, low, 1.8, HealthParams(check_cameras=False), up=UP)["bounds"]
+    assert got["cut"] == ["z max"] and "widen the bounds" in got["warning"]  # the feet on the floor (z min) are not cut
+    assert bounds_check(person, low, up=-UP)["cut"] == []  # with -z up the floor is the z max face
+    tall = Grid.from_bounds(np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 2.2]]), 0.01)
+    assert bounds_check(skeleton_stages(frame, grid=tall, with_graph=False).voxels, tall, UP) == {"cut": []}
+    results = [FrameResult(i, "ok", Pose(np.zeros((15, 3)), extras={"health": {"bounds": got if i % 2 else {"cut": []}}}))
+               for i in range(5)]
+    assert health_warnings(results) == {"bounds": ([1, 3], got["warning"])}
+    store = FrameStore(tmp_path)  # the run's notes say so
+    store.start("seq", 5, resume=False)
+    for r in results:
+        store.write(r)
+    _, notes = store.assemble(range(5), SequenceInfo(frames=5))
+    assert f"2 frames: {got['warning']} (\"health\" in poses.json): 1, 3" in notes

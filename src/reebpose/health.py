@@ -171,6 +171,26 @@ def volume_check(voxels: Voxels, height: float, params: HealthParams = HealthPar
     return out
 
 
+def bounds_check(voxels: Voxels, grid: Grid, up: np.ndarray | None = None) -> dict:
+    """Which faces of the carving grid the chosen person's voxels reach ("x min", ..., "z max"), the floor's face
+    (the one below, along the axis nearest ``up``; None: z) left out, with a warning when any: the capture volume
+    (sequence.json's bounds) cuts them off there, and the cut parts are missing from the fit."""
+    idx = voxels.indices
+    if len(idx) == 0:
+        return {"cut": []}
+    u = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, float)
+    floor = (int(np.argmax(np.abs(u))), "min" if u[int(np.argmax(np.abs(u)))] > 0 else "max")
+    first = np.rint((np.asarray(voxels.origin) - grid.origin) / grid.spacing).astype(int)
+    lo, hi = first + idx.min(axis=0), first + idx.max(axis=0)
+    cut = [f"{axis} {end}" for k, axis in enumerate("xyz")
+           for end, at in (("min", lo[k] <= 0), ("max", hi[k] >= grid.shape[k] - 1)) if at and (k, end) != floor]
+    out: dict = {"cut": cut}
+    if cut:
+        out["warning"] = (f"the person reaches the capture volume's {', '.join(cut)} face{'s' if len(cut) > 1 else ''}: "
+                          "sequence.json's bounds cut them off there (widen the bounds)")
+    return out
+
+
 def camera_check(cameras: Cameras, masks: Sequence[np.ndarray], grid: Grid,
                  params: HealthParams = HealthParams(), calib: CalibCheckParams = CalibCheckParams()) -> dict:
     """Each camera's share of silhouette the hull of all cameras leaves unexplained, and a suspect.
@@ -192,8 +212,10 @@ def camera_check(cameras: Cameras, masks: Sequence[np.ndarray], grid: Grid,
     return out
 
 
-def frame_health(voxels: Voxels, frame, grid: Grid | None, height: float, params: HealthParams = HealthParams()) -> dict:
-    """The health record of one frame: the volume check, for silhouette input the camera check, and for mesh input
+def frame_health(voxels: Voxels, frame, grid: Grid | None, height: float, params: HealthParams = HealthParams(),
+                 up: np.ndarray | None = None) -> dict:
+    """The health record of one frame: the volume check, for silhouette input the camera check and whether the
+    capture volume cuts the person (``bounds_check``), and for mesh input
     whether the mesh was closed (``Mesh.boundary_edges``: an open one was voxelised by the three-axis vote).
 
     ``voxels`` are the chosen person's; ``frame`` is the ``core.FrameInput`` they came from.
@@ -203,6 +225,21 @@ def frame_health(voxels: Voxels, frame, grid: Grid | None, height: float, params
         open_edges = frame.mesh.boundary_edges  # counted once: voxelize_mesh chose its rays by it
         out["mesh"] = {"boundary_edges": open_edges,
                        "voxelised": "rays along x, y and z, two of three (an open mesh)" if open_edges else "rays along z (closed)"}
+    if frame.voxels is None and frame.silhouettes is not None and grid is not None:  # carved: the grid is the volume
+        out["bounds"] = bounds_check(voxels, grid, up)
     if params.check_cameras and frame.silhouettes is not None and frame.cameras is not None and grid is not None:
         out["cameras"] = camera_check(frame.cameras, frame.silhouettes, grid, params)
+    return out
+
+
+def health_warnings(results: Sequence) -> dict[str, tuple[list[int], str]]:
+    """{check: (the frames whose health record warns there, the first frame's warning)} over ``core.FrameResult``s
+    (the record is the fit's ``"health"``: the volume, the capture volume's bounds, ...), for the run's notes."""
+    out: dict[str, tuple[list[int], str]] = {}
+    for r in results:
+        extras = r.pose.extras if r.ok and r.pose is not None else r.extras
+        record = extras.get("health")
+        for name, check in (record.items() if isinstance(record, dict) else ()):
+            if isinstance(check, dict) and check.get("warning"):
+                out.setdefault(name, ([], str(check["warning"])))[0].append(int(r.index))
     return out

@@ -103,7 +103,8 @@ def run_stages(frame: FrameInput, body: BodyModel, params: PipelineParams = Pipe
     t0 = time.perf_counter()
     baseline = params.fit.method == "baseline"
     stages = skeleton_stages(frame, params, grid, with_graph=not baseline, up=up)
-    stages.health.update(stages.timed("health", health.frame_health, stages.voxels, frame, grid, body.height, params.health))
+    stages.health.update(stages.timed("health", health.frame_health, stages.voxels, frame, grid, body.height, params.health,
+                                      up))
     if baseline:
         from .baseline import fit_from_previous
 

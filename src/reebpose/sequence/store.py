@@ -18,6 +18,7 @@ from pathlib import Path
 from ..config import BvhParams, SequenceParams
 from ..core import UP_AXES, FrameResult, SequenceInfo
 from ..errors import EstimationError, FormatError, InputError
+from ..health import health_warnings
 from ..io.atomic import atomic_write_text
 from ..io.bvh_export import mark_filled, write_poses_bvh
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
@@ -107,6 +108,8 @@ class FrameStore:
             info = replace(info, up=manifest["up"])
         results = mark_suspect(self.collect(indices), sequence.suspect_drop)
         written, notes = [], []
+        for where, text in health_warnings(results).values():
+            notes.append(f"{_frames(where)}: {text} (\"health\" in poses.json): {_shown(where)}")
         suspect = [r.index for r in results if is_suspect(r)]
         if suspect:
             notes.append(f"{_frames(suspect)} marked suspect in poses.json (the fit overlaps the voxels "
