@@ -128,7 +128,18 @@ def test_frame_health_reports_cameras_only_for_silhouette_input(rig_and_masks):
     vox = Voxels(occ | True, np.zeros(3), 0.01)
     assert set(frame_health(vox, FrameInput(0, voxels=vox), grid, 1.7)) == {"volume"}
     both = frame_health(vox, FrameInput(0, silhouettes=tuple(masks), cameras=rig), grid, 1.7)
-    assert set(both) == {"volume", "cameras", "bounds"} and set(both["cameras"]["unexplained"]) == set(rig.names)
+    assert set(both) == {"volume", "cameras", "bounds", "views"} and set(both["cameras"]["unexplained"]) == set(rig.names)
+
+
+def test_a_person_cropped_by_a_cameras_image_is_named(rig_and_masks):
+    from reebpose.health import view_check
+
+    rig, masks, _ = rig_and_masks
+    assert view_check(rig, masks) == {"cropped": []}
+    cut = [m.copy() for m in masks]
+    cut[2][np.flatnonzero(masks[2].any(axis=1)), 0] = True  # in camera 2 the person reaches the image's left edge
+    got = view_check(rig, cut)
+    assert got["cropped"] == [rig.names[2]] and "touches the image's edge" in got["warning"]
 
 
 def test_frame_health_says_whether_a_mesh_input_was_closed():

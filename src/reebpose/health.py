@@ -191,6 +191,19 @@ def bounds_check(voxels: Voxels, grid: Grid, up: np.ndarray | None = None) -> di
     return out
 
 
+def view_check(cameras: Cameras, masks: Sequence[np.ndarray]) -> dict:
+    """The cameras whose silhouette touches its image's edge, with a warning when any: the person may be cropped in
+    that view, and the hull carves every part a camera does not see away (``HullParams.min_cameras`` lets a voxel
+    miss that many cameras)."""
+    cropped = [name for name, m in zip(cameras.names, masks)
+               if m.size and (m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any())]
+    out: dict = {"cropped": cropped}
+    if cropped:
+        out["warning"] = (f"the silhouette of {', '.join(cropped)} touches the image's edge: the person may be cropped "
+                          "there, and the hull carves away what a camera does not see (--min-cameras 1 keeps it)")
+    return out
+
+
 def camera_check(cameras: Cameras, masks: Sequence[np.ndarray], grid: Grid,
                  params: HealthParams = HealthParams(), calib: CalibCheckParams = CalibCheckParams()) -> dict:
     """Each camera's share of silhouette the hull of all cameras leaves unexplained, and a suspect.
@@ -215,7 +228,7 @@ def camera_check(cameras: Cameras, masks: Sequence[np.ndarray], grid: Grid,
 def frame_health(voxels: Voxels, frame, grid: Grid | None, height: float, params: HealthParams = HealthParams(),
                  up: np.ndarray | None = None) -> dict:
     """The health record of one frame: the volume check, for silhouette input the camera check and whether the
-    capture volume cuts the person (``bounds_check``), and for mesh input
+    capture volume cuts the person (``bounds_check``) or a camera's image does (``view_check``), and for mesh input
     whether the mesh was closed (``Mesh.boundary_edges``: an open one was voxelised by the three-axis vote).
 
     ``voxels`` are the chosen person's; ``frame`` is the ``core.FrameInput`` they came from.
@@ -227,6 +240,8 @@ def frame_health(voxels: Voxels, frame, grid: Grid | None, height: float, params
                        "voxelised": "rays along x, y and z, two of three (an open mesh)" if open_edges else "rays along z (closed)"}
     if frame.voxels is None and frame.silhouettes is not None and grid is not None:  # carved: the grid is the volume
         out["bounds"] = bounds_check(voxels, grid, up)
+    if frame.silhouettes is not None and frame.cameras is not None:
+        out["views"] = view_check(frame.cameras, frame.silhouettes)
     if params.check_cameras and frame.silhouettes is not None and frame.cameras is not None and grid is not None:
         out["cameras"] = camera_check(frame.cameras, frame.silhouettes, grid, params)
     return out
