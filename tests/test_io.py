@@ -796,7 +796,7 @@ def test_cli_check_reports_bad_frames_with_exit_code_1_and_no_traceback(tmp_path
 
     seq = _make_sequence(tmp_path / "seq", cameras, voxels, frames=3)
     assert cli.main(["check", str(seq)]) == 0
-    assert "3 frames from voxels/, 0 bad, with ground_truth.json" in capsys.readouterr().out
+    assert "3 frames from voxels/, 0 bad, 0 with warnings, with ground_truth.json" in capsys.readouterr().out
     (seq / "silhouettes" / "cam0" / "000001.png").write_bytes(b"\x89PNG\r\n")
     assert cli.main(["check", str(seq), "--source", "silhouettes"]) == 1
     out, err = capsys.readouterr()
@@ -820,6 +820,23 @@ def test_cli_turns_bad_input_into_one_line_and_exit_code_1(tmp_path, capsys, set
     err = capsys.readouterr().err
     assert err.startswith("reebpose check: error: ") and match in err and "Traceback" not in err
     assert err.count("\n") == 1
+
+
+def test_cli_check_names_voxels_in_millimetres_and_warns_of_a_cropped_view(tmp_path, cameras, voxels, capsys):
+    from reebpose import cli
+
+    mm = Voxels(voxels.occupancy, np.asarray(voxels.origin) * 1000, voxels.spacing * 1000)
+    rio.save(mm, tmp_path / "mm.npz")
+    assert cli.main(["check", str(tmp_path / "mm.npz")]) == 1
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'mm.npz'}: the largest part of the voxels is 100 m tall" in err and "no person in metres" in err
+    seq = _make_sequence(tmp_path / "seq", cameras, voxels, frames=3)
+    mask = np.array(Image.open(seq / "silhouettes" / "cam0" / "000001.png")) > 0
+    mask[:, 0] = True  # the person reaches the image's left edge in cam0, frame 1
+    Image.fromarray(mask.astype(np.uint8) * 255).save(seq / "silhouettes" / "cam0" / "000001.png")
+    assert cli.main(["check", str(seq), "--source", "silhouettes"]) == 0
+    out, err = capsys.readouterr()
+    assert "frame 1: warning: the silhouette of cam0 touches the image's edge" in err and "1 with warnings" in out
 
 
 def test_cli_check_a_single_frame(tmp_path, voxels, capsys):
