@@ -409,6 +409,12 @@ class FrameResult:
     def ok(self) -> bool:
         return self.status == "ok"
 
+    @property
+    def fields(self) -> dict:
+        """The frame's record fields beyond the core ones, merged as ``io.poses.frame_record`` writes them (its
+        pose's extras over its own): the same whether the result is fresh or read back from a frame file."""
+        return {**self.extras, **(self.pose.extras if self.pose is not None else {})}
+
 
 @dataclass(frozen=True)
 class SequenceInfo:

@@ -252,8 +252,7 @@ def health_warnings(results: Sequence) -> dict[str, tuple[list[int], str]]:
     (the record is the fit's ``"health"``: the volume, the capture volume's bounds, ...), for the run's notes."""
     out: dict[str, tuple[list[int], str]] = {}
     for r in results:
-        extras = r.pose.extras if r.ok and r.pose is not None else r.extras
-        record = extras.get("health")
+        record = r.fields.get("health")
         for name, check in (record.items() if isinstance(record, dict) else ()):
             if isinstance(check, dict) and check.get("warning"):
                 out.setdefault(name, ([], str(check["warning"])))[0].append(int(r.index))

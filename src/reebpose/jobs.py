@@ -44,9 +44,10 @@ class EstimateTask:
         frame = seq.frame(index)
         return self.finish(index, run_stages(frame, self.body, self.params, seq.info.grid, self.world_up(seq)))
 
-    def world_up(self, seq) -> np.ndarray | None:
-        """sequence.json's up, else the one the run found (``up``), else None."""
-        up = seq.info.up_vector
+    def world_up(self, seq=None) -> np.ndarray | None:
+        """sequence.json's up (``seq``: the sequence, None for a single file), else the one the run found or was told
+        (``up``), else None."""
+        up = None if seq is None else seq.info.up_vector
         return up if up is not None or self.up is None else np.asarray(self.up, dtype=float)
 
     def finish(self, index: int, stages: Stages) -> FrameResult:
@@ -210,10 +211,10 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
     from .body import write_body
 
     write_body(body, out / "body.json")
-    found = up_note != ""  # sequence.json gives none: the run's own, for the fit and for poses.bvh (run.json)
+    own = open_sequence(source, frame_source).info.up is None  # the run's own up, for the fit and poses.bvh (run.json)
     task = EstimateTask(body=body, params=params, out_dir=str(out), scene=scene, frame_source=frame_source,
-                        up=tuple(float(x) for x in up) if found and up is not None else None)
-    axis = nearest_axis(up, params.body.up_snap_deg) if found else None
+                        up=tuple(float(x) for x in up) if own and up is not None else None)
+    axis = nearest_axis(up, params.body.up_snap_deg) if own else None
     if params.fit.method == "baseline":
         summary = _track_sequence(source, out, task, resume, progress, bvh, sequence, axis)
     else:
@@ -325,5 +326,4 @@ class _SingleFrame:
     inner: EstimateTask
 
     def __call__(self, source: str, index: int) -> FrameResult:
-        up = None if self.inner.up is None else np.asarray(self.inner.up, dtype=float)
-        return self.inner.finish(index, run_stages(self.frame, self.inner.body, self.inner.params, up=up))
+        return self.inner.finish(index, run_stages(self.frame, self.inner.body, self.inner.params, up=self.inner.world_up()))

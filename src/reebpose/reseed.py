@@ -22,8 +22,7 @@ from .quality import suspect_mask
 def reseed_of(result: FrameResult) -> dict:
     """The frame's ``reseed`` record, {"from": [neighbour indices], "kept": whether the new fit won}; {} when the
     frame was not fitted again."""
-    extras = result.pose.extras if result.ok and result.pose is not None else result.extras
-    value = extras.get("reseed")
+    value = result.fields.get("reseed")
     return value if isinstance(value, dict) else {}
 
 

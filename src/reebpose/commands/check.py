@@ -60,7 +60,7 @@ def frame_warning(frame, up=None) -> str:
     from ..health import check_units, measure_parts, view_check
 
     if frame.voxels is not None:
-        check_units(measure_parts(frame.voxels.require_nonempty(frame.source), up=up)[1])
+        check_units(measure_parts(frame.voxels, up=up)[1])  # the readers refuse empty voxels already
     if frame.silhouettes is not None and frame.cameras is not None:
         return view_check(frame.cameras, frame.silhouettes).get("warning", "")
     return ""
