@@ -8,7 +8,7 @@ from reebpose.body import default_body
 from reebpose.config import SequenceParams
 from reebpose.core import JOINT_INDEX, FrameResult, Pose, SequenceInfo
 from reebpose.metrics import swap_left_right
-from reebpose.relabel import NAMINGS, naming_of, relabel_sides, renamed, side_namings
+from reebpose.relabel import NAMINGS, linked_step, naming_of, relabel_sides, renamed, side_namings
 
 
 def _kick_turning(frames: int = 12) -> list:
@@ -66,6 +66,35 @@ def test_a_failed_frame_breaks_the_path_and_keeps_no_name():
         side_namings(fitted[:, :14], marked)
 
 
+def test_frames_further_apart_in_time_than_the_gap_are_not_compared():
+    assert [linked_step(fps) for fps in (60.0, 30.0, 10.0, 5.0, 4.0, 10 / 3, 1.0)] == [15, 7, 2, 1, 1, 0, 0]
+    assert linked_step(None) == 1 and linked_step(30.0, 0.0) == 0 and linked_step(30.0, 0.1) == 3
+    with pytest.raises(ValueError, match="relabel-max-gap >= 0"):
+        linked_step(30.0, -0.1)
+    with pytest.raises(ValueError, match="fps > 0"):
+        linked_step(0.0)
+    joints = np.stack([s.joints() for s in _kick_turning()])
+    fitted = joints.copy()
+    fitted[5] = _exchanged(joints[5], "all")
+    marked = np.zeros(12, bool)
+    marked[5] = True
+    renamed_5 = ["", "", "", "", "", "all"] + [""] * 6
+    assert side_namings(fitted, marked) == renamed_5  # frames in a row: compared
+    spread = np.arange(12) * 3  # every 3rd frame of the sequence
+    assert side_namings(fitted, marked, index=spread, max_step=3) == renamed_5
+    assert side_namings(fitted, marked, index=spread, max_step=2) == [""] * 12  # too far apart: each keeps its names
+    # a gap before frame 5 only: as after a failed frame, the frames after it judge it alone
+    gap = np.array([0, 1, 2, 3, 4, 20, 21, 22, 23, 24, 25, 26])
+    assert side_namings(fitted, marked, index=gap) == renamed_5
+    late = fitted.copy()
+    late[5] = joints[5]
+    late[6:] = np.stack([_exchanged(j, "all") for j in joints[6:]])  # the frames after the gap all named the other way
+    # frame 5 takes the names of the frames after the gap, and those before it keep theirs (in a row, they were renamed
+    # all with it: six frames renamed cost less than one jump)
+    assert side_namings(late, marked, index=gap) == renamed_5
+    assert side_namings(late, marked) == ["all"] * 6 + [""] * 6
+
+
 def test_a_renamed_pose_keeps_its_geometry_and_names_its_cylinders_again():
     state = _kick_turning()[0]
     pose = state.to_pose(0.8, {"overlap": 0.6})
@@ -102,6 +131,12 @@ def test_relabel_sides_renames_only_suspect_results(tmp_path):
     store.assemble(range(8), SequenceInfo(frames=8), sequence=SequenceParams(relabel_sides=False, smooth_hz=0))
     _, kept = read_poses_json(tmp_path / "poses.json")
     assert np.allclose(kept[3].pose.joints, poses[3].joints)
+    _, notes = store.assemble(range(8), SequenceInfo(frames=8, fps=2.0), sequence=SequenceParams(smooth_hz=0))
+    _, apart = read_poses_json(tmp_path / "poses.json")  # at 2 fps the frames lie 0.5 s apart: not compared
+    assert apart[3].pose.extras.get("relabelled") is None and np.allclose(apart[3].pose.joints, poses[3].joints)
+    assert "left/right names not compared from frame to frame: at 2 fps the frames lie over 0.25 s apart (--relabel-max-gap)" in notes
+    assert not any("renamed" in n for n in notes)
+    assert [naming_of(r) for r in relabel_sides(results, max_step=0)] == [""] * 8
     unmarked = relabel_sides(results, others=np.inf)  # not marked suspect (no mark_suspect), the others kept: none renamed
     assert all(a is b for a, b in zip(unmarked, results))
     confident = relabel_sides(results)  # by default any frame may be renamed at 10 cm: frame 3's exchange is clear
@@ -121,3 +156,23 @@ def test_the_fit_bench_counts_the_joints_as_poses_json_names_them(monkeypatch):
     kept = bench_fit.fit_sequence(list(range(8)), [None] * 8, default_body(1.75), "improved", None,
                                   sequence=SequenceParams(relabel_sides=False))
     assert kept["relabelled"] == [""] * 8 and np.array_equal(kept["joints"][3], poses[3].joints)
+
+
+@pytest.mark.slow
+def test_a_real_sequence_a_second_apart_keeps_each_frames_names(synth_sequence, tmp_path, capsys):
+    from reebpose import cli
+    from reebpose.io.poses import read_poses_json
+    from reebpose.io.sequence import SequenceDir
+    from reebpose.metrics import joint_errors, stack_results
+
+    src = synth_sequence("cmu_55_01", slice(0, 90, 30))  # 3 frames at 1 fps: the dancer turns between them
+    out = tmp_path / "out"
+    assert cli.main(["estimate", str(src), "-o", str(out), "--workers", "1", "--no-scene"]) == 0
+    err = capsys.readouterr().err
+    assert "left/right names not compared from frame to frame: at 1 fps" in err and "renamed left <-> right" not in err
+    _, results = read_poses_json(out / "poses.json")
+    joints, _ = stack_results(results)
+    errors = joint_errors(joints, SequenceDir(src).ground_truth.joints).mean(axis=1)
+    # measured: 40 / 32 / 38 mm; when a frame a second away could rename it, frame 2 came out with every side's
+    # name exchanged, 389 mm
+    assert errors.max() < 0.06, errors

@@ -29,7 +29,7 @@ from .config import FitParams, SequenceParams
 from .core import JOINT_NAMES, Voxels
 from .errors import InputError
 from .quality import suspect_mask
-from .relabel import NAMINGS, side_namings
+from .relabel import NAMINGS, linked_step, side_namings
 from .reseed import reseed_targets, reseed_won
 from .smooth import sequence_smoothing
 
@@ -109,7 +109,7 @@ def fit_sequence(voxels: Sequence[Voxels], graphs: Sequence, body: BodyModel, me
     namings = [""] * len(voxels)
     if sequence.relabel_sides:
         namings = side_namings(joints, suspect_mask(overlap, sequence.suspect_drop), sequence.relabel_margin,
-                               sequence.relabel_others)
+                               sequence.relabel_others, max_step=linked_step(fps, sequence.relabel_max_gap))
         joints = np.stack([j[NAMINGS[n]] for j, n in zip(joints, namings)]) if len(joints) else joints
     if fps is not None and sequence.smooth_hz > 0 and len(joints):
         joints, _ = sequence_smoothing(joints, fps, sequence)

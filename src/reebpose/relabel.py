@@ -22,6 +22,13 @@ side swapped): 9 frames renamed, all in the cartwheel and none worse, the swappe
 the mean joint error 49.5 -> 46.4 mm (margin 0.02; 0: 11 renamed, 2 of them worse; 0.05: 8).
 The other frames renamable at 10 cm: cmu_05_06's cartwheel at 30 fps 187 -> 117 mm, swapped
 frames 20 -> 3; the 420 frames at 10 fps unchanged; the held-out bodies 48.5 -> 44.9 mm, 3 -> 0.
+
+The premise, that the side joints move less from one frame to the next than a left joint lies from
+its right one, holds only for frames close in time: two frames further apart than
+``SequenceParams.relabel_max_gap`` (0.25 s) are not compared, and the path starts again as after a
+failed frame (``linked_step``). On 27 sequences (9 bodies x 3 clips, raw joints) the relabelling took
+10 and 5 fps 46.95 -> 43.66 and 47.34 -> 43.92 mm, but 3.3, 2.5, 2 and 1 fps 46.26 -> 58.24,
+48.92 -> 70.94, 44.01 -> 62.48 and 41.37 -> 113.91 mm (a dancer a second later has turned).
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from .config import SequenceParams
 from .core import JOINT_INDEX, JOINT_NAMES, Cylinder, FrameResult, Pose
 from .metrics import SWAP_JOINTS, SWAP_ORDER, mirror_name, stack_results
 from .quality import is_suspect
+from .smooth import joined
 
 
 def _naming(joints: np.ndarray) -> np.ndarray:
@@ -54,8 +62,17 @@ NAMINGS: dict[str, np.ndarray] = {
 _SIDE = np.array([i for i, n in enumerate(JOINT_NAMES) if n.startswith(("left_", "right_"))])  # the 12 side joints
 
 
+def linked_step(fps: float | None, max_gap: float = SequenceParams().relabel_max_gap) -> int:
+    """The most frames one frame may lie from the one before it and still be compared (``side_namings``): those within
+    ``max_gap`` seconds at ``fps`` (0: none); 1 (frames in a row) when the rate is not known."""
+    if max_gap < 0 or (fps is not None and not fps > 0):
+        raise ValueError(f"the relabelling needs fps > 0 and --relabel-max-gap >= 0, got {fps} and {max_gap:g}")
+    return 1 if fps is None else int(np.floor(max_gap * fps + 1e-9))
+
+
 def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = SequenceParams().relabel_margin,
-                 others: float = SequenceParams().relabel_others) -> list[str]:
+                 others: float = SequenceParams().relabel_others, index: np.ndarray | None = None,
+                 max_step: int = 1) -> list[str]:
     """The naming (a key of ``NAMINGS``) of each frame that moves the side joints least over the sequence.
 
     Parameters
@@ -65,6 +82,10 @@ def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = Sequ
     margin : metres a renamed frame costs, on top of the mean distance its 12 side joints
         (relative to the pelvis) move from the frame before.
     others : metres renaming one of the other frames costs (inf: they keep their names).
+    index : (F,) the frames' indices in the sequence (None: 0 .. F-1).
+    max_step : a frame is compared with the one before only when its index is at most this many further
+        (``linked_step``: the frames within ``SequenceParams.relabel_max_gap`` seconds); else, as after a
+        failed frame, the path starts again.
 
     Returns
     -------
@@ -79,12 +100,13 @@ def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = Sequ
     rel = joints - joints[:, JOINT_INDEX["pelvis"]][:, None]
     cand = np.stack([rel[:, order][:, _SIDE] for order in NAMINGS.values()], axis=1)  # (F, K, 12, 3)
     ok = np.isfinite(joints).all(axis=(1, 2))
+    link = joined(ok, index, max_step)
     cost, back = np.full((F, K), np.inf), np.zeros((F, K), dtype=int)
     for t in np.flatnonzero(ok):
         unary = np.full(K, np.inf)
         unary[0] = 0.0
         unary[1:] = margin if renamable[t] else others
-        if t == 0 or not ok[t - 1]:  # the first frame of a run of good frames
+        if not link[t]:  # the first frame of a run of good frames close enough in time
             cost[t] = unary
             continue
         step = np.linalg.norm(cand[t][None] - cand[t - 1][:, None], axis=-1).mean(axis=-1)  # (K before, K now)
@@ -96,7 +118,7 @@ def side_namings(joints: np.ndarray, renamable: np.ndarray, margin: float = Sequ
     for t in range(F - 1, -1, -1):
         if not ok[t]:
             continue
-        k = int(np.argmin(cost[t])) if t == F - 1 or not ok[t + 1] else int(back[t + 1][k])
+        k = int(np.argmin(cost[t])) if t == F - 1 or not link[t + 1] else int(back[t + 1][k])
         out[t] = names[k]
     return out
 
@@ -118,11 +140,13 @@ def renamed(pose: Pose, naming: str) -> Pose:
 
 
 def relabel_sides(results: Sequence[FrameResult], margin: float = SequenceParams().relabel_margin,
-                  others: float = SequenceParams().relabel_others) -> list[FrameResult]:
+                  others: float = SequenceParams().relabel_others, max_step: int = 1) -> list[FrameResult]:
     """The results, in frame order, renamed where ``side_namings`` says so (``renamed``): a suspect frame
-    (``quality.is_suspect``) at the cost ``margin``, any other at ``others``."""
+    (``quality.is_suspect``) at the cost ``margin``, any other at ``others``; a frame compared with the one before
+    when their indices lie at most ``max_step`` apart (``linked_step``)."""
     joints, _ = stack_results(results)
-    namings = side_namings(joints, np.array([is_suspect(r) for r in results], dtype=bool), margin, others)
+    namings = side_namings(joints, np.array([is_suspect(r) for r in results], dtype=bool), margin, others,
+                           np.array([r.index for r in results], dtype=int), max_step)
     return [replace(r, pose=renamed(r.pose, n)) if n else r for r, n in zip(results, namings)]
 
 

@@ -31,19 +31,28 @@ from .errors import InputError
 from .metrics import stack_results
 
 
-def good_runs(ok: np.ndarray, index: np.ndarray | None = None) -> list[slice]:
-    """The runs of consecutive good frames: slices of rows where ``ok`` (F,) holds and the frame indices
-    ``index`` (F,) (None: 0 .. F-1) go up by one."""
+def joined(ok: np.ndarray, index: np.ndarray | None = None, max_step: int = 1) -> np.ndarray:
+    """(F,) bool: row k is good (``ok``) and continues row k - 1's run, the frame indices ``index`` (F,) (None:
+    0 .. F-1) going up by at most ``max_step`` (0: no row continues another)."""
     ok = np.asarray(ok, dtype=bool)
     index = np.arange(len(ok)) if index is None else np.asarray(index)
-    runs, start = [], None
-    for k in range(len(ok) + 1):
-        joined = k < len(ok) and ok[k] and start is not None and index[k] == index[k - 1] + 1
-        if start is not None and not joined:
-            runs.append(slice(start, k))
-            start = None
-        if k < len(ok) and ok[k] and start is None:
-            start = k
+    out = np.zeros(len(ok), dtype=bool)
+    if len(ok) > 1:
+        out[1:] = ok[1:] & ok[:-1] & (np.diff(index) >= 1) & (np.diff(index) <= max_step)
+    return out
+
+
+def good_runs(ok: np.ndarray, index: np.ndarray | None = None) -> list[slice]:
+    """The runs of consecutive good frames: slices of rows where ``ok`` (F,) holds and the frame indices
+    ``index`` (F,) (None: 0 .. F-1) go up by one (``joined``)."""
+    ok = np.asarray(ok, dtype=bool)
+    link = joined(ok, index)
+    runs = []
+    for a in np.flatnonzero(ok & ~link):
+        b = a + 1
+        while b < len(ok) and link[b]:
+            b += 1
+        runs.append(slice(int(a), int(b)))
     return runs
 
 

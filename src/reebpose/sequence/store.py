@@ -23,7 +23,7 @@ from ..io.atomic import atomic_write_text
 from ..io.bvh_export import mark_filled, write_poses_bvh
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
 from ..quality import is_suspect, mark_suspect
-from ..relabel import naming_of, relabel_sides
+from ..relabel import linked_step, naming_of, relabel_sides
 from ..smooth import smooth_results
 
 MANIFEST = "run.json"
@@ -115,7 +115,11 @@ class FrameStore:
             notes.append(f"{_frames(suspect)} marked suspect in poses.json (the fit overlaps the voxels "
                          f"over {sequence.suspect_drop:g} less than the sequence's median): {_shown(suspect)}")
         if sequence.relabel_sides:
-            results = relabel_sides(results, sequence.relabel_margin, sequence.relabel_others)
+            step = linked_step(info.fps, sequence.relabel_max_gap)
+            results = relabel_sides(results, sequence.relabel_margin, sequence.relabel_others, step)
+            if step == 0 and len(results) > 1:
+                notes.append(f"left/right names not compared from frame to frame: at {info.fps:g} fps the frames lie over "
+                             f"{sequence.relabel_max_gap:g} s apart (--relabel-max-gap)")
             renamed = [r.index for r in results if naming_of(r)]
             if renamed:
                 notes.append(f"{_frames(renamed)} renamed left <-> right to agree with the frames around "
