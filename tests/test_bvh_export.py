@@ -62,7 +62,27 @@ def test_up_axis_and_units_options():
     with pytest.raises(FormatError, match=r"units must be one of \['m', 'cm', 'mm', 'in'\], got 'km'"):
         bx.bvh_text(joints, fps=30.0, units="km")
     with pytest.raises(FormatError, match="up axis must be one of"):
-        bx.bvh_text(joints, fps=30.0, world_up="-z")
+        bx.bvh_text(joints, fps=30.0, world_up="w")
+    with pytest.raises(FormatError, match=r"BVH up axis must be one of \['x', 'y', 'z'\]"):
+        bx.bvh_text(joints, fps=30.0, up="-y")
+
+
+@pytest.mark.parametrize("world_up", ["x", "y", "-x", "-y", "-z"])
+def test_a_world_up_either_way_writes_the_same_file_as_z_up(world_up):
+    """The moving poses (z up) turned so that ``world_up`` is up (a proper rotation): the same BVH text, and it reads
+    back onto the turned joints."""
+    from reebpose.core import axis_vector
+    from reebpose.io.bvh import parse_bvh
+
+    joints = moving_poses(4)
+    turn = bx.world_to_bvh(world_up, "z").T  # world_up -> z, so its inverse takes the z-up poses into that world
+    assert np.allclose(turn @ turn.T, np.eye(3)) and np.isclose(np.linalg.det(turn), 1.0)
+    assert np.allclose(turn @ [0, 0, 1.0], axis_vector(world_up))
+    turned = joints @ turn.T
+    text, _, _ = bx.bvh_text(turned, fps=30.0, world_up=world_up)
+    assert text == bx.bvh_text(joints, fps=30.0, world_up="z")[0]
+    back = bx.joints_from_motion(parse_bvh(text), world_up)
+    assert np.abs(back - turned).max() < 1e-5
 
 
 def test_failed_frames_copy_the_nearest_good_frame(tmp_path):

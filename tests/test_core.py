@@ -86,3 +86,20 @@ def test_mesh_vertex_areas_sum_to_the_total():
     assert m.vertex_areas.sum() == pytest.approx(m.area)
     assert m.area == pytest.approx(1.5 + np.sqrt(3) / 2)
     assert len(m.edges) == 6
+
+
+def test_world_axes_either_way():
+    from reebpose.core import WORLD_AXES, SequenceInfo, axis_name, axis_vector
+    from reebpose.jobs import nearest_axis
+
+    for axis in WORLD_AXES:
+        v = axis_vector(axis)
+        assert np.linalg.norm(v) == 1.0 and axis_name(v) == axis and axis_name(0.9 * v + 0.1) == axis
+    assert axis_vector("-y").tolist() == [0.0, -1.0, 0.0]
+    with pytest.raises(FormatError, match=r"one of \['x', 'y', 'z', '-x', '-y', '-z'\], got 'up'"):
+        axis_vector("up")
+    tilted = np.array([0.0, -np.cos(np.radians(15)), np.sin(np.radians(15))])  # 15 deg off -y
+    assert nearest_axis(tilted, 20.0) == "-y" and nearest_axis(tilted, 10.0) is None and nearest_axis(None, 20.0) is None
+    assert SequenceInfo(frames=1, up="y").up_vector.tolist() == [0.0, 1.0, 0.0]
+    with pytest.raises(FormatError, match="'up' must be one of"):  # sequence.json: the positive axes (formats.md)
+        SequenceInfo(frames=1, up="-y")

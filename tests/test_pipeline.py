@@ -116,6 +116,58 @@ def test_a_sequence_without_up_finds_it_and_says_so(tmp_path):
     assert cli.main(["estimate", str(seq), "-o", str(tmp_path / "out_y"), "--up", "y", "--no-progress"]) == 1
 
 
+def _y_down(v):
+    """The voxels ``v`` (z up) turned so that y points down, (x, y, z) -> (x, -z, y), as in a world calibrated the
+    OpenCV way (a proper rotation: nothing mirrored)."""
+    from reebpose.core import Voxels
+
+    far_z = v.origin[2] + v.spacing * (v.occupancy.shape[2] - 1)
+    return Voxels(v.occupancy.transpose(0, 2, 1)[:, ::-1, :], [v.origin[0], -far_z, v.origin[1]], v.spacing)
+
+
+def test_a_world_whose_y_points_down_is_found_and_its_bvh_stands_upright(tmp_path):
+    """Seven frames of the sample turned so that y points down, sequence.json without "up": the run finds -y (a
+    negative axis, which sequence.json cannot say), keeps it in run.json, and poses.bvh stands on it; the viewer's
+    guess and the single-file flag (`--up=-y`) take it too."""
+    from dataclasses import replace
+
+    from reebpose.config import SequenceParams
+    from reebpose.io.bvh import parse_bvh
+    from reebpose.io.bvh_export import joints_from_motion, world_to_bvh
+    from reebpose.io.sequence import read_sequence_info, write_sequence_info
+    from reebpose.io.voxels import read_npz, write_npz
+    from reebpose.jobs import estimate_sequence
+    from reebpose.viz.viewer import viewer_data
+
+    src, seq = sample_dir(), tmp_path / "seq"
+    (seq / "voxels").mkdir(parents=True)
+    for i in range(0, 121, 20):
+        write_npz(_y_down(read_npz(src / "voxels" / f"{i:06d}.npz")), seq / "voxels" / f"{i // 20:06d}.npz")
+    write_sequence_info(replace(read_sequence_info(src), frames=7, fps=1.5, up=None, voxel_size=None, bounds=None), seq)
+    j = read_ground_truth(src / "ground_truth.json").joints[::20]
+    truth = np.stack([j[..., 0], -j[..., 2], j[..., 1]], axis=-1)
+    out = tmp_path / "out"
+    summary = estimate_sequence(seq, out, sequence=SequenceParams(workers=1), progress=False, scene=False)
+    assert summary.notes[0].endswith("poses.bvh is written with -y up"), summary.notes[0]
+    assert json.loads((out / "run.json").read_text())["up"] == "-y"
+    joints = np.array([f["joints"] for f in json.loads((out / "poses.json").read_text())["frames"]])
+    errors = np.linalg.norm(joints - truth, axis=2).mean(axis=1)
+    assert errors.max() < 0.08, errors  # measured: 32-61 mm (z up, not turned: 32-57)
+    motion = parse_bvh((out / "poses.bvh").read_text())
+    back = joints_from_motion(motion, "-y")
+    assert np.median(np.linalg.norm(back - joints, axis=2)) < 0.02  # read back on -y: the fitted joints
+    in_file = joints @ world_to_bvh("-y", "y").T  # the file is Y up (BvhParams): the head above the pelvis there
+    assert (in_file[:, 2, 1] - in_file[:, 0, 1] > 0.5).all()
+    assert viewer_data(out)["up"] == "-y"  # guessed from the joints: the head is above the pelvis along -y
+    write_npz(_y_down(read_npz(src / "voxels" / "000000.npz")), tmp_path / "scan.npz")
+    assert cli.main(["estimate", str(tmp_path / "scan.npz"), "-o", str(tmp_path / "one"), "--up=-y"]) == 0
+    assert json.loads((tmp_path / "one" / "run.json").read_text())["up"] == "-y"
+    one = np.array(json.loads((tmp_path / "one" / "poses.json").read_text())["frames"][0]["joints"])
+    assert np.linalg.norm(one - truth[0], axis=1).mean() < 0.08  # measured: 42 mm
+    back = joints_from_motion(parse_bvh((tmp_path / "one" / "poses.bvh").read_text()), "-y")[0]
+    assert np.linalg.norm(back - one, axis=1).max() < 0.03
+
+
 def test_a_single_file_in_a_y_up_world_is_fitted_with_up(tmp_path, capsys):
     """One frame of the sample (standing) turned so that y is up, (x, y, z) -> (x, z, -y), as a scanner's y-up file:
     `--up y`."""

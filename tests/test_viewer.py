@@ -289,6 +289,9 @@ def test_up_axis_is_guessed_from_the_skeleton():
     assert guess_up([{"joints": y_up.tolist()}]) == "y"
     assert guess_up([{"joints": stick_joints(0.3).tolist()}, {"joints": None}]) == "z"
     assert guess_up([]) == "z"
+    j = stick_joints(0.0)
+    y_down = np.stack([j[:, 0], -j[:, 2], j[:, 1]], axis=1)  # a world whose y points down (turned, not mirrored)
+    assert guess_up([{"joints": y_down.tolist()}]) == "-y"
 
 
 def test_missing_or_wrong_poses_json_says_so(tmp_path):
@@ -418,6 +421,31 @@ def test_the_viewer_draws_and_the_slider_changes_the_picture(browser, stick_out,
     # only the floor grid is left: no body colour anywhere
     assert not np.any((failed[..., 0] > 200) & (failed[..., 2] < 120)) and not np.any((failed[..., 2] > 200) & (failed[..., 0] < 120))
     assert (np.abs(failed - first).sum(axis=2) > 60).mean() > 0.01  # the figure is gone
+
+
+def test_a_world_whose_y_points_down_is_drawn_as_the_same_picture(browser, tmp_path):
+    """The stick figure's poses turned so that y points down, (x, y, z) -> (x, -z, y): the viewer guesses "-y" and
+    looks at it from the same place relative to the figure, so the picture is the z-up one."""
+    from dataclasses import replace
+
+    turn = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    plain = write_stick_output(tmp_path / "z", with_scene=False)
+    results = []
+    for i in range(N_FRAMES):
+        pose = None if i == FAILED_FRAME else stick_pose(i / (N_FRAMES - 1))
+        results.append(FrameResult(i, "failed", error="no person found") if pose is None else FrameResult(i, "ok", pose=replace(
+            pose, joints=pose.joints @ turn.T,
+            cylinders=tuple(Cylinder(c.name, turn @ c.start, turn @ c.end, c.radius) for c in pose.cylinders))))
+    write_poses_json(results, tmp_path / "y_down" / "poses.json", fps=10.0)
+    assert viewer_data(tmp_path / "y_down")["up"] == "-y"
+    _open(browser, export_html(plain, tmp_path / "z.html"))
+    upright = _canvas_shot(browser, tmp_path / "z.png")
+    _open(browser, export_html(tmp_path / "y_down", tmp_path / "y_down.html"))
+    turned = _canvas_shot(browser, tmp_path / "y_down.png")
+    background = np.array([0x11, 0x13, 0x18], dtype=float)
+    assert (np.abs(turned - background).sum(axis=2) > 30).mean() > 0.03, "the canvas is blank"
+    differ = (np.abs(turned - upright).sum(axis=2) > 60).mean()
+    assert differ < 0.005, differ  # measured: 0.002 % of the pixels; drawn as if y were up, 4.2 %
 
 
 def test_play_advances_the_frames(browser, stick_out, tmp_path):

@@ -28,7 +28,23 @@ JOINT_INDEX: dict[str, int] = {name: i for i, name in enumerate(JOINT_NAMES)}
 #: The five body tips the Reeb graph's leaves should find (recorded by the synthetic data).
 TIP_NAMES: tuple[str, ...] = ("head_tip", "left_hand_tip", "right_hand_tip", "left_foot_tip", "right_foot_tip")
 
-UP_AXES: tuple[str, ...] = ("x", "y", "z")
+UP_AXES: tuple[str, ...] = ("x", "y", "z")  # sequence.json's "up" (formats.md: the positive axes)
+#: The world's up a run may take where sequence.json gives none (--up, or found): any axis either way, as a world
+#: calibrated with y or z pointing down has it.
+WORLD_AXES: tuple[str, ...] = (*UP_AXES, "-x", "-y", "-z")
+
+
+def axis_vector(axis: str) -> np.ndarray:
+    """(3,) the unit vector of a world axis name (``WORLD_AXES``: "x", "-y", ...)."""
+    if axis not in WORLD_AXES:
+        raise FormatError(f"an up axis must be one of {list(WORLD_AXES)}, got {axis!r}")
+    return (-1.0 if axis.startswith("-") else 1.0) * np.eye(3)[UP_AXES.index(axis[-1])]
+
+
+def axis_name(v: np.ndarray) -> str:
+    """The world axis either way (``WORLD_AXES``) nearest the direction ``v`` (3,): its largest component's."""
+    k = int(np.argmax(np.abs(v)))
+    return ("-" if v[k] < 0 else "") + UP_AXES[k]
 
 
 def _array(value: Any, what: str, shape: tuple[int | None, ...], dtype=float) -> np.ndarray:
@@ -455,11 +471,7 @@ class SequenceInfo:
 
     @property
     def up_vector(self) -> np.ndarray | None:
-        if self.up is None:
-            return None
-        v = np.zeros(3)
-        v[UP_AXES.index(self.up)] = 1.0
-        return v
+        return None if self.up is None else axis_vector(self.up)
 
 
 @dataclass(frozen=True, eq=False)

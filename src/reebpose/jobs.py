@@ -17,7 +17,7 @@ import numpy as np
 
 from .body import BodyModel, estimate_body, read_body
 from .config import BvhParams, SceneParams, SequenceParams
-from .core import UP_AXES, FrameInput, FrameResult, SequenceInfo
+from .core import FrameInput, FrameResult, SequenceInfo, axis_name, axis_vector
 from .errors import InputError, ReebposeError
 from .pipeline import PipelineParams, Stages, result_of, run_stages, skeleton_stages
 from .sequence import FrameStore, RunSummary, rerun_frames, run_sequence
@@ -155,17 +155,12 @@ def sequence_setup(source: str, body_file: str | None, params: PipelineParams,
     return body, up, note
 
 
-def axis_vector(axis: str) -> np.ndarray:
-    """The unit vector of a world axis name ("x", "y", "z")."""
-    return np.eye(3)[UP_AXES.index(axis)]
-
-
 def nearest_axis(up: np.ndarray | None, within_deg: float) -> str | None:
-    """The positive world axis ("x", "y", "z") within ``within_deg`` of ``up``, or None."""
+    """The world axis either way (``core.WORLD_AXES``: "x", ..., "-z") within ``within_deg`` of ``up``, or None."""
     if up is None:
         return None
-    k = int(np.argmax(up))
-    return UP_AXES[k] if up[k] >= np.cos(np.radians(within_deg)) * np.linalg.norm(up) else None
+    axis = axis_name(up)
+    return axis if axis_vector(axis) @ up >= np.cos(np.radians(within_deg)) * np.linalg.norm(up) else None
 
 
 def frame_skeletons(frames: Iterable[FrameInput], params: PipelineParams, grid=None) -> tuple[list, list]:
@@ -299,7 +294,7 @@ def estimate_file(path: str | Path, out_dir: str | Path, params: PipelineParams 
                   body_file: str | None = None, voxel_size: float | None = None, scene: bool = True,
                   bvh: BvhParams = BvhParams(), up_axis: str | None = None) -> FrameResult:
     """One single-frame file (.npz, .npy, .binvox, mesh) -> ``out_dir`` with a one-frame poses.json/csv/bvh;
-    ``up_axis``: the world's up ("x", "y", "z"; a file does not say: None fits without one, poses.bvh as if z).
+    ``up_axis``: the world's up (``core.WORLD_AXES``; a file does not say: None fits without one, poses.bvh as if z).
 
     A file that cannot be read raises (the CLI reports it); a frame that cannot be fitted is a failed frame.
     """
@@ -311,11 +306,11 @@ def estimate_file(path: str | Path, out_dir: str | Path, params: PipelineParams 
     up = None if up_axis is None else axis_vector(up_axis)
     body = read_body(body_file) if body_file else body_from_frames([frame], params, up=up)
     store = FrameStore(out)
-    store.start(str(Path(path).resolve()), 1, resume=False)
+    store.start(str(Path(path).resolve()), 1, resume=False, up=up_axis)  # poses.bvh stands on it (run.json)
     task = _SingleFrame(frame, EstimateTask(body, params, str(out), scene, up=None if up is None else tuple(up)))
     result = run_frame(task, str(path), 0)
     store.write(result)
-    store.assemble([0], SequenceInfo(frames=1, fps=30.0, up=up_axis), bvh)
+    store.assemble([0], SequenceInfo(frames=1, fps=30.0), bvh)
     write_body(body, out / "body.json")
     return result
 

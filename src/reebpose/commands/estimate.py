@@ -16,6 +16,7 @@ from ..config import (
     ReebParams,
     SurfaceParams,
 )
+from ..core import WORLD_AXES
 from . import add_params, params_from
 from .sequence_flags import add_sequence_arguments, sequence_options
 
@@ -46,9 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="metres per voxel for a .npy grid or a mesh input")
     parser.add_argument("--source", choices=("voxels", "silhouettes", "meshes"), default=None,
                         help="which input of a sequence directory to use (default: voxels/, else silhouettes/, else meshes/)")
-    parser.add_argument("--up", choices=("x", "y", "z"), default=None,
+    parser.add_argument("--up", choices=WORLD_AXES, default=None,
                         help="the world's up axis, for a single-frame file or a sequence whose sequence.json gives none "
-                             "(default there: found from the person, the waist-to-head direction; a file: none)")
+                             "(default there: found from the person, the waist-to-head direction; a file: none); "
+                             "-x, -y, -z for a world whose axis points down, written --up=-y")
     parser.add_argument("--no-scene", dest="scene", action="store_false",
                         help="do not write scene/ for the viewer (saves ~0.15 s a frame)")
     add_sequence_arguments(parser)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..config import ViewerParams
+from ..core import WORLD_AXES
 from . import add_params, params_from
 
 NAME = "view"
@@ -21,7 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("output", metavar="OUT", help="an output directory of 'reebpose estimate'")
     parser.add_argument("--no-browser", action="store_true", help="serve without opening a browser")
     parser.add_argument("--export", metavar="FILE", help="write a self-contained viewer.html here and exit")
-    parser.add_argument("--up", choices=("x", "y", "z"), help="the world's up axis (default: guessed from the skeleton)")
+    parser.add_argument("--up", choices=WORLD_AXES, help="the world's up axis (default: guessed from the skeleton; "
+                        "-x, -y, -z for a world whose axis points down, written --up=-y)")
     parser.add_argument("--truth", metavar="GROUND_TRUTH_JSON",
                         help="also draw these true joints (a sequence's ground_truth.json) and each frame's error")
     parser.add_argument("--frames", metavar="START:STOP[:STEP]", type=frame_slice,

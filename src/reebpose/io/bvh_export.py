@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import BvhParams
-from ..core import JOINT_INDEX, UP_AXES, FrameResult
+from ..core import JOINT_INDEX, UP_AXES, WORLD_AXES, FrameResult
 from ..errors import EstimationError, FormatError
 from ..kinematics import joints_frame
 from .atomic import atomic_write_text
@@ -69,11 +69,12 @@ class BvhExport:
 
 def world_to_bvh(world_up: str, up: str = "y") -> np.ndarray:
     """(3, 3) rotation taking world coordinates (up axis ``world_up``) to the BVH file's (up axis ``up``)."""
-    for what, axis in (("world up", world_up), ("BVH up", up)):
-        if axis not in UP_AXES:
-            raise FormatError(f"{what} axis must be one of {list(UP_AXES)}, got {axis!r}")
+    for what, axis, allowed in (("world up", world_up, WORLD_AXES), ("BVH up", up, UP_AXES)):
+        if axis not in allowed:
+            raise FormatError(f"{what} axis must be one of {list(allowed)}, got {axis!r}")
     e = np.eye(3)
-    to_y = {"z": np.array([e[0], e[2], -e[1]]), "y": e, "x": np.array([e[1], e[0], -e[2]])}[world_up]
+    to_y = {"z": np.array([e[0], e[2], -e[1]]), "y": e, "x": np.array([e[1], e[0], -e[2]]),  # rows: the world's axes
+            "-z": np.array([e[0], -e[2], e[1]]), "-y": np.array([e[0], -e[1], -e[2]]), "-x": np.array([e[1], -e[0], e[2]])}[world_up]
     return to_y if up == "y" else to_y_to(up) @ to_y
 
 
@@ -237,7 +238,7 @@ def write_poses_bvh(results: Sequence[FrameResult], path: str | Path, fps: float
     ----------
     results : the frames in order (``FrameResult.pose.joints`` (15, 3), metres, are the cylinders' ends).
     fps : frames per second of the sequence.
-    world_up : the up axis of the poses' world ("x", "y", "z"; None = "z", the studio default).
+    world_up : the up axis of the poses' world ("x", "y", "z", or "-x", "-y", "-z" for a world whose axis points down; None = "z", the studio default).
     params : the file's up axis and units (``BvhParams``: Y up and metres suit Blender's defaults).
 
     Returns what was written; ``filled`` says which failed frames copy which good one, for poses.json.

@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 from ..config import BvhParams, SequenceParams
-from ..core import UP_AXES, FrameResult, SequenceInfo
+from ..core import WORLD_AXES, FrameResult, SequenceInfo
 from ..errors import EstimationError, FormatError, InputError
 from ..health import health_warnings
 from ..io.atomic import atomic_write_text
@@ -104,8 +103,7 @@ class FrameStore:
         the frame files keep the fit's).
         """
         manifest = self.manifest() or {}
-        if info.up is None and manifest.get("up") in UP_AXES:  # the run's own up (start): the BVH stands upright
-            info = replace(info, up=manifest["up"])
+        up = info.up or (manifest.get("up") if manifest.get("up") in WORLD_AXES else None)  # else the run's own (start)
         results = mark_suspect(self.collect(indices), sequence.suspect_drop)
         written, notes = [], []
         for where, text in health_warnings(results).values():
@@ -135,7 +133,7 @@ class FrameStore:
                 notes.append(f"joints not low-pass filtered: the cut-off {sequence.smooth_hz:g} Hz is not under half the "
                              f"sequence's {info.fps:g} fps (--smooth-hz)")
         try:
-            export = write_poses_bvh(results, self.out_dir / "poses.bvh", info.fps, world_up=info.up, params=bvh)
+            export = write_poses_bvh(results, self.out_dir / "poses.bvh", info.fps, world_up=up, params=bvh)
         except EstimationError as exc:
             (self.out_dir / "poses.bvh").unlink(missing_ok=True)  # never leave an older run's file beside new poses
             notes.append(f"poses.bvh not written: {exc}")

@@ -134,7 +134,8 @@ def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path
     """Several frames side by side, as the paper's Fig. 10: voxels (grey), cylinders, joints (red).
 
     Each item of ``frames`` is a dict with ``index`` and any of ``joints`` (15, 3), ``cylinders``,
-    ``points`` (N, 3) voxel centres, ``truth`` (15, 3) true joints (blue triangles), ``failed`` (bool).
+    ``points`` (N, 3) voxel centres, ``truth`` (15, 3) true joints (blue triangles), ``failed`` (bool). ``up``: the
+    world's up axis, either way (``core.WORLD_AXES``).
     """
     plt = _pyplot()
     fig = plt.figure(figsize=(2.6 * max(1, len(frames)), 5.0))
@@ -145,7 +146,10 @@ def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path
         _equal_axes(ax, [a for a in (joints, item.get("points"), item.get("truth")) if a is not None])
         label = f"frame {item['index']}" + (" (failed)" if item.get("failed") else "")
         ax.set_title(label, fontsize=9)
-        ax.view_init(elev=10, azim=-70, vertical_axis=up)
+        ax.view_init(elev=10, azim=-70, vertical_axis=up[-1])
+        if up.startswith("-"):  # a world whose axis points down: turned half round about the next axis, not mirrored
+            for axis in (up[-1], "xyz"[("xyz".index(up[-1]) + 1) % 3]):
+                getattr(ax, f"invert_{axis}axis")()
         ax.set_box_aspect((1, 1, 1), zoom=1.6)
         ax.set_axis_off()
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import ViewerParams
-from ..core import JOINT_INDEX, JOINT_NAMES, UP_AXES, FrameResult, GroundTruth
+from ..core import JOINT_INDEX, JOINT_NAMES, WORLD_AXES, FrameResult, GroundTruth, axis_name
 from ..errors import InputError, ReebposeError
 from ..io.poses import read_poses_json
 from ..metrics import frame_errors, joint_errors
@@ -76,8 +76,8 @@ def viewer_data(out_dir: str | os.PathLike, up: str | None = None, title: str | 
         for frame in frame_list:
             frame.update(_truth_data(frame, truth))
     up = up or guess_up(frame_list)
-    if up not in UP_AXES:
-        raise InputError(f"up axis must be one of {list(UP_AXES)}, got {up!r}")
+    if up not in WORLD_AXES:
+        raise InputError(f"up axis must be one of {list(WORLD_AXES)}, got {up!r}")
     return {"title": title or f"reebpose · {out_dir.resolve().name}", "fps": fps, "up": up,
             "joint_names": list(JOINT_NAMES), "bounds": _bounds(shown), "frames": frame_list}
 
@@ -163,13 +163,13 @@ def _flat(values) -> list[float]:
 
 
 def guess_up(frames: list[dict]) -> str:
-    """The axis along which the head is above the pelvis on average ("z" when no frame has joints)."""
+    """The axis along which the head is above the pelvis on average, either way ("z", "-y", ...; "z" when no frame has
+    joints)."""
     pelvis, head = JOINT_INDEX["pelvis"], JOINT_INDEX["head"]
     rises = [np.subtract(f["joints"][head], f["joints"][pelvis]) for f in frames if f.get("joints")]
     if not rises:
         return "z"
-    mean = np.mean(rises, axis=0)
-    return UP_AXES[int(np.argmax(np.abs(mean)))]
+    return axis_name(np.mean(rises, axis=0))
 
 
 # --- the page -----------------------------------------------------------------------------

@@ -4,7 +4,7 @@
   'use strict';
   const data = JSON.parse(document.getElementById('reebpose-data').textContent);
   const frames = data.frames;
-  const UP = new THREE.Vector3(...({ x: [1, 0, 0], y: [0, 1, 0], z: [0, 0, 1] }[data.up] || [0, 0, 1]));
+  const UP = new THREE.Vector3(...({ x: [1, 0, 0], y: [0, 1, 0], z: [0, 0, 1], '-x': [-1, 0, 0], '-y': [0, -1, 0], '-z': [0, 0, -1] }[data.up] || [0, 0, 1]));
   const Y = new THREE.Vector3(0, 1, 0);
   const THREE_DEG = Math.PI / 180;
   const $ = (id) => document.getElementById(id);
@@ -102,12 +102,12 @@
       const dir = left.cross(UP);
       if (dir.lengthSq() > 1e-8) return dir.normalize();
     }
-    return new THREE.Vector3(1, 0, 0).cross(UP).lengthSq() > 0.5 ? new THREE.Vector3(0, -1, 0).projectOnPlane(UP).normalize() : new THREE.Vector3(0, 0, 1);
+    return (Math.abs(UP.z) > 0.5 ? new THREE.Vector3(0, -1, 0) : new THREE.Vector3(0, 0, 1)).projectOnPlane(UP).normalize();
   }
   const front = facing();
   const aside = new THREE.Vector3().crossVectors(UP, front).normalize();
   // far enough that the tallest extent fills ~70 % of the view height, seen from 30 degrees to the front-right
-  const extent = box.getSize(new THREE.Vector3()), tall = Math.max(extent.dot(UP), 0.6 * extent.length(), 0.3);
+  const extent = box.getSize(new THREE.Vector3()), tall = Math.max(Math.abs(extent.dot(UP)), 0.6 * extent.length(), 0.3);
   const dist = (tall / 2) / Math.tan(THREE_DEG * camera.fov / 2) / 0.72;
   const eye = centre.clone().addScaledVector(front, dist * 0.87).addScaledVector(aside, dist * 0.5).addScaledVector(UP, dist * 0.18);
   camera.position.copy(eye);
@@ -119,7 +119,7 @@
   controls.saveState();
 
   // the floor: a grid under the lowest point, normal to the up axis
-  const low = Math.min(...['x', 'y', 'z'].map((a, i) => (UP.getComponent(i) ? box.min.getComponent(i) : Infinity)));
+  const low = Math.min(box.min.dot(UP), box.max.dot(UP));  // along the up axis, either way
   const floorSize = Math.ceil(Math.max(size * 1.2, 2));
   const floor = new THREE.GridHelper(floorSize, floorSize * 4, 0x3a4254, 0x242a36);
   floor.quaternion.setFromUnitVectors(Y, UP);
