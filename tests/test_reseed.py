@@ -142,12 +142,16 @@ def test_on_a_real_cartwheel_the_neighbours_seeds_and_the_sequences_names_take_t
 
 
 @pytest.mark.slow
-def test_a_sequence_run_fits_its_suspect_frames_again_once(synth_sequence, tmp_path):
+def test_a_sequence_run_fits_its_suspect_frames_again_once(synth_sequence, tmp_path, capsys):
     from reebpose import cli
 
     src = synth_sequence(*CARTWHEEL)
     out = tmp_path / "out"
-    assert cli.main(["estimate", str(src), "-o", str(out), "--workers", "2", "--no-progress", "--no-scene"]) == 0
+    assert cli.main(["estimate", str(src), "-o", str(out), "--workers", "2", "--no-scene"]) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("  note: ")]
+    assert any("fitted again from the fits of the frames around" in n for n in notes)
+    assert len(notes) == len(set(notes)), notes  # none said twice: the refits assemble the sequence again, and only
+    # what that changed is printed (here the suspect and renamed frames, whose counts changed)
     frames = json.loads((out / "poses.json").read_text())["frames"]
     tried = {f["index"]: f["reseed"] for f in frames if "reseed" in f}
     assert tried and set(tried) <= set(range(11, 17))

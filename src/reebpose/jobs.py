@@ -218,9 +218,9 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
         if params.fit.method == "improved" and sequence.reseed_suspects:
             _, notes = reseed_sequence(source, out, task, sequence, scheduler, progress, bvh)
             if notes:
+                if progress:  # the run's summary printed the first assembly's notes: only what is new
+                    print("\n".join(f"  note: {n}" for n in notes if n not in summary.notes), file=sys.stderr)
                 summary = replace(summary, notes=tuple(notes), seconds=time.perf_counter() - began)
-                if progress:
-                    print("\n".join(f"  note: {n}" for n in notes), file=sys.stderr)
     if up_note:
         summary = replace(summary, notes=(up_note, *summary.notes))
     write_run_report(source, out, params.fit.method)
