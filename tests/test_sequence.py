@@ -6,6 +6,7 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
@@ -161,9 +162,37 @@ def test_resume_refuses_an_output_of_another_sequence(seq, tmp_path):
 def test_missing_frame_files_stop_the_run_before_it_starts(tmp_path):
     seq = write_synthetic_sequence(tmp_path / "seq", 3, voxel_size=0.02)
     (seq / "voxels" / "000001.npz").unlink()
-    with pytest.raises(FormatError, match=r"1 frame file\(s\) missing, first voxels/000001.npz"):
+    with pytest.raises(FormatError, match=r"1 frame file\(s\) missing, first voxels/000001.npz; .* give --skip-missing"):
         run_sequence(seq, tmp_path / "out", frame_task, FAST, progress=False)
     assert not (tmp_path / "out" / "frames").exists()
+
+
+def test_a_dropped_frame_fails_alone_when_asked_to_skip_missing_files(tmp_path, capsys):
+    """A studio's dropped frame: with --skip-missing the others are estimated (the body measured on the frames that
+    are there) and the missing one fails, its file named; `reebpose check` names it as a bad frame."""
+    from reebpose import cli
+
+    seq = write_synthetic_sequence(tmp_path / "seq", 4, voxel_size=0.02)
+    (seq / "voxels" / "000001.npz").unlink()
+    summary = run_sequence(seq, tmp_path / "out", frame_task, replace(FAST, skip_missing=True), progress=False)
+    assert summary.done == 3 and list(summary.failures) == [1]
+    assert summary.failures[1] == f"{seq / 'voxels' / '000001.npz'}: missing; sequence.json says \"frames\": 4"
+    frames = json.loads((tmp_path / "out" / "poses.json").read_text())["frames"]
+    assert [f["status"] for f in frames] == ["ok", "failed", "ok", "ok"]
+    out = tmp_path / "estimated"
+    assert cli.main(["estimate", str(seq), "-o", str(out), "--skip-missing", "--workers", "1", "--no-progress", "--no-scene"]) == 0
+    frames = json.loads((out / "poses.json").read_text())["frames"]
+    assert [f["status"] for f in frames] == ["ok", "failed", "ok", "ok"] and "000001.npz: missing" in frames[1]["error"]
+    assert cli.main(["estimate", str(seq), "-o", str(tmp_path / "stopped"), "--no-progress"]) == 1
+    assert "give --skip-missing" in capsys.readouterr().err
+    assert cli.main(["check", str(seq)]) == 1
+    err = capsys.readouterr().err
+    assert "frame 1: " in err and "000001.npz: missing" in err and "unless given --skip-missing" in err
+    # an unreadable frame the body is measured on (the first always is) fails alone too: it stopped the run before
+    (seq / "voxels" / "000000.npz").write_bytes(b"not an npz")
+    assert cli.main(["estimate", str(seq), "-o", str(out), "--skip-missing", "--workers", "1", "--no-progress", "--no-scene"]) == 0
+    frames = json.loads((out / "poses.json").read_text())["frames"]
+    assert [f["status"] for f in frames] == ["failed", "failed", "ok", "ok"] and "not a valid voxel .npz" in frames[0]["error"]
 
 
 def test_outputs_assembled_mid_run_list_the_frames_not_done_yet(seq, tmp_path):

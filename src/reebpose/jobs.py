@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from .config import BvhParams, SceneParams, SequenceParams
 from .core import FrameInput, FrameResult, SequenceInfo, axis_name, axis_vector
 from .errors import InputError, ReebposeError
 from .pipeline import PipelineParams, Stages, result_of, run_stages, skeleton_stages
-from .sequence import FrameStore, RunSummary, rerun_frames, run_sequence
+from .sequence import FrameStore, RunSummary, require_frames, rerun_frames, run_sequence
 from .sequence.task import open_sequence, run_frame
 
 
@@ -139,7 +140,7 @@ def sequence_setup(source: str, body_file: str | None, params: PipelineParams,
     if body_file and up is not None:
         return read_body(body_file), up, note
     picks = np.unique(np.linspace(0, max(seq.info.frames - 1, 0), params.body.sample_frames).round().astype(int))
-    voxels, graphs = frame_skeletons((seq.frame(int(i)) for i in picks), params, seq.info.grid)
+    voxels, graphs = frame_skeletons((partial(seq.frame, int(i)) for i in picks), params, seq.info.grid)
     if up is None:
         from .headleaf import up_from_head_leaves
 
@@ -163,15 +164,21 @@ def nearest_axis(up: np.ndarray | None, within_deg: float) -> str | None:
     return axis if axis_vector(axis) @ up >= np.cos(np.radians(within_deg)) * np.linalg.norm(up) else None
 
 
-def frame_skeletons(frames: Iterable[FrameInput], params: PipelineParams, grid=None) -> tuple[list, list]:
-    """The frames' voxels and Reeb graphs (``pipeline.skeleton_stages``); a frame that fails is left out, and none
-    left is an ``InputError``."""
+def _given(frame: FrameInput) -> FrameInput:
+    return frame
+
+
+def frame_skeletons(readers: Iterable[Callable[[], FrameInput]], params: PipelineParams, grid=None) -> tuple[list, list]:
+    """The voxels and Reeb graphs (``pipeline.skeleton_stages``) of the frames ``readers`` read; a frame that cannot be
+    read or fails is left out, and none left is an ``InputError``."""
     voxels, graphs, first = [], [], None
-    for frame in frames:
+    for read in readers:
+        frame = None
         try:
+            frame = read()
             stages = skeleton_stages(frame, params, grid)
         except ReebposeError as exc:
-            first = first or f"frame {frame.index}: {exc}"
+            first = first or (f"frame {frame.index}: {exc}" if frame is not None else str(exc))
             continue
         voxels.append(stages.voxels)
         graphs.append(stages.graph)
@@ -183,7 +190,7 @@ def frame_skeletons(frames: Iterable[FrameInput], params: PipelineParams, grid=N
 
 def body_from_frames(frames: Iterable[FrameInput], params: PipelineParams, grid=None, up=None) -> BodyModel:
     """``body.estimate_body`` over the frames' voxels and Reeb graphs; a frame that fails just doesn't vote."""
-    return estimate_body(*frame_skeletons(frames, params, grid), up, params.body, params.fit)
+    return estimate_body(*frame_skeletons([partial(_given, f) for f in frames], params, grid), up, params.body, params.fit)
 
 
 def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineParams = PipelineParams(),
@@ -199,6 +206,7 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
     began = time.perf_counter()
     source = str(Path(source).resolve())
     out = Path(out_dir)
+    require_frames(source, sequence, frame_source)  # missing files stop the run now, unless --skip-missing
     body, up, up_note = sequence_setup(source, body_file, params, frame_source, up_axis)
     if up_note and progress:
         print(f"  note: {up_note}", file=sys.stderr)

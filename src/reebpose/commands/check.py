@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import ReebposeError
+from ..errors import FormatError, ReebposeError
 from ..io import SequenceDir, load_frame
 from ..io.sequence import SOURCES
 
@@ -36,7 +36,9 @@ def run(args: argparse.Namespace) -> int:
             raise type(exc)(f"{path}: {exc}") from exc
         print(f"{path}: ok: {frame.voxels.count} voxels of {frame.voxels.spacing:g} m, grid {frame.voxels.shape}")
         return 0
-    seq = SequenceDir(path, source=args.source)
+    seq = SequenceDir(path, source=args.source, missing_ok=True)  # a missing frame is a bad frame, named below
+    if seq.missing_files > max(0.5 * len(seq), 1000):  # not dropped frames: "frames" is wrong
+        raise FormatError(seq.missing)
     bad = warned = 0
     for i in range(len(seq)):
         try:
@@ -51,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
     gt = seq.ground_truth
     truth = "with ground_truth.json" if gt is not None else "no ground truth"
     print(f"{path}: {len(seq)} frames from {seq.source}/, {bad} bad, {warned} with warnings, {truth}")
+    if seq.missing:
+        print(f"{seq.missing}: reebpose estimate stops on missing files unless given --skip-missing", file=sys.stderr)
     return 1 if bad else 0
 
 

@@ -73,9 +73,11 @@ class SequenceDir:
     ----------
     path : the directory holding ``sequence.json``.
     source : "voxels", "silhouettes" or "meshes"; by default the first of these present.
+    missing_ok : open it though frame files are missing (``missing``: what is; reading such a frame raises,
+        naming its file), else that raises at once.
     """
 
-    def __init__(self, path: str | os.PathLike, source: str | None = None) -> None:
+    def __init__(self, path: str | os.PathLike, source: str | None = None, missing_ok: bool = False) -> None:
         self.path = Path(path)
         if not self.path.is_dir():
             raise FormatError(f"{self.path}: not a sequence directory (expected a directory with sequence.json)")
@@ -90,7 +92,10 @@ class SequenceDir:
         if self.source == "meshes" and self.info.voxel_size is None:
             raise FormatError(f"{self.path / 'sequence.json'}: a sequence of meshes needs \"voxel_size\" to voxelise them")
         self._mesh_suffix: dict[int, str] = {}
-        self._check_frame_files()
+        self._have: list[tuple[Path, str, dict[int, str]]] = []
+        self.missing = self._check_frame_files()
+        if self.missing and not missing_ok:
+            raise FormatError(self.missing)
 
     def _default_source(self) -> str:
         for source in SOURCES:
@@ -98,8 +103,8 @@ class SequenceDir:
                 return source
         raise FormatError(f"{self.path}: no frames: expected a voxels/, silhouettes/ (with cameras.json) or meshes/ directory")
 
-    def _check_frame_files(self) -> None:
-        """Raise, naming the first missing file and how many are missing, unless all frames are there."""
+    def _check_frame_files(self) -> str:
+        """"" when every frame's files are there, else what is missing: how many files and the first."""
         n = self.info.frames
         if self.source == "meshes":
             self._mesh_suffix = _frame_files_in(self.path / "meshes", MESH_SUFFIXES + tuple(s.upper() for s in MESH_SUFFIXES), n)
@@ -109,12 +114,13 @@ class SequenceDir:
         else:
             rels = [Path("silhouettes") / name for name in self.cameras.names]  # type: ignore[union-attr]
             groups = [(rel, ".png", _frame_files_in(self.path / rel, (".png",), n)) for rel in rels]
+        self._have = groups
         gaps = [(n - len(have), rel / frame_name(_first_gap(have), suffix)) for rel, suffix, have in groups if len(have) < n]
-        if gaps:
-            raise FormatError(
-                f"{self.path}: {sum(g[0] for g in gaps)} frame file(s) missing, first {gaps[0][1]}; "
-                f"sequence.json says \"frames\": {n} (files 000000 .. {frame_name(n - 1, '')})"
-            )
+        self.missing_files = sum(g[0] for g in gaps)
+        if not gaps:
+            return ""
+        return (f"{self.path}: {self.missing_files} frame file(s) missing, first {gaps[0][1]}; "
+                f"sequence.json says \"frames\": {n} (files 000000 .. {frame_name(n - 1, '')})")
 
     def __len__(self) -> int:
         return self.info.frames
@@ -136,7 +142,11 @@ class SequenceDir:
         return [self.path / "silhouettes" / cam.name / frame_name(i, ".png") for cam in self.cameras]  # type: ignore[union-attr]
 
     def frame(self, i: int) -> FrameInput:
-        """Read frame ``i``; a bad file raises a ``ReebposeError`` naming it (other frames are unaffected)."""
+        """Read frame ``i``; a bad or missing file raises a ``ReebposeError`` naming it (other frames are unaffected)."""
+        lost = [self.path / rel / frame_name(i, suffix) for rel, suffix, have in self._have if 0 <= i < len(self) and i not in have]
+        if lost:
+            raise FormatError(f"{lost[0]}: missing" + (f" (and {len(lost) - 1} more of this frame's files)" if len(lost) > 1 else "")
+                              + f"; sequence.json says \"frames\": {len(self)}")
         files = self.frame_files(i)
         source = ", ".join(str(f) for f in files)
         if self.source == "voxels":

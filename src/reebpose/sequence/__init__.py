@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..config import BvhParams, SequenceParams
-from ..errors import InputError
+from ..errors import FormatError, InputError
 from ..smooth import check_params as check_smoothing
 from .cluster import run_dask
 from .local import default_workers, run_local
@@ -25,7 +25,7 @@ from .task import RUN_KEY, FrameTask, OnFrameInput, open_sequence, read_frame, r
 
 __all__ = [
     "RUN_KEY", "FrameStore", "FrameTask", "OnFrameInput", "RunSummary", "assemble_outputs", "read_frame", "run_frame",
-    "rerun_frames", "run_sequence",
+    "require_frames", "rerun_frames", "run_sequence",
 ]
 
 
@@ -58,6 +58,16 @@ class RunSummary:
         return "\n".join(lines)
 
 
+def require_frames(source: str | Path, params: SequenceParams = SequenceParams(), frames_from: str | None = None):
+    """The sequence at ``source`` (``open_sequence``), unless frame files are missing and ``params.skip_missing`` is
+    not set: then a ``FormatError`` says which and what to do, before any frame is estimated."""
+    seq = open_sequence(str(source), frames_from)
+    if seq.missing and not params.skip_missing:
+        raise FormatError(f"{seq.missing}; mend the files or \"frames\", or give --skip-missing to estimate the others "
+                          "(each missing frame fails, named in poses.json)")
+    return seq
+
+
 def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, params: SequenceParams = SequenceParams(),
                  scheduler: str | None = None, resume: bool = False, progress: bool = True,
                  frames: Iterable[int] | None = None, bvh: BvhParams = BvhParams(), up: str | None = None) -> RunSummary:
@@ -85,7 +95,7 @@ def run_sequence(source: str | Path, out_dir: str | Path, frame_fn: FrameTask, p
     check_smoothing(params)
     start = time.perf_counter()
     source = str(Path(source).resolve())
-    info = open_sequence(source).info  # fails now, not once per frame, when frame files are missing
+    info = require_frames(source, params).info  # fails now, not once per frame, when frame files are missing
     indices = _indices(frames, info.frames, source)
     store = FrameStore(out_dir)
     store.start(source, info.frames, resume, up)

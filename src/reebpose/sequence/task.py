@@ -67,7 +67,7 @@ def open_sequence(source: str, frames_from: str | None = None):
 def _open_sequence(source: str, stamp: int | None, frames_from: str | None):
     from ..io.sequence import SequenceDir
 
-    return SequenceDir(source, source=frames_from)
+    return SequenceDir(source, source=frames_from, missing_ok=True)  # the runner decides (require_frames)
 
 
 def read_frame(source: str, index: int) -> FrameInput:
