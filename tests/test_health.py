@@ -140,6 +140,10 @@ def test_a_person_cropped_by_a_cameras_image_is_named(rig_and_masks):
     cut[2][np.flatnonzero(masks[2].any(axis=1)), 0] = True  # in camera 2 the person reaches the image's left edge
     got = view_check(rig, cut)
     assert got["cropped"] == [rig.names[2]] and "touches the image's edge" in got["warning"]
+    # a camera whose silhouette file is missing (the frame carved from the others): named, with the crop too
+    both = view_check(rig, cut, missing=["cam9"])
+    assert both["missing"] == ["cam9"] and both["warning"].startswith(f"carved from {len(rig)} cameras: the silhouette of cam9 is missing")
+    assert "touches the image's edge" in both["warning"]
 
 
 def test_frame_health_says_whether_a_mesh_input_was_closed():

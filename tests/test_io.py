@@ -460,6 +460,29 @@ def test_fewer_silhouette_files_than_frames(tmp_path, cameras):
         SequenceDir(tmp_path)
 
 
+def test_a_frame_some_cameras_dropped_is_read_from_the_others_when_asked(tmp_path):
+    """With ``missing_ok`` (``estimate --skip-missing``) a frame without one camera's silhouette comes from the others
+    (at least three, over half), named in ``missing_views``; without enough of them it fails, naming the first file."""
+    four = Cameras(tuple(_camera(f"cam{k}") for k in range(4)))
+    _write_json(tmp_path / "sequence.json", SEQUENCE_JSON_GRID)
+    rio.write_cameras(four, tmp_path / "cameras.json")
+    for i in range(3):
+        write_frame_silhouettes(tmp_path, i, four, _masks(four, i))
+    (tmp_path / "silhouettes" / "cam2" / "000001.png").unlink()
+    for cam in ("cam0", "cam3"):
+        (tmp_path / "silhouettes" / cam / "000002.png").unlink()
+    with _raises(FormatError, tmp_path, r"3 frame file\(s\) missing, first silhouettes/cam0/000002.png"):
+        SequenceDir(tmp_path)
+    seq = SequenceDir(tmp_path, missing_ok=True)
+    assert seq.missing.endswith('sequence.json says "frames": 3 (files 000000 .. 000002)') and seq.missing_files == 3
+    assert seq.frame(0).missing_views == () and len(seq.frame(0).cameras) == 4
+    one = seq.frame(1)
+    assert one.cameras.names == ["cam0", "cam1", "cam3"] and one.missing_views == ("cam2",) and len(one.silhouettes) == 3
+    assert np.array_equal(one.silhouettes[2], _masks(four, 1)[3])  # cam3's own mask, in camera order
+    with pytest.raises(FormatError, match=r"cam0/000002.png: missing \(and 1 more of this frame's files\)"):
+        seq.frame(2)  # two of four left: not over half
+
+
 def test_fewer_mesh_files_than_frames(tmp_path):
     _write_json(tmp_path / "sequence.json", {**SEQUENCE_JSON, "voxel_size": 0.05})
     box = trimesh.creation.box()

@@ -503,3 +503,4 @@ class FrameInput:
     cameras: Cameras | None = None
     mesh: Mesh | None = None
     source: str = ""  # the file(s) it came from, for error messages
+    missing_views: tuple[str, ...] = ()  # the cameras whose silhouette file is missing: carved without them

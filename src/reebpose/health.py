@@ -191,16 +191,23 @@ def bounds_check(voxels: Voxels, grid: Grid, up: np.ndarray | None = None) -> di
     return out
 
 
-def view_check(cameras: Cameras, masks: Sequence[np.ndarray]) -> dict:
+def view_check(cameras: Cameras, masks: Sequence[np.ndarray], missing: Sequence[str] = ()) -> dict:
     """The cameras whose silhouette touches its image's edge, with a warning when any: the person may be cropped in
     that view, and the hull carves every part a camera does not see away (``HullParams.min_cameras`` lets a voxel
-    miss that many cameras)."""
+    miss that many cameras); and those ``missing`` from the frame (their files: carved without them), a warning too."""
     cropped = [name for name, m in zip(cameras.names, masks)
                if m.size and (m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any())]
     out: dict = {"cropped": cropped}
+    warnings = []
+    if missing:
+        out["missing"] = list(missing)
+        warnings.append(f"carved from {len(cameras)} cameras: the silhouette of {', '.join(missing)} is missing, and "
+                        "fewer views leave more phantom volume")
     if cropped:
-        out["warning"] = (f"the silhouette of {', '.join(cropped)} touches the image's edge: the person may be cropped "
-                          "there, and the hull carves away what a camera does not see (--min-cameras 1 keeps it)")
+        warnings.append(f"the silhouette of {', '.join(cropped)} touches the image's edge: the person may be cropped "
+                        "there, and the hull carves away what a camera does not see (--min-cameras 1 keeps it)")
+    if warnings:
+        out["warning"] = "; ".join(warnings)
     return out
 
 
@@ -241,7 +248,7 @@ def frame_health(voxels: Voxels, frame, grid: Grid | None, height: float, params
     if frame.voxels is None and frame.silhouettes is not None and grid is not None:  # carved: the grid is the volume
         out["bounds"] = bounds_check(voxels, grid, up)
     if frame.silhouettes is not None and frame.cameras is not None:
-        out["views"] = view_check(frame.cameras, frame.silhouettes)
+        out["views"] = view_check(frame.cameras, frame.silhouettes, frame.missing_views)
     if params.check_cameras and frame.silhouettes is not None and frame.cameras is not None and grid is not None:
         out["cameras"] = camera_check(frame.cameras, frame.silhouettes, grid, params)
     return out

@@ -66,6 +66,11 @@ def write_sequence_info(info: SequenceInfo, path: str | os.PathLike) -> Path:
     return write_json(_info_path(path), data, depth=1)
 
 
+#: A frame some cameras' silhouettes are missing from (with ``missing_ok``) is carved from the others when at least this
+#: many, and over half of the cameras, have it: a hull from fewer holds too much phantom volume to fit.
+MIN_VIEWS = 3
+
+
 class SequenceDir:
     """A sequence directory, opened lazily: ``len(seq)`` frames, ``seq.frame(i)`` reads one.
 
@@ -144,6 +149,8 @@ class SequenceDir:
     def frame(self, i: int) -> FrameInput:
         """Read frame ``i``; a bad or missing file raises a ``ReebposeError`` naming it (other frames are unaffected)."""
         lost = [self.path / rel / frame_name(i, suffix) for rel, suffix, have in self._have if 0 <= i < len(self) and i not in have]
+        if lost and self.source == "silhouettes" and len(self._have) - len(lost) >= max(MIN_VIEWS, len(self._have) // 2 + 1):
+            return self._fewer_views(i, {p.parent.name for p in lost})
         if lost:
             raise FormatError(f"{lost[0]}: missing" + (f" (and {len(lost) - 1} more of this frame's files)" if len(lost) > 1 else "")
                               + f"; sequence.json says \"frames\": {len(self)}")
@@ -156,6 +163,14 @@ class SequenceDir:
             return FrameInput(index=i, voxels=voxels, mesh=mesh, source=source)
         masks = tuple(read_mask(f, cam.width, cam.height, cam.name) for f, cam in zip(files, self.cameras))  # type: ignore[arg-type]
         return FrameInput(index=i, silhouettes=masks, cameras=self.cameras, source=source)
+
+    def _fewer_views(self, i: int, missing: set[str]) -> FrameInput:
+        """Frame ``i`` carved from the cameras whose silhouette is there (a camera dropped the frame)."""
+        kept = [cam for cam in self.cameras if cam.name not in missing]  # type: ignore[union-attr]
+        files = [self.path / "silhouettes" / cam.name / frame_name(i, ".png") for cam in kept]
+        masks = tuple(read_mask(f, cam.width, cam.height, cam.name) for f, cam in zip(files, kept))
+        return FrameInput(index=i, silhouettes=masks, cameras=Cameras(tuple(kept)), source=", ".join(map(str, files)),
+                          missing_views=tuple(c for c in self.cameras.names if c in missing))  # type: ignore[union-attr]
 
     @cached_property
     def cameras(self) -> Cameras | None:
