@@ -582,7 +582,7 @@ def test_silhouette_of_the_wrong_size(tmp_path, cameras):
     "arrays, match",
     [
         (dict(occupancy=np.ones((4, 4), bool), origin=np.zeros(3), spacing=0.1), "'occupancy' must be a 3-D bool array, got bool \\(4, 4\\)"),
-        (dict(occupancy=np.ones((2, 2, 2), np.uint8), origin=np.zeros(3), spacing=0.1), "'occupancy' must be a 3-D bool array, got uint8"),
+        (dict(occupancy=np.ones((2, 2, 2), np.uint8), origin=np.zeros(3), spacing=0.1), "'occupancy' must be a 3-D bool array, got uint8 \\(2, 2, 2\\); save it as bool \\(occupancy != 0\\)"),
         (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.zeros(3), spacing=0.0), "'spacing' must be a positive number, got 0.0"),
         (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.zeros(3), spacing=-0.01), "'spacing' must be a positive number"),
         (dict(occupancy=np.ones((2, 2, 2), bool), origin=np.zeros(3), spacing=np.ones(2)), "'spacing' must be one positive number"),

@@ -127,7 +127,8 @@ class Voxels:
     def __post_init__(self) -> None:
         occ = np.asarray(self.occupancy)
         if occ.ndim != 3 or occ.dtype != np.bool_:
-            raise FormatError(f"'occupancy' must be a 3-D bool array, got {occ.dtype} {occ.shape}")
+            hint = "; save it as bool (occupancy != 0)" if occ.ndim == 3 and occ.dtype.kind in "uif" else ""
+            raise FormatError(f"'occupancy' must be a 3-D bool array, got {occ.dtype} {occ.shape}{hint}")
         occ = np.array(occ, copy=True)
         occ.setflags(write=False)
         object.__setattr__(self, "occupancy", occ)
