@@ -105,3 +105,39 @@ def test_report_says_which_frames_were_fitted_again_from_their_neighbours(tmp_pa
     plain = write_report(tmp_path / "plain", _results(moving_poses(3)), 30.0).read_text()
     assert "<td>fitted again from their neighbours (new fit kept)</td><td>0 (0)</td>" in plain
     assert "Frames fitted again" not in plain
+
+
+def test_a_world_whose_y_points_down_is_drawn_as_the_z_up_one(tmp_path):
+    """The fitted frames and the paper's Fig. 10 drawn with the world's up on the plot's z: the same poses turned so
+    that y points down, (x, y, z) -> (x, -z, y), give the z-up pictures pixel for pixel."""
+    from reebpose.core import ReebGraph
+    from reebpose.viz.fig10 import plot_fig10
+
+    turn = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    joints = moving_poses(2)
+    cylinders = [Cylinder("chest", joints[0, 0], joints[0, 1], 0.12), Cylinder("head", joints[0, 1], joints[0, 2], 0.1)]
+    points = (joints[0][None] + np.random.default_rng(0).normal(0, 0.02, (40, 15, 3))).reshape(-1, 3)  # voxels about the joints
+
+    def frames(t):
+        return [{"index": 0, "joints": joints[0] @ t.T, "truth": joints[1] @ t.T, "points": points @ t.T,
+                 "cylinders": [Cylinder(c.name, t @ c.start, t @ c.end, c.radius) for c in cylinders]}]
+
+    pixels = {}
+    for name, t, up in (("z", np.eye(3), "z"), ("y_down", turn, "-y")):
+        pixels[name] = np.asarray(Image.open(plots.plot_frames(frames(t), tmp_path / f"{name}.png", up=up)))
+    assert np.array_equal(pixels["z"], pixels["y_down"])
+    as_y = np.asarray(Image.open(plots.plot_frames(frames(turn), tmp_path / "as_y.png", up="y")))
+    assert not np.array_equal(pixels["z"], as_y)  # upside down
+
+    occ = np.zeros((6, 6, 20), bool)
+    occ[2:4, 2:4, 2:18] = True
+    column = Voxels(occ, origin=[-0.025, -0.025, 0.0], spacing=0.1)
+    turned = Voxels(occ.transpose(0, 2, 1)[:, ::-1, :], [-0.025, -(0.0 + 0.1 * 19), -0.025], 0.1)
+    assert np.allclose(np.sort(turned.points @ np.linalg.inv(turn).T, axis=0), np.sort(column.points, axis=0))
+    nodes = np.array([[0.1, 0.1, 0.3], [0.1, 0.1, 1.6]])
+    figs = {}
+    for name, t, v, up in (("z", np.eye(3), column, "z"), ("y_down", turn, turned, "-y")):
+        g = ReebGraph(nodes @ t.T, np.array([0.0, 1.0]), np.array([[0.0, 0.5], [0.5, 1.0]]), np.ones(2), np.array([[0, 1]]), 0, (1,))
+        p = Pose(joints[0] @ t.T, tuple(Cylinder(c.name, t @ c.start, t @ c.end, c.radius) for c in cylinders), 0.8)
+        figs[name] = np.asarray(Image.open(plot_fig10(v, g, p, tmp_path / f"fig10_{name}.png", up=up)))
+    assert np.array_equal(figs["z"], figs["y_down"])

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..core import WORLD_AXES
 from ..errors import InputError
 
 NAME = "figure"
@@ -22,10 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frame", type=int, default=0, help="frame index (default: 0)")
     parser.add_argument("-o", "--png", default=None, help="the PNG to write (default: OUT/fig10_NNNNNN.png)")
     parser.add_argument("--truth", default=None, metavar="GROUND_TRUTH_JSON", help="also draw these true joints")
+    parser.add_argument("--up", choices=WORLD_AXES, default=None,
+                        help="the world's up axis, drawn upwards (default: the run's, from run.json or its sequence.json; else z)")
 
 
 def run(args: argparse.Namespace) -> int:
     from ..io.ground_truth import read_ground_truth
+    from ..sequence.store import FrameStore
     from ..viz.fig10 import plot_fig10
     from ..viz.scene import read_scene_frame, scene_path
 
@@ -41,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
         gt = read_ground_truth(args.truth)
         truth = gt.joints[args.frame] if args.frame < gt.frames else None
     png = Path(args.png) if args.png else Path(args.output_dir) / f"fig10_{args.frame:06d}.png"
-    plot_fig10(voxels, scene.graph, scene.pose, png, truth=truth, title=f"frame {args.frame}")
+    up = args.up or FrameStore(args.output_dir).run_up() or "z"  # the run's world up (run.json, its sequence.json)
+    plot_fig10(voxels, scene.graph, scene.pose, png, up=up, truth=truth, title=f"frame {args.frame}")
     print(f"wrote {png}", file=sys.stderr)
     return 0

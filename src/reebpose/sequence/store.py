@@ -16,11 +16,12 @@ from pathlib import Path
 
 from ..config import BvhParams, SequenceParams
 from ..core import WORLD_AXES, FrameResult, SequenceInfo
-from ..errors import EstimationError, FormatError, InputError
+from ..errors import EstimationError, FormatError, InputError, ReebposeError
 from ..health import health_warnings
 from ..io.atomic import atomic_write_text
 from ..io.bvh_export import mark_filled, write_poses_bvh
 from ..io.poses import frame_record, result_from_record, write_poses_csv, write_poses_json
+from ..io.sequence import read_sequence_info
 from ..quality import is_suspect, mark_suspect
 from ..relabel import linked_step, naming_of, relabel_sides
 from ..smooth import smooth_results
@@ -51,6 +52,18 @@ class FrameStore:
             for stale in self.frames_dir.glob("[0-9]*.json"):
                 stale.unlink()
         atomic_write_text(self.out_dir / MANIFEST, json.dumps(manifest, indent=1))
+
+    def run_up(self, sequence_up: str | None = None) -> str | None:
+        """The run's world up (``core.WORLD_AXES``): ``sequence_up`` (sequence.json's, when the caller has it), else the
+        one the run found or was told (run.json), else its source's sequence.json's when that can be read; None if
+        none says."""
+        manifest = self.manifest() or {}
+        if sequence_up or manifest.get("up") in WORLD_AXES:
+            return sequence_up or manifest["up"]
+        try:
+            return read_sequence_info(Path(manifest["source"]) / "sequence.json").up
+        except (KeyError, TypeError, ReebposeError):
+            return None
 
     def manifest(self) -> dict | None:
         try:
@@ -102,8 +115,7 @@ class FrameStore:
         ``sequence.smooth_hz`` the joints of poses.* are low-pass filtered over the frames (``smooth.smooth_results``;
         the frame files keep the fit's).
         """
-        manifest = self.manifest() or {}
-        up = info.up or (manifest.get("up") if manifest.get("up") in WORLD_AXES else None)  # else the run's own (start)
+        up = self.run_up(info.up)  # sequence.json's, else the run's own (start)
         results = mark_suspect(self.collect(indices), sequence.suspect_drop)
         written, notes = [], []
         for where, text in health_warnings(results).values():

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..core import Pose, ReebGraph, Voxels
 from ..errors import require
+from .plots import upright
 
 #: Colours of the 11 parts: torso grey, head gold, left warm, right cool (as the viewer).
 PART_COLOURS = ("#777777", "#999999", "#d4a017", "#d62728", "#ff7f0e", "#1f77b4", "#17becf",
@@ -28,7 +29,7 @@ def _cylinder_mesh(start: np.ndarray, end: np.ndarray, radius: float, n: int = 1
     return pts[..., 0], pts[..., 1], pts[..., 2]
 
 
-def plot_fig10(voxels: Voxels, graph: ReebGraph | None, pose: Pose, path: str | Path, up: int = 2,
+def plot_fig10(voxels: Voxels, graph: ReebGraph | None, pose: Pose, path: str | Path, up: str = "z",
                azimuth: float = -60.0, truth: np.ndarray | None = None, title: str = "", max_points: int = 6000) -> Path:
     """Write a PNG: voxels (left), the Reeb graph on them (middle), the fitted cylinders and joints (right).
 
@@ -37,28 +38,28 @@ def plot_fig10(voxels: Voxels, graph: ReebGraph | None, pose: Pose, path: str | 
     voxels : the frame (metres).
     graph : its Reeb graph (root black square, leaves red triangles), or None.
     pose : the fitted pose (cylinders coloured per part; joints as dots).
-    up : world axis (0, 1, 2) drawn upwards.
+    up : the world's up axis (``core.WORLD_AXES``: "z", "y", "-y", ...), drawn upwards.
     truth : (15, 3) true joints to draw as crosses, optional.
     """
     matplotlib = require("matplotlib", "viz")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    order = [(up + 1) % 3, (up + 2) % 3, up]
+    shown = upright(up)  # the world's up onto the plot's z
     pts = voxels.points
     if len(pts) > max_points:
         pts = pts[np.random.default_rng(0).choice(len(pts), max_points, replace=False)]
     fig = plt.figure(figsize=(13, 5.5), dpi=100)
-    lo, hi = voxels.points.min(0)[order], voxels.points.max(0)[order]
+    lo, hi = shown(voxels.points).min(0), shown(voxels.points).max(0)
     centre, half = (lo + hi) / 2, (hi - lo).max() / 2 + 0.05
     titles = ("voxels", "skeleton graph (Reeb)", f"fitted cylinders  E_f = {pose.coverage:.2f}")
     for k in range(3):
         ax = fig.add_subplot(1, 3, k + 1, projection="3d")
-        P = pts[:, order]
+        P = shown(pts)
         ax.scatter(P[:, 0], P[:, 1], P[:, 2], s=1, c="#4a90d9" if k == 0 else "#cccccc", alpha=0.5 if k == 0 else 0.15,
                    depthshade=False)
         if k == 1 and graph is not None:
-            G = np.asarray(graph.positions)[:, order]
+            G = shown(graph.positions)
             for a, b in np.asarray(graph.edges, int):
                 ax.plot(*G[[a, b]].T, color="k", lw=1.5)
             ax.scatter(*G.T, s=8, c="k")
@@ -67,12 +68,12 @@ def plot_fig10(voxels: Voxels, graph: ReebGraph | None, pose: Pose, path: str | 
                 ax.scatter(*G[list(graph.leaves)].T, s=60, c="r", marker="^")
         if k == 2:
             for c, colour in zip(pose.cylinders, PART_COLOURS):
-                X = _cylinder_mesh(np.asarray(c.start)[order], np.asarray(c.end)[order], c.radius)
+                X = _cylinder_mesh(shown(c.start), shown(c.end), c.radius)
                 ax.plot_surface(*X, color=colour, alpha=0.55, linewidth=0)
-            J = pose.joints[:, order]
+            J = shown(pose.joints)
             ax.scatter(*J.T, s=14, c="k", depthshade=False)
             if truth is not None:
-                T = np.asarray(truth)[:, order]
+                T = shown(truth)
                 ax.scatter(*T.T, s=30, c="m", marker="x", depthshade=False)
         ax.set_xlim(centre[0] - half, centre[0] + half)
         ax.set_ylim(centre[1] - half, centre[1] + half)

@@ -130,6 +130,15 @@ def _draw_pose(ax, joints: np.ndarray | None, cylinders: Sequence[Cylinder], poi
         ax.scatter(*np.asarray(truth).T, s=12, color="tab:blue", marker="^", depthshade=False)
 
 
+def upright(up: str):
+    """``shown(a)``: world points (..., 3) in a plot's coordinates, the world's up axis (``core.WORLD_AXES``) on z (a
+    rotation: nothing mirrored)."""
+    from ..io.bvh_export import world_to_bvh
+
+    turn = world_to_bvh(up, "z")
+    return lambda a: np.asarray(a, dtype=float) @ turn.T
+
+
 def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path:
     """Several frames side by side, as the paper's Fig. 10: voxels (grey), cylinders, joints (red).
 
@@ -138,18 +147,17 @@ def plot_frames(frames: Sequence[dict], path: str | Path, up: str = "z") -> Path
     world's up axis, either way (``core.WORLD_AXES``).
     """
     plt = _pyplot()
+    shown = upright(up)
     fig = plt.figure(figsize=(2.6 * max(1, len(frames)), 5.0))
     for k, item in enumerate(frames):
         ax = fig.add_subplot(1, max(1, len(frames)), k + 1, projection="3d")
-        joints = None if item.get("joints") is None else np.asarray(item["joints"])
-        _draw_pose(ax, joints, item.get("cylinders", ()), item.get("points"), item.get("truth"))
-        _equal_axes(ax, [a for a in (joints, item.get("points"), item.get("truth")) if a is not None])
+        joints, points, truth = (None if item.get(key) is None else shown(item[key]) for key in ("joints", "points", "truth"))
+        cylinders = [Cylinder(c.name, shown(c.start), shown(c.end), c.radius) for c in item.get("cylinders", ())]
+        _draw_pose(ax, joints, cylinders, points, truth)
+        _equal_axes(ax, [a for a in (joints, points, truth) if a is not None])
         label = f"frame {item['index']}" + (" (failed)" if item.get("failed") else "")
         ax.set_title(label, fontsize=9)
-        ax.view_init(elev=10, azim=-70, vertical_axis=up[-1])
-        if up.startswith("-"):  # a world whose axis points down: turned half round about the next axis, not mirrored
-            for axis in (up[-1], "xyz"[("xyz".index(up[-1]) + 1) % 3]):
-                getattr(ax, f"invert_{axis}axis")()
+        ax.view_init(elev=10, azim=-70)
         ax.set_box_aspect((1, 1, 1), zoom=1.6)
         ax.set_axis_off()
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)
