@@ -289,6 +289,7 @@ def test_frames_run_again_replace_only_the_files_of_those_that_come_out_ok(seq, 
 def test_a_runs_up_is_sequence_jsons_else_its_own(tmp_path):
     """``FrameStore.run_up``: what sequence.json says, else the up the run found or was told (run.json), else the
     source's sequence.json (for commands given only OUT, as `reebpose figure`), else None."""
+    from reebpose.core import SequenceInfo
     from reebpose.io.sequence import read_sequence_info, write_sequence_info
     from reebpose.sequence.store import FrameStore
 
@@ -297,7 +298,7 @@ def test_a_runs_up_is_sequence_jsons_else_its_own(tmp_path):
     store = FrameStore(tmp_path / "out")
     assert store.run_up() is None  # no run yet
     store.start(str(seq), 2, resume=False, up="-y")
-    assert store.run_up() == "-y" and store.run_up("x") == "x"
+    assert store.run_up() == "-y" and store.run_up(SequenceInfo(frames=2, up="x")) == "x"
     store.start(str(seq), 2, resume=False)
     assert store.run_up() == "z"  # read from the source's sequence.json
     store.start(str(tmp_path / "gone"), 2, resume=False)

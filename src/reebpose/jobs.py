@@ -248,7 +248,7 @@ def write_run_report(source: str, out: Path, method: str) -> Path:
         path = scene_path(out, index)
         return read_scene_frame(path).voxels() if path.exists() else None
 
-    up = FrameStore(out).run_up(seq.info.up) or "z"  # the run's own when sequence.json has none
+    up = FrameStore(out).run_up(seq.info) or "z"  # the run's own when sequence.json has none
     return write_report(out, results, fps, seq.ground_truth, voxels_of, label=method, up=up,
                         title=f"reebpose: {Path(source).name} ({method})")
 

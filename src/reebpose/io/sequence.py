@@ -149,28 +149,22 @@ class SequenceDir:
     def frame(self, i: int) -> FrameInput:
         """Read frame ``i``; a bad or missing file raises a ``ReebposeError`` naming it (other frames are unaffected)."""
         lost = [self.path / rel / frame_name(i, suffix) for rel, suffix, have in self._have if 0 <= i < len(self) and i not in have]
-        if lost and self.source == "silhouettes" and len(self._have) - len(lost) >= max(MIN_VIEWS, len(self._have) // 2 + 1):
-            return self._fewer_views(i, {p.parent.name for p in lost})
-        if lost:
+        fewer_views = self.source == "silhouettes" and len(self._have) - len(lost) >= max(MIN_VIEWS, len(self._have) // 2 + 1)
+        if lost and not fewer_views:
             raise FormatError(f"{lost[0]}: missing" + (f" (and {len(lost) - 1} more of this frame's files)" if len(lost) > 1 else "")
                               + f"; sequence.json says \"frames\": {len(self)}")
-        files = self.frame_files(i)
+        files = [f for f in self.frame_files(i) if f not in lost]  # a camera that dropped the frame: carved without it
         source = ", ".join(str(f) for f in files)
         if self.source == "voxels":
             return FrameInput(index=i, voxels=read_npz(files[0]), source=source)
         if self.source == "meshes":
             mesh, voxels = read_mesh_voxels(files[0], self.info.voxel_size, self.info.grid)
             return FrameInput(index=i, voxels=voxels, mesh=mesh, source=source)
-        masks = tuple(read_mask(f, cam.width, cam.height, cam.name) for f, cam in zip(files, self.cameras))  # type: ignore[arg-type]
-        return FrameInput(index=i, silhouettes=masks, cameras=self.cameras, source=source)
-
-    def _fewer_views(self, i: int, missing: set[str]) -> FrameInput:
-        """Frame ``i`` carved from the cameras whose silhouette is there (a camera dropped the frame)."""
+        missing = {f.parent.name for f in lost}
         kept = [cam for cam in self.cameras if cam.name not in missing]  # type: ignore[union-attr]
-        files = [self.path / "silhouettes" / cam.name / frame_name(i, ".png") for cam in kept]
         masks = tuple(read_mask(f, cam.width, cam.height, cam.name) for f, cam in zip(files, kept))
-        return FrameInput(index=i, silhouettes=masks, cameras=Cameras(tuple(kept)), source=", ".join(map(str, files)),
-                          missing_views=tuple(c for c in self.cameras.names if c in missing))  # type: ignore[union-attr]
+        return FrameInput(index=i, silhouettes=masks, cameras=Cameras(tuple(kept)) if missing else self.cameras, source=source,
+                          missing_views=tuple(c.name for c in self.cameras if c.name in missing))  # type: ignore[union-attr]
 
     @cached_property
     def cameras(self) -> Cameras | None:

@@ -53,13 +53,17 @@ class FrameStore:
                 stale.unlink()
         atomic_write_text(self.out_dir / MANIFEST, json.dumps(manifest, indent=1))
 
-    def run_up(self, sequence_up: str | None = None) -> str | None:
-        """The run's world up (``core.WORLD_AXES``): ``sequence_up`` (sequence.json's, when the caller has it), else the
-        one the run found or was told (run.json), else its source's sequence.json's when that can be read; None if
-        none says."""
+    def run_up(self, info: SequenceInfo | None = None) -> str | None:
+        """The run's world up (``core.WORLD_AXES``): sequence.json's (``info``, when the caller has read it), else the one
+        the run found or was told (run.json), else, with no ``info``, its source's sequence.json's when that can be
+        read; None if none says."""
         manifest = self.manifest() or {}
-        if sequence_up or manifest.get("up") in WORLD_AXES:
-            return sequence_up or manifest["up"]
+        if info is not None and info.up:
+            return info.up
+        if manifest.get("up") in WORLD_AXES:
+            return manifest["up"]
+        if info is not None:  # the caller's sequence.json is the source's: nothing more to read
+            return None
         try:
             return read_sequence_info(Path(manifest["source"]) / "sequence.json").up
         except (KeyError, TypeError, ReebposeError):
@@ -115,7 +119,7 @@ class FrameStore:
         ``sequence.smooth_hz`` the joints of poses.* are low-pass filtered over the frames (``smooth.smooth_results``;
         the frame files keep the fit's).
         """
-        up = self.run_up(info.up)  # sequence.json's, else the run's own (start)
+        up = self.run_up(info)  # sequence.json's, else the run's own (start)
         results = mark_suspect(self.collect(indices), sequence.suspect_drop)
         written, notes = [], []
         for where, text in health_warnings(results).values():

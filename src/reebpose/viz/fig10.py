@@ -46,16 +46,14 @@ def plot_fig10(voxels: Voxels, graph: ReebGraph | None, pose: Pose, path: str | 
     import matplotlib.pyplot as plt
 
     shown = upright(up)  # the world's up onto the plot's z
-    pts = voxels.points
-    if len(pts) > max_points:
-        pts = pts[np.random.default_rng(0).choice(len(pts), max_points, replace=False)]
+    every = shown(voxels.points)
+    P = every if len(every) <= max_points else every[np.random.default_rng(0).choice(len(every), max_points, replace=False)]
     fig = plt.figure(figsize=(13, 5.5), dpi=100)
-    lo, hi = shown(voxels.points).min(0), shown(voxels.points).max(0)
+    lo, hi = every.min(0), every.max(0)
     centre, half = (lo + hi) / 2, (hi - lo).max() / 2 + 0.05
     titles = ("voxels", "skeleton graph (Reeb)", f"fitted cylinders  E_f = {pose.coverage:.2f}")
     for k in range(3):
         ax = fig.add_subplot(1, 3, k + 1, projection="3d")
-        P = shown(pts)
         ax.scatter(P[:, 0], P[:, 1], P[:, 2], s=1, c="#4a90d9" if k == 0 else "#cccccc", alpha=0.5 if k == 0 else 0.15,
                    depthshade=False)
         if k == 1 and graph is not None:
