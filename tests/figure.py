@@ -133,8 +133,10 @@ def figure_graph(state: PoseState, step: float = 0.05, noise: float = 0.0, conta
         chain(sh, j[f"{side}_elbow"], f"{side}_elbow")
         wr = chain(named[f"{side}_elbow"], j[f"{side}_wrist"], f"{side}_wrist")
         leaves.append(chain(wr, j[f"{side}_wrist"] + 0.07 * state.dirs[fore]))
-    for side in ("left", "right"):
-        hip = chain(0, j[f"{side}_hip"], f"{side}_hip")
+    for side, thigh in (("left", 7), ("right", 9)):
+        # the legs branch where their capsules start, in the root's frame (the reported hips turn toward the chest)
+        flip = np.array([-1.0, 1, 1]) if side == "left" else np.ones(3)
+        hip = chain(0, state.start(thigh) + state.R @ (state.body.hip_joint_offset * flip), f"{side}_hip")
         chain(hip, j[f"{side}_knee"], f"{side}_knee")
         an = chain(named[f"{side}_knee"], j[f"{side}_ankle"], f"{side}_ankle")
         leaves.append(chain(an, j[f"{side}_ankle"] + 0.14 * fwd))

@@ -200,6 +200,30 @@ def test_the_neck_and_the_hips_move_with_the_head_and_the_thighs():
     assert body.scaled(2.0).hip_bend_offset == pytest.approx(2 * body.hip_bend_offset)
 
 
+def test_the_reported_hips_turn_with_the_chest_and_a_pose_gives_back_its_root_frame():
+    from reebpose.body import HIP_LINE_CHEST_SHARE
+    from reebpose.kinematics import state_from_pose
+
+    body = default_body(1.75)
+    s = PoseState(body, np.array([0.2, -0.1, 1.0]))
+    s.dirs[1:] = [0, 0, 1.0]
+    s.dirs[3:] = [0, 0, -1.0]
+    hips = s.joints()[[9, 12]]
+    np.testing.assert_allclose(s.hip_frame, s.R, atol=1e-12)  # chest along the root's up: the hips where they were
+    t = np.radians(20)
+    s.dirs[1] = [-np.sin(t), 0, np.cos(t)]  # the chest leaning 20 deg to the person's left (x is their right)
+    j = s.joints()
+    line = j[12] - j[9]
+    # the hip line turns 0.75 x 20 = 15 deg about the forward axis: the right hip up, the left down
+    tilt = np.degrees(np.arctan2(line[2], line[0]))
+    assert HIP_LINE_CHEST_SHARE == 0.75 and tilt == pytest.approx(15.0, abs=1e-9)
+    assert np.linalg.norm(line) == pytest.approx(np.linalg.norm(hips[1] - hips[0]), abs=1e-12)  # the same width
+    np.testing.assert_allclose(s.start(9), s.root + s.R @ body.hip_offset, atol=1e-12)  # the thigh's top stays
+    back = state_from_pose(body, s.to_pose(0.8))  # the root's frame from the thighs' tops, not the turned hips
+    np.testing.assert_allclose(back.R, s.R, atol=1e-12)
+    np.testing.assert_allclose(back.joints(), j, atol=1e-12)
+
+
 @pytest.mark.parametrize("field", ["wrist_joint_offset", "neck_bend_offset", "hip_bend_offset"])
 def test_the_scalar_offsets_round_trip_and_a_bad_one_is_named(tmp_path, field):
     body = BodyModel(*_sizes(default_body(1.6)), **{field: 0.031})

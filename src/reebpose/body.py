@@ -111,6 +111,17 @@ _NECK_SHARE = 0.045
 # 420 + 210 held-out-body frames 50.0 -> 49.5 mm, each clip better (70.4 -> 69.5, 41.8 -> 41.5, 37.8 -> 37.4; the
 # pelvis 42 -> 39, the hips 49 / 52 -> 47 / 49); 0.03: 49.6, 0.012: 49.6.
 _HIP_BEND_SHARE = 0.02
+# Each reported hip hangs in the root's frame turned this share of the way toward the chest's axis (``PoseState.hip_frame``;
+# the thighs' cylinders still start in the root's own frame, the fit is unchanged). The root's frame tilts with the
+# pelvis cylinder, short and fat, whose axis the voxels barely fix: on 420 CMU frames the fitted hip line's tilt off the
+# spine's perpendicular had a std of 11.2 deg where the truth's is 7.1 (correlation 0.15), the error's 12.4; the chest's
+# axis is held by the whole trunk. Dev copies at 1db5fbc (420 CMU frames / two held-out bodies, 420 / five more, 1050;
+# the frames whose true spine is upright): 0: 36.28 / 40.02 / 37.42 mm; 0.5: 35.92 / 39.32 / 36.96; 0.75: 35.81 /
+# 39.21 / 36.92; 1: 35.92 / 39.03 / 36.99 (all frames at 0.75: 39.78 -> 39.52, 43.41 -> 42.68, 41.43 -> 40.81; the
+# routine 37.81 -> 37.72, the first frames 29.00 -> 28.95, the cartwheel at 30 fps 91.44 -> 91.87).
+# Narrowing the pelvis's cone instead (``FitParams.pelvis_cone_deg`` 15) moved the fit itself: upright frames
+# 36.28 -> 35.60 / 40.02 -> 38.86 / 37.42 -> 36.69, but upside down 106 -> 118 / 108 -> 184 / 117 -> 127 mm.
+HIP_LINE_CHEST_SHARE = 0.75
 # Measured on the anny body (fit2, 11:20, improved fit, 3 CMU seqs x 10 frames + the sample): true hip joints
 # 204 mm apart, fitted 140-150 mm, the fitted pelvis 45-55 mm in front of the true one; yet hip x share
 # 0.062 made the sample worse (100.5 -> 105.9 mm). Body scale search by IoU (0.94..1.06) helped CMU

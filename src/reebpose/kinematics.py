@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .body import MIRROR, PART_NAMES, BodyModel
+from .body import HIP_LINE_CHEST_SHARE, MIRROR, PART_NAMES, BodyModel
 from .core import Cylinder, Pose, vector_length
 
 _SIDE = np.array([-1.0, 1.0, 1.0])  # the left side mirrors the right's x offset
@@ -45,6 +45,16 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return 2 * np.outer(perp, perp) - np.eye(3)
     vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
     return np.eye(3) + vx + vx @ vx / (1 + c)
+
+
+def turned_toward(a: np.ndarray, b: np.ndarray, share: float) -> np.ndarray:
+    """The unit vector ``share`` of the way from unit ``a`` to unit ``b`` along the great circle (0: a, 1: b;
+    ``a`` when they are opposite, where no way is shorter)."""
+    a, b = unit(a), unit(b)
+    angle = math.atan2(vector_length(cross(a, b)), float(a @ b))
+    if angle < 1e-12 or angle > math.pi - 1e-9:
+        return a
+    return (math.sin((1 - share) * angle) * a + math.sin(share * angle) * b) / math.sin(angle)
 
 
 def frame_from(up: np.ndarray, right: np.ndarray) -> np.ndarray:
@@ -151,6 +161,15 @@ class PoseState:
         self._chest = (key, frame)
         return frame
 
+    @property
+    def hip_frame(self) -> np.ndarray:
+        """(3, 3) the frame the reported hips hang in: the root's turned ``body.HIP_LINE_CHEST_SHARE`` of the way
+        toward the chest's axis (the root's own before the chest is fitted)."""
+        d = self.dirs[1]
+        if np.any(np.isnan(d)):
+            return self.R
+        return rotation_between(self.R[:, 2], turned_toward(self.R[:, 2], d, HIP_LINE_CHEST_SHARE)) @ self.R
+
     def _joints_memo(self) -> dict:
         """Joints already computed for the current root, R and dirs (which change in place: compared by value)."""
         key = (self.root.tobytes(), self.R.tobytes(), self.dirs.tobytes())
@@ -186,9 +205,10 @@ class PoseState:
         return memo[-1 - i].copy()
 
     def hip_joint(self, i: int) -> np.ndarray:
-        """(3,) the hip joint centre of thigh ``i`` (7 left, 9 right): ``body.hip_joint_offset`` from the thigh's top."""
+        """(3,) the hip joint centre of thigh ``i`` (7 left, 9 right): ``body.hip_joint_offset`` from the thigh's top,
+        both offsets in ``hip_frame`` (the thigh's cylinder starts at ``body.hip_offset`` in the root's own)."""
         side = _SIDE if i == 7 else np.ones(3)
-        return self.start(i) + self.R @ (self.body.hip_joint_offset * side)
+        return self.root + self.hip_frame @ ((self.body.hip_offset + self.body.hip_joint_offset) * side)
 
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order: the cylinders' joints, the wrists ``body.wrist_joint_offset`` back along
@@ -232,9 +252,12 @@ def state_from_pose(body: BodyModel, pose: Pose) -> PoseState:
     pel = [c for c in pose.cylinders if c.name == "pelvis"]
     state = PoseState(body, np.asarray(pel[0].start) if pel else j[0])
     up = -unit(np.asarray(pel[0].end) - pel[0].start) if pel else unit(j[1] - j[0])
-    state.set_root_rotation(frame_from(up, j[12] - j[9]))
+    tops = {c.name: np.asarray(c.start, float) for c in pose.cylinders}
+    thighs = PART_NAMES[9], PART_NAMES[7]  # their tops lie along the root's right (the reported hips turn with the chest)
+    right = tops[thighs[0]] - tops[thighs[1]] if all(n in tops for n in thighs) else j[12] - j[9]
+    state.set_root_rotation(frame_from(up, right))
     ends = {1: (0, 1), 2: (1, 2), 3: (3, 4), 4: (4, 5), 5: (6, 7), 6: (7, 8), 7: (9, 10), 8: (10, 11), 9: (12, 13), 10: (13, 14)}
-    axes = {c.name: np.asarray(c.end, float) - np.asarray(c.start, float) for c in pose.cylinders}
+    axes = {c.name: np.asarray(c.end, float) - tops[c.name] for c in pose.cylinders}
     for i, (a, b) in ends.items():  # the cylinders' own axes where the pose has them (the hip joints sit off the thighs')
         state.dirs[i] = unit(axes[PART_NAMES[i]] if PART_NAMES[i] in axes else j[b] - j[a])
     return state
