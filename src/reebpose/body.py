@@ -117,8 +117,9 @@ _HIP_BEND_SHARE = 0.02
 # spine's perpendicular had a std of 11.2 deg where the truth's is 7.1 (correlation 0.15), the error's 12.4; the chest's
 # axis is held by the whole trunk. Dev copies at 1db5fbc (420 CMU frames / two held-out bodies, 420 / five more, 1050;
 # the frames whose true spine is upright): 0: 36.28 / 40.02 / 37.42 mm; 0.5: 35.92 / 39.32 / 36.96; 0.75: 35.81 /
-# 39.21 / 36.92; 1: 35.92 / 39.03 / 36.99 (all frames at 0.75: 39.78 -> 39.52, 43.41 -> 42.68, 41.43 -> 40.81; the
-# routine 37.81 -> 37.72, the first frames 29.00 -> 28.95, the cartwheel at 30 fps 91.44 -> 91.87).
+# 39.21 / 36.92; 1: 35.92 / 39.03 / 36.99. At 0.75 with the seeds' root frame read off the thighs' tops
+# (``kinematics.state_from_pose``), all frames: 39.78 -> 39.71 (upside down 106 -> 115), 43.41 -> 42.61,
+# 41.43 -> 40.98; the routine 37.81 -> 37.72, the first frames 29.00 -> 28.95, the cartwheel at 30 fps 91.44 -> 92.00.
 # Narrowing the pelvis's cone instead (``FitParams.pelvis_cone_deg`` 15) moved the fit itself: upright frames
 # 36.28 -> 35.60 / 40.02 -> 38.86 / 37.42 -> 36.69, but upside down 106 -> 118 / 108 -> 184 / 117 -> 127 mm.
 HIP_LINE_CHEST_SHARE = 0.75

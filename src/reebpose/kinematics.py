@@ -215,7 +215,7 @@ class PoseState:
         the forearms, moved by ``body.joint_offsets`` (``offset_joints``); then each joint where a limb bends below
         or above the cylinders' junction follows it: the neck ``body.neck_bend_offset`` times the head's axis less the
         chest's, each hip ``body.hip_bend_offset`` times its thigh's axis less the way down the chest (the pelvis
-        staying the hips' midpoint)."""
+        staying the hips' midpoint). The hips hang in ``hip_frame`` (``hip_joint``)."""
         s, e = self.start, self.end
         left, right = self.hip_joint(7), self.hip_joint(9)
         pelvis = (left + right) / 2  # formats.md: the midpoint of the hips
