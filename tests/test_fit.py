@@ -222,7 +222,7 @@ def test_improved_fit_finds_a_handstand_only_with_the_upside_down_hypothesis():
     err = np.linalg.norm(pose.joints - truth, axis=1)
     assert err.mean() < 0.03, err.round(3)
     assert pose.extras.get("upside_down") is True
-    upright_only = fit_pose(graph, vox, state.body, FitParams(upside_down=False, head_cue="off"), up=up)
+    upright_only = fit_pose(graph, vox, state.body, FitParams(upside_down=False, torso_core=False, head_cue="off"), up=up)
     assert np.linalg.norm(upright_only.joints - truth, axis=1).mean() > 0.3  # the chest sent down the legs' way
     # the head leaf below the waist says so without the second fit
     cued = fit_pose(graph, vox, state.body, FitParams(upside_down=False), up=up)
@@ -307,13 +307,17 @@ def test_torso_lateral_axis_is_its_widest_direction():
     assert abs(axis @ side) > np.cos(np.radians(3))
 
 
-def test_a_head_leaf_above_the_waist_rules_out_the_upside_down_hypothesis():
-    vox, graph, _, _ = _stick_figure()
+def test_a_head_leaf_above_the_waist_still_lets_a_poor_fit_try_the_flip_and_keeps_the_upright_one():
+    vox, graph, _, points = _stick_figure()
     body, up = default_body(1.75), np.array([0, 0, 1.0])
-    always = FitParams(upside_down_below=1.0)  # try the flip whatever the overlap...
-    assert "upside down" not in fit_pose(graph, vox, body, always, up=up).extras["hypotheses"]  # ...but the head is up
-    blind = fit_pose(graph, vox, body, FitParams(upside_down_below=1.0, head_cue="off"), up=up)
-    assert "upside down" in blind.extras["hypotheses"]
+    always = FitParams(upside_down_below=1.0)  # try the flip whatever the overlap
+    # a handstand's legs held together can make the thickest tip above the waist: the head leaf above rules nothing
+    # out (cmu_05_06's cartwheel frames fitted upright at IoU 0.46-0.51 were never flipped)...
+    pose = fit_pose(graph, vox, body, always, up=up)
+    assert "upside down" in pose.extras["hypotheses"]
+    # ...and on an upright figure the upright fit overlaps more and is kept: the head stays at the top
+    assert not pose.extras.get("upside_down")
+    assert np.linalg.norm(pose.joint("head") - points["head_tip"]) < 0.08  # measured 4.3 cm (the joint sits below the crown)
 
 
 def test_an_inverted_body_may_move_further_to_put_its_crown_on_the_head_leaf():

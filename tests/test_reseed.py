@@ -48,7 +48,7 @@ def test_a_neighbours_fit_as_a_seed_finds_the_handstand_the_fit_alone_misses():
     state = _handstand(body)
     vox, graph, truth = figure_voxels(state, spacing=0.02), figure_graph(state), state.joints()
     up = np.array([0, 0, 1.0])
-    blind = FitParams(upside_down=False, head_cue="off")  # no hypothesis of its own turns the chest down
+    blind = FitParams(upside_down=False, torso_core=False, head_cue="off")  # no hypothesis of its own turns the chest down
     alone = fit_pose(graph, vox, body, blind, up=up)
     assert np.linalg.norm(alone.joints - truth, axis=1).mean() > 0.3
     # the frame before: the same handstand 15 degrees turned and 5 cm away

@@ -378,7 +378,7 @@ def overlap(cloud: VoxelCloud, state: PoseState) -> float:
 def torso_up(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, params: FitParams,
              up: np.ndarray | None) -> tuple[np.ndarray | None, str, int | None]:
     """The direction the chest is first sought along, what the head leaf said (``params.head_cue``):
-    "below" (it gave the direction), "above" (the head is up: no upside-down hypothesis) or "", and the
+    "below" (it gave the direction), "above" (the head is up: no torso-core start turned over) or "", and the
     head leaf's node (None: not found, or the cue is off)."""
     u = None if up is None else unit(up)
     if u is None or params.head_cue == "off":
@@ -412,7 +412,8 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     With ``up`` known the chest is first taken pointing up, or toward the head leaf when that lies
     below the waist (``torso_up``); otherwise, with ``params.upside_down``, when that fit's cylinders
     overlap the voxels less than ``params.upside_down_below`` (``overlap``), the fit is also done with
-    the chest pointing down (a cartwheel, a handstand) and the better one kept.
+    the chest pointing down (a cartwheel, a handstand) and the better one kept, also when the head leaf was
+    found above the waist (a handstand's legs held together make the thickest tip).
     When the head leaf is known and that fit overlaps the voxels less than ``params.waist_from_head_below``,
     the fit is also done with the waist started from the head leaf (``waist_from_head``), kept if better.
     The fit is also done from the torso's core (``core_starts``: the voxels' thickest part, which the limbs
@@ -446,7 +447,7 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
         value = overlap(cloud, state)
         if value < params.waist_from_head_below:
             attempt("waist from the head", {"waist_from_head": True}, **how, root=start)
-    if u is not None and params.upside_down and not head:
+    if u is not None and params.upside_down and head != "below":  # a head leaf above can be a handstand's legs
         value = overlap(cloud, state) if value is None else value
         if value < params.upside_down_below:
             attempt("upside down", {}, flip_margin(graph, cloud, body, params, u), up=u, upside_down=True)
