@@ -57,9 +57,9 @@ class FrameStore:
         """The run's world up (``core.WORLD_AXES``): sequence.json's (``info``, when the caller has read it), else the one
         the run found or was told (run.json), else, with no ``info``, its source's sequence.json's when that can be
         read; None if none says."""
-        manifest = self.manifest() or {}
         if info is not None and info.up:
             return info.up
+        manifest = self.manifest() or {}  # read only when sequence.json's says nothing
         if manifest.get("up") in WORLD_AXES:
             return manifest["up"]
         if info is not None:  # the caller's sequence.json is the source's: nothing more to read
