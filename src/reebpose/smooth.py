@@ -14,7 +14,7 @@ from the filtered trajectory) has its joints interpolated from the frames around
 is filtered again. The frame files keep the fit's own joints; poses.json/csv/bvh get the
 filtered ones.
 
-Measured (README): the 420 CMU frames at 10 fps 41.1 -> 39.8 mm, cmu_05_06's cartwheel at 30 fps
+Measured (docs/measurements.md): the 420 CMU frames at 10 fps 41.1 -> 39.8 mm, cmu_05_06's cartwheel at 30 fps
 117 -> 91 mm, the held-out bodies at 10 fps 48.8 -> 43.4 mm; chosen on 30 fps clips only.
 """
 
