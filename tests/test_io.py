@@ -814,6 +814,25 @@ def test_a_huge_frame_count_is_checked_without_counting_to_it(tmp_path, voxels):
         SequenceDir(tmp_path)
 
 
+def test_cli_check_lists_dropped_frames_but_stops_on_a_wrong_frame_count(tmp_path, voxels, capsys):
+    from reebpose import cli
+    from reebpose.io.sequence import MISSING_FILES_LEAST
+
+    _write_json(tmp_path / "sequence.json", {**SEQUENCE_JSON, "frames": 4})
+    for i in (0, 1, 3):
+        write_frame_voxels(tmp_path, i, voxels)
+    assert cli.main(["check", str(tmp_path)]) == 1  # one file of four missing: a dropped frame, listed as bad
+    out, err = capsys.readouterr()
+    assert f"frame 2: {tmp_path / 'voxels' / '000002.npz'}" in err and "4 frames from voxels/, 1 bad" in out
+    assert SequenceDir(tmp_path, missing_ok=True).frames_count_wrong() is False
+    _write_json(tmp_path / "sequence.json", {**SEQUENCE_JSON, "frames": MISSING_FILES_LEAST + 4})
+    assert SequenceDir(tmp_path, missing_ok=True).frames_count_wrong() is True
+    assert cli.main(["check", str(tmp_path)]) == 1  # over 1000 missing and over half: "frames" is wrong, one line
+    err = capsys.readouterr().err
+    assert err.startswith("reebpose check: error: ") and f"{MISSING_FILES_LEAST + 1} frame file(s) missing" in err
+    assert err.count("\n") == 1
+
+
 def test_cli_check_reports_bad_frames_with_exit_code_1_and_no_traceback(tmp_path, cameras, voxels, capsys):
     from reebpose import cli
 

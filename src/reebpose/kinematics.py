@@ -204,11 +204,12 @@ class PoseState:
             memo[-1 - i] = self.start(i) + self.body.lengths[i] * self.dirs[i]
         return memo[-1 - i].copy()
 
-    def hip_joint(self, i: int) -> np.ndarray:
+    def hip_joint(self, i: int, frame: np.ndarray | None = None) -> np.ndarray:
         """(3,) the hip joint centre of thigh ``i`` (7 left, 9 right): ``body.hip_joint_offset`` from the thigh's top,
-        both offsets in ``hip_frame`` (the thigh's cylinder starts at ``body.hip_offset`` in the root's own)."""
+        both offsets in ``hip_frame`` (the thigh's cylinder starts at ``body.hip_offset`` in the root's own); ``frame``:
+        ``hip_frame`` when the caller has it already."""
         side = _SIDE if i == 7 else np.ones(3)
-        return self.root + self.hip_frame @ ((self.body.hip_offset + self.body.hip_joint_offset) * side)
+        return self.root + (self.hip_frame if frame is None else frame) @ ((self.body.hip_offset + self.body.hip_joint_offset) * side)
 
     def joints(self) -> np.ndarray:
         """(15, 3) in core.JOINT_NAMES order: the cylinders' joints, the wrists ``body.wrist_joint_offset`` back along
@@ -217,7 +218,8 @@ class PoseState:
         chest's, each hip ``body.hip_bend_offset`` times its thigh's axis less the way down the chest (the pelvis
         staying the hips' midpoint). The hips hang in ``hip_frame`` (``hip_joint``)."""
         s, e = self.start, self.end
-        left, right = self.hip_joint(7), self.hip_joint(9)
+        frame = self.hip_frame
+        left, right = self.hip_joint(7, frame), self.hip_joint(9, frame)
         pelvis = (left + right) / 2  # formats.md: the midpoint of the hips
         w = float(self.body.wrist_joint_offset)
         wrists = [e(i) - w * self.dirs[i] for i in (4, 6)]

@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{path}: ok: {frame.voxels.count} voxels of {frame.voxels.spacing:g} m, grid {frame.voxels.shape}")
         return 0
     seq = SequenceDir(path, source=args.source, missing_ok=True)  # a missing frame is a bad frame, named below
-    if seq.missing_files > max(0.5 * len(seq), 1000):  # not dropped frames: "frames" is wrong
+    if seq.frames_count_wrong():  # not dropped frames: "frames" is wrong
         raise FormatError(seq.missing)
     bad = warned = 0
     for i in range(len(seq)):

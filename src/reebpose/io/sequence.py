@@ -70,6 +70,11 @@ def write_sequence_info(info: SequenceInfo, path: str | os.PathLike) -> Path:
 #: many, and over half of the cameras, have it: a hull from fewer holds too much phantom volume to fit.
 MIN_VIEWS = 3
 
+#: More missing frame files than this share of the frames (and than ``MISSING_FILES_LEAST``) is not a studio's dropped
+#: frames but a wrong ``"frames"`` in sequence.json: ``reebpose check`` stops on it instead of listing every frame as bad.
+MISSING_FILES_SHARE = 0.5
+MISSING_FILES_LEAST = 1000
+
 
 class SequenceDir:
     """A sequence directory, opened lazily: ``len(seq)`` frames, ``seq.frame(i)`` reads one.
@@ -126,6 +131,11 @@ class SequenceDir:
             return ""
         return (f"{self.path}: {self.missing_files} frame file(s) missing, first {gaps[0][1]}; "
                 f"sequence.json says \"frames\": {n} (files 000000 .. {frame_name(n - 1, '')})")
+
+    def frames_count_wrong(self) -> bool:
+        """True when so many frame files are missing (``MISSING_FILES_SHARE``, ``MISSING_FILES_LEAST``) that sequence.json's
+        ``"frames"`` must be wrong."""
+        return self.missing_files > max(MISSING_FILES_SHARE * len(self), MISSING_FILES_LEAST)
 
     def __len__(self) -> int:
         return self.info.frames
