@@ -190,3 +190,58 @@ def test_cli_imports_a_calibration_and_checks_a_sequence(tmp_path, rig_and_frame
     assert cli.main(["calibration", "check", str(seq)]) == 0
     assert cli.main(["calibration", "import", "projection", str(tmp_path), "-o", str(out)]) == 1
     assert "give --size" in capsys.readouterr().err
+
+
+# --- the camera layout: lines of sight ---------------------------------------------------
+
+def _pick(cams: Cameras, indices) -> Cameras:
+    return Cameras(tuple(cams[i] for i in indices))
+
+
+def test_opposite_cameras_share_a_line_of_sight_and_a_gap_is_warned_of():
+    from reebpose.calibcheck import layout_message, sight_lines, widest_gap
+
+    ring = studio.ring_cameras(8, radius=4.7, elevation=2.0, target=(0.0, 0.0, 1.0))  # cameras 45 deg apart, 2 m up
+    middle = np.array([0.0, 0.0, 1.0])
+    lines = sight_lines(ring, middle)
+    assert [line.cameras for line in lines] == [("cam0", "cam4"), ("cam1", "cam5"), ("cam2", "cam6"), ("cam3", "cam7")]
+    assert widest_gap(lines) == pytest.approx(45.0, abs=0.01)
+    assert "Warning" not in layout_message(lines)
+    spread = sight_lines(_pick(ring, [0, 2, 4, 6]), middle, up=np.array([0.0, 0.0, 1.0]))  # 4 round the ring: 2 lines
+    assert [line.cameras for line in spread] == [("cam0", "cam4"), ("cam2", "cam6")]
+    assert widest_gap(spread) == pytest.approx(90.0, abs=0.01)
+    message = layout_message(spread)
+    assert message.startswith("4 cameras on 2 distinct lines of sight") and "cam0 + cam4, cam2 + cam6" in message
+    assert "widest gap between lines 90 deg. Warning" in message
+    arc = sight_lines(_pick(ring, [0, 1, 2, 3]), middle)  # 4 adjacent over 135 deg: 4 lines 45 deg apart
+    assert len(arc) == 4 and widest_gap(arc) == pytest.approx(45.0, abs=0.01) and "Warning" not in layout_message(arc)
+    assert widest_gap(sight_lines(_pick(ring, [0, 1, 3, 5]), middle)) == pytest.approx(90.0, abs=0.01)  # no 90 deg view
+
+
+def test_a_camera_looking_down_on_the_person_is_a_line_of_its_own():
+    from reebpose.calibcheck import sight_lines, widest_gap
+
+    ring = list(studio.ring_cameras(2, radius=4.0, elevation=1.5, target=(0.0, 0.0, 1.0)))  # two facing each other
+    above = studio.look_at("top", (0.3, 0.0, 5.0), (0.0, 0.0, 1.0), 640, 480, 560.0, up=(1.0, 0.0, 0.0))
+    lines = sight_lines(Cameras(tuple(ring + [above])), np.array([0.0, 0.0, 1.0]), up=np.array([0.0, 0.0, 1.0]))
+    assert [line.cameras for line in lines] == [("cam0", "cam1"), ("top",)]
+    assert lines[1].azimuth_deg is None and widest_gap(lines) == 180.0  # one line round the person: nothing across it
+
+
+def test_cli_check_and_calibration_check_say_the_camera_layout(tmp_path, rig_and_frames, capsys):
+    from reebpose import cli
+    from reebpose.core import SequenceInfo
+    from reebpose.io.cameras import write_cameras
+    from reebpose.io.sequence import write_frame_silhouettes, write_sequence_info
+
+    rig, frames, _ = rig_and_frames
+    keep = [0, 2, 4, 6]
+    seq = tmp_path / "seq"
+    write_sequence_info(SequenceInfo(frames=1, voxel_size=0.02, bounds=np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]]), up="z"), seq)
+    write_cameras(_pick(rig, keep), seq / "cameras.json")
+    write_frame_silhouettes(seq, 0, _pick(rig, keep), [frames[0][i] for i in keep])
+    assert cli.main(["check", str(seq)]) == 0
+    out = capsys.readouterr().out
+    assert "4 cameras on 2 distinct lines of sight" in out and "cam0 + cam4, cam2 + cam6" in out and "Warning" in out
+    cli.main(["calibration", "check", str(seq)])
+    assert "4 cameras on 2 distinct lines of sight" in capsys.readouterr().out

@@ -98,6 +98,90 @@ def surface_samples(voxels: Voxels, cameras: Cameras, max_samples: int = 5) -> n
     return (centres[:, None, :] + voxels.spacing * offsets[None]).reshape(-1, 3)
 
 
+@dataclass(frozen=True)
+class SightLine:
+    """Cameras that look at the capture volume along (nearly) one line (``sight_lines``)."""
+
+    cameras: tuple[str, ...]
+    azimuth_deg: float | None  # the line's direction round the up axis, 0-180 deg; None: looking down or up at it
+
+
+def sight_lines(cameras: Cameras, target: np.ndarray, up: np.ndarray | None = None,
+                tolerance_deg: float = CalibCheckParams.sight_line_deg) -> list[SightLine]:
+    """The cameras grouped by their line of sight through ``target`` (the capture volume's centre), in camera order.
+
+    A silhouette bounds the person across its line of sight, so two cameras whose lines of sight point the same way
+    round ``up``, from the same side or from opposite sides, see nearly the same or mirror-image outlines and carve
+    little more than one of them (looking down on the person from either side changes little). Lines are compared by
+    their direction round ``up`` (default: the axis of the camera centres' ring, their plane's normal; z for fewer than
+    3 cameras), within ``tolerance_deg``; a camera looking more than 60 deg down or up from the ring's plane is
+    compared by its full direction. A ring of 8 evenly spaced cameras has 4 lines, 4 of them spread round it only 2.
+    Each camera joins the first group whose first camera's line is that close to its own.
+    """
+    target = np.asarray(target, dtype=float)
+    centres = np.array([cam.centre for cam in cameras], dtype=float)
+    if up is None:
+        if len(centres) >= 3:
+            spread = centres - centres.mean(axis=0)
+            up = np.linalg.eigh(spread.T @ spread)[1][:, 0]  # the ring's axis: the least spread direction
+        else:
+            up = np.array([0.0, 0.0, 1.0])
+    up = np.asarray(up, dtype=float) / max(float(np.linalg.norm(up)), 1e-12)
+    u = np.cross(up, [1.0, 0, 0] if abs(up[0]) < 0.9 else [0, 1.0, 0])
+    u /= np.linalg.norm(u)
+    w = np.cross(up, u)
+    cos_tol = np.cos(np.radians(tolerance_deg))
+    groups: list[tuple[np.ndarray, float | None, list[str]]] = []
+    for cam, centre in zip(cameras, centres):
+        d = target - centre
+        d = d / max(float(np.linalg.norm(d)), 1e-12)
+        across = d - (d @ up) * up
+        azimuth = None
+        if np.linalg.norm(across) >= 0.5:  # within 60 deg of the ring's plane: its direction round up
+            d = across / np.linalg.norm(across)
+            azimuth = float(np.degrees(np.arctan2(d @ w, d @ u)) % 180.0)
+        for line, _, names in groups:
+            if abs(float(line @ d)) >= cos_tol:
+                names.append(cam.name)
+                break
+        else:
+            groups.append((d, azimuth, [cam.name]))
+    return [SightLine(tuple(names), azimuth) for _, azimuth, names in groups]
+
+
+def widest_gap(lines: Sequence[SightLine]) -> float:
+    """The widest angle (deg) round the up axis between neighbouring lines of sight (180 with one line or none): the
+    directions across which no camera bounds the person, where the hull keeps phantom volume."""
+    azimuths = sorted(line.azimuth_deg for line in lines if line.azimuth_deg is not None)
+    if len(azimuths) < 2:
+        return 180.0
+    return float(max(np.diff(azimuths + [azimuths[0] + 180.0])))
+
+
+def layout_message(lines: Sequence[SightLine], params: CalibCheckParams = CalibCheckParams()) -> str:
+    """One line on ``sight_lines``: how many distinct lines, which cameras share one, the widest gap between them, and a
+    warning when that gap is over ``params.max_sight_gap_deg``."""
+    count = sum(len(line.cameras) for line in lines)
+    shared = [" + ".join(line.cameras) for line in lines if len(line.cameras) > 1]
+    gap = widest_gap(lines)
+    text = (f"{count} cameras on {len(lines)} distinct line{'s' if len(lines) != 1 else ''} of sight through the capture "
+            f"volume's centre (within {params.sight_line_deg:g} deg round the up axis)")
+    if shared:
+        text += f"; sharing a line: {', '.join(shared)}"
+    text += f"; widest gap between lines {gap:.0f} deg"
+    if gap > params.max_sight_gap_deg:
+        text += (f". Warning: across a gap over {params.max_sight_gap_deg:g} deg no camera bounds the person and the hull "
+                 "keeps much phantom volume (4 cameras with a 90 deg gap fitted 47-53 mm off where 4 adjacent ones, "
+                 "45 deg apart, fitted 40); move a camera into the gap, off another's line")
+    return text
+
+
+def camera_layout(cameras: Cameras, grid: Grid, up: np.ndarray | None = None, params: CalibCheckParams = CalibCheckParams()) -> str:
+    """``layout_message`` for ``cameras`` around the middle of the capture volume ``grid`` (``up``: the world's, if known)."""
+    middle = grid.origin + grid.spacing * (np.asarray(grid.shape, dtype=float) - 1) / 2
+    return layout_message(sight_lines(cameras, middle, up, params.sight_line_deg), params)
+
+
 def reproject(points: np.ndarray, camera: Camera) -> np.ndarray:
     """(H, W) bool: the pixels that ``points`` (e.g. ``surface_samples``) project into."""
     mask = np.zeros((camera.height, camera.width), dtype=bool)

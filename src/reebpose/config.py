@@ -30,6 +30,8 @@ class CalibCheckParams:
     frames: int = 3  # frames checked, spread over the sequence (a pose can hide an error a movement shows)
     consistent_share: float = 0.97  # every silhouette explained at least this much = calibration agrees (measured 0.994 on a true rig)
     unexplained_ratio: float = 0.5  # without the suspect at most this share of the pixels left unexplained without any other camera (measured <= 0.4 at 2 deg)
+    sight_line_deg: float = 15.0  # two cameras whose lines of sight through the capture volume's centre lie this close (from either side) see nearly the same or mirror-image silhouettes: one line (calibcheck.sight_lines)
+    max_sight_gap_deg: float = 60.0  # a wider gap between neighbouring lines of sight round the up axis is warned of (calibcheck.widest_gap). Measured at 9e9fac1 (70 frames each of cmu_55_01 / cmu_131_03, 8-camera ring, 1 cm): all 8 cameras (4 lines) 32.1 / 34.9 mm; 5 cameras over half the ring (4 lines) 36.7 / 35.8; 4 adjacent (135 deg, 4 lines) 39.7 / 39.5; 4 spread round the ring (2 lines: opposite pairs, a 90 deg gap) 47.2 / 52.1; cam0, 1, 3, 5 (3 lines, a 90 deg gap) - / 53.0; every good layout's gap 45 deg
 
 
 @dataclass(frozen=True)

@@ -76,7 +76,7 @@ def _import(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from ..calibcheck import check_calibration
+    from ..calibcheck import camera_layout, check_calibration
     from ..io.sequence import SequenceDir
 
     params = params_from(args, CalibCheckParams)
@@ -89,6 +89,7 @@ def _check(args: argparse.Namespace) -> int:
     report = check_calibration(seq.cameras, frames, grid, params)
     print(f"frames {picks.tolist()} of {len(seq)}")
     print(report.table())
+    print(camera_layout(seq.cameras, grid, seq.info.up_vector, params))
     return 0 if report.suspect is None and report.explained.min() >= params.consistent_share else 3
 
 

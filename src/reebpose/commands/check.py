@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..calibcheck import camera_layout
 from ..errors import FormatError, ReebposeError
 from ..io import SequenceDir, load_frame
 from ..io.sequence import SOURCES
@@ -17,7 +18,9 @@ INPUT is a sequence directory (every frame is read, one at a time, plus cameras.
 ground_truth.json) or one frame file (.npz, .npy with --voxel-size, .binvox, or a mesh
 with --voxel-size). Each bad frame is printed with its file and what is wrong (voxels in other
 units than metres too); the exit code is 1 when anything is bad. Frames whose silhouettes touch
-their image's edge (the person may be cropped in that view) are printed as warnings."""
+their image's edge (the person may be cropped in that view) are printed as warnings. With
+cameras.json and the capture volume's bounds, it also says how many distinct lines of sight
+the cameras give (two cameras facing each other see mirror-image silhouettes)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -53,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
     gt = seq.ground_truth
     truth = "with ground_truth.json" if gt is not None else "no ground truth"
     print(f"{path}: {len(seq)} frames from {seq.source}/, {bad} bad, {warned} with warnings, {truth}")
+    if seq.cameras is not None and seq.info.grid is not None:
+        print(camera_layout(seq.cameras, seq.info.grid, seq.info.up_vector))
     if seq.missing:
         print(f"{seq.missing}: reebpose estimate stops on missing files unless given --skip-missing", file=sys.stderr)
     return 1 if bad else 0
