@@ -721,8 +721,10 @@ def test_unknown_suffix_and_unknown_json(tmp_path):
         rio.load(path)
     with pytest.raises(FormatError, match="cannot save a Voxels as '.json'"):
         rio.save(_big_voxels(), tmp_path / "v.json")
-    with pytest.raises(FormatError, match="not a single-frame input"):
-        rio.load_frame(tmp_path / "poses.json")
+    with _raises(FormatError, tmp_path / "nothing", "no such file or directory; expected one of"):
+        rio.load_frame(tmp_path / "nothing")  # a sequence directory's name mistyped
+    with _raises(FormatError, path, "not a single-frame input; expected one of"):
+        rio.load_frame(path)
 
 
 @pytest.mark.parametrize(

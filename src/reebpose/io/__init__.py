@@ -106,7 +106,8 @@ def load_frame(path: str | os.PathLike, voxel_size: float | None = None) -> Fram
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in FRAME_SUFFIXES:
-        raise FormatError(f"{path}: not a single-frame input; expected one of {list(FRAME_SUFFIXES)} or a sequence directory")
+        what = "not a single-frame input" if path.exists() else "no such file or directory"
+        raise FormatError(f"{path}: {what}; expected one of {list(FRAME_SUFFIXES)} or a sequence directory")
     if suffix not in MESH_SUFFIXES:
         options = {"voxel_size": voxel_size} if suffix == ".npy" else {}
         return FrameInput(index=0, voxels=load(path, **options), source=str(path))
