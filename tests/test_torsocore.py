@@ -78,3 +78,26 @@ def test_a_handstand_whose_graph_root_is_at_the_neck_is_fitted_from_the_torso_co
     assert len(starts) == 2 and np.allclose(starts[0][0], -starts[1][0])
     middle = (starts[0][1] + starts[1][1]) / 2
     assert np.linalg.norm(starts[0][1] - middle) == pytest.approx(base.torso_core_waist * body.height)
+
+
+def test_a_fit_with_a_part_that_found_no_sub_skeleton_also_tries_the_core_start_near_its_waist(monkeypatch):
+    """The core's start is skipped when it lies within ``torso_core_skip`` of the fit's waist (it mostly ends
+    there too), unless the fit left a part without a sub-skeleton: then its waist says little."""
+    import reebpose.fit_improved as fi
+    from test_fit import _stick_figure
+
+    vox, graph, _, _ = _stick_figure()
+    body, up = default_body(1.75), np.array([0, 0, 1.0])
+    params = FitParams(torso_core_skip=10.0, torso_core_below=1.0, waist_from_head=False, upside_down=False)
+    plain = fit_pose(graph, vox, body, params, up=up)
+    assert "from the torso's core" not in plain.extras["hypotheses"] and not plain.extras["failed_parts"]
+    fit_once, calls = fi.fit_once, []
+
+    def first_fails(*args, **kwargs):  # the first whole fit reports its head without a sub-skeleton
+        state, info = fit_once(*args, **kwargs)
+        calls.append(kwargs)
+        return state, ({**info, "failed_parts": ["head"]} if len(calls) == 1 else info)
+
+    monkeypatch.setattr(fi, "fit_once", first_fails)
+    failed = fit_pose(graph, vox, body, params, up=up)
+    assert "from the torso's core" in failed.extras["hypotheses"] and len(calls) >= 2

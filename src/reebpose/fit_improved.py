@@ -418,7 +418,8 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
     the fit is also done with the waist started from the head leaf (``waist_from_head``), kept if better.
     The fit is also done from the torso's core (``core_starts``: the voxels' thickest part, which the limbs
     do not move): along its axis the way the fit's spine points, when that start lies over
-    ``params.torso_core_skip`` from the fit's waist and the fit overlaps less than ``params.torso_core_below``;
+    ``params.torso_core_skip`` from the fit's waist (or the fit left a part without a sub-skeleton) and the fit
+    overlaps less than ``params.torso_core_below``;
     the other way too when it overlaps less than ``params.upside_down_below`` and no head leaf said which
     way is up. Each hypothesis that overlaps more is kept, and the refits after it start where it did.
     Each of ``seeds`` (the fits of the frames around, for a frame the sequence found suspect:
@@ -458,7 +459,8 @@ def fit_pose_improved(graph: ReebGraph, cloud: VoxelCloud, body: BodyModel, para
             for a, start in sorted(core_starts(cloud, body, params), key=lambda s: -float(s[0] @ spine)):
                 down = up is not None and bool(a @ unit(up) < 0)
                 if a @ spine >= 0:  # the way the fit points, unless its start lies near the fit's waist
-                    if before < params.torso_core_below and np.linalg.norm(start - state.root) > params.torso_core_skip:
+                    if before < params.torso_core_below and (np.linalg.norm(start - state.root) > params.torso_core_skip
+                                                             or info.get("failed_parts")):
                         attempt("from the torso's core", {"torso_core": True}, up=a, inverted=down, root=start)
                 elif head == "" and before < params.upside_down_below:  # no head leaf said which way is up
                     attempt("from the torso's core, turned over", {"torso_core": True}, up=a, inverted=down, root=start)
