@@ -245,3 +245,11 @@ def test_cli_check_and_calibration_check_say_the_camera_layout(tmp_path, rig_and
     assert "4 cameras on 2 distinct lines of sight" in out and "cam0 + cam4, cam2 + cam6" in out and "Warning" in out
     cli.main(["calibration", "check", str(seq)])
     assert "4 cameras on 2 distinct lines of sight" in capsys.readouterr().out
+    from reebpose.jobs import layout_note  # `reebpose estimate` notes the gap too, and only a gap
+
+    assert layout_note(str(seq)).startswith("4 cameras on 2 distinct lines") and "Warning" in layout_note(str(seq))
+    ring = tmp_path / "ring"
+    write_sequence_info(SequenceInfo(frames=1, voxel_size=0.02, bounds=np.array([[-1.0, -1.0, 0.0], [1.0, 1.0, 2.0]]), up="z"), ring)
+    write_cameras(rig, ring / "cameras.json")
+    write_frame_silhouettes(ring, 0, rig, frames[0])
+    assert layout_note(str(ring)) == ""  # the whole ring: 4 lines 45 deg apart

@@ -176,10 +176,15 @@ def layout_message(lines: Sequence[SightLine], params: CalibCheckParams = CalibC
     return text
 
 
-def camera_layout(cameras: Cameras, grid: Grid, up: np.ndarray | None = None, params: CalibCheckParams = CalibCheckParams()) -> str:
-    """``layout_message`` for ``cameras`` around the middle of the capture volume ``grid`` (``up``: the world's, if known)."""
+def camera_layout(cameras: Cameras, grid: Grid, up: np.ndarray | None = None, params: CalibCheckParams = CalibCheckParams(),
+                  only_warning: bool = False) -> str:
+    """``layout_message`` for ``cameras`` around the middle of the capture volume ``grid`` (``up``: the world's, if known);
+    with ``only_warning``, "" unless the widest gap between the lines is over ``params.max_sight_gap_deg``."""
     middle = grid.origin + grid.spacing * (np.asarray(grid.shape, dtype=float) - 1) / 2
-    return layout_message(sight_lines(cameras, middle, up, params.sight_line_deg), params)
+    lines = sight_lines(cameras, middle, up, params.sight_line_deg)
+    if only_warning and widest_gap(lines) <= params.max_sight_gap_deg:
+        return ""
+    return layout_message(lines, params)
 
 
 def reproject(points: np.ndarray, camera: Camera) -> np.ndarray:

@@ -121,6 +121,17 @@ def sequence_body(source: str, body_file: str | None, params: PipelineParams,
     return sequence_setup(source, body_file, params, frame_source)[0]
 
 
+def layout_note(source: str, frame_source: str | None = None, up: np.ndarray | None = None) -> str:
+    """A note on the cameras when a sequence carved from its silhouettes has a wide gap between their lines of sight
+    (``calibcheck.camera_layout``; "" otherwise, and for voxel or mesh input)."""
+    from .calibcheck import camera_layout
+
+    seq = open_sequence(source, frame_source)
+    if seq.source != "silhouettes" or seq.cameras is None or seq.info.grid is None:
+        return ""
+    return camera_layout(seq.cameras, seq.info.grid, up, only_warning=True)
+
+
 def sequence_setup(source: str, body_file: str | None, params: PipelineParams,
                    frame_source: str | None = None, up_axis: str | None = None) -> tuple[BodyModel, np.ndarray | None, str]:
     """A run's body model (the user's file, or estimated from ``params.body.sample_frames`` frames spread over the
@@ -208,8 +219,10 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
     out = Path(out_dir)
     require_frames(source, sequence, frame_source)  # missing files stop the run now, unless --skip-missing
     body, up, up_note = sequence_setup(source, body_file, params, frame_source, up_axis)
-    if up_note and progress:
-        print(f"  note: {up_note}", file=sys.stderr)
+    setup_notes = [n for n in (up_note, layout_note(source, frame_source, up)) if n]
+    if progress:
+        for note in setup_notes:
+            print(f"  note: {note}", file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     from .body import write_body
 
@@ -229,8 +242,8 @@ def estimate_sequence(source: str | Path, out_dir: str | Path, params: PipelineP
                 if progress:  # the run's summary printed the first assembly's notes: only what is new
                     print("\n".join(f"  note: {n}" for n in notes if n not in summary.notes), file=sys.stderr)
                 summary = replace(summary, notes=tuple(notes), seconds=time.perf_counter() - began)
-    if up_note:
-        summary = replace(summary, notes=(up_note, *summary.notes))
+    if setup_notes:
+        summary = replace(summary, notes=(*setup_notes, *summary.notes))
     write_run_report(source, out, params.fit.method)
     return summary
 
