@@ -459,6 +459,9 @@ def test_cli_synth_writes_a_small_sequence(tmp_path, capsys):
     assert json.loads((out / "synth.json").read_text())["body"] == "tall_heavy"
     assert cli.main(["synth", "cmu_131_03", "-o", str(out), "--frames", "a:b"]) == 1
     assert "--frames must look like A:B" in capsys.readouterr().err
+    assert cli.main(["synth", "cmu_131_03", "-o", str(out), "--frames", "300:360:6"]) == 1  # past the clip's end
+    err = capsys.readouterr().err
+    assert "cmu_131_03.bvh: frames 300:360:6 select nothing of its 276 frames at 30 fps (0:276 is all of them)" in err
 
 
 # --- the bundled sample ------------------------------------------------------------------------

@@ -75,10 +75,13 @@ def render_sequence(source: str | Path | BvhMotion, out_dir: str | Path, params:
     """
     motion = source if isinstance(source, BvhMotion) else read_bvh(source)
     motion = resample(motion, params.fps)
+    if frames is not None and not range(motion.frames)[frames]:  # said before the body model takes seconds to load
+        raise InputError(f"{motion.source}: frames {_slice_text(frames)} select nothing of its {motion.frames} frames at "
+                         f"{params.fps:g} fps (0:{motion.frames} is all of them)")
     body = load_body(params.body)
     rt = retarget(motion, body, params.align_hip_offsets, frames)
     if len(rt.root) == 0:
-        raise InputError(f"{motion.source}: frames {frames} select nothing of its {motion.frames} frames at {params.fps} fps")
+        raise InputError(f"{motion.source}: no frames to render")
     posed = body.pose(rt.rotations, rt.root)
     shift = np.array([*-posed.joints[:, 0, :2].mean(axis=0), 0.0])  # centre the dancing area on the studio
     posed = Posed(*(a + shift for a in (posed.vertices, posed.heads, posed.tails, posed.joints, posed.tips)))
