@@ -6,7 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..calibcheck import camera_layout
 from ..errors import FormatError, ReebposeError
 from ..io import SequenceDir, load_frame
 from ..io.sequence import SOURCES
@@ -57,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
     truth = "with ground_truth.json" if gt is not None else "no ground truth"
     print(f"{path}: {len(seq)} frames from {seq.source}/, {bad} bad, {warned} with warnings, {truth}")
     if seq.cameras is not None and seq.info.grid is not None:
+        from ..calibcheck import camera_layout  # here, as in `calibration check`: not every command's start-up
+
         print(camera_layout(seq.cameras, seq.info.grid, seq.info.up_vector))
     if seq.missing:
         print(f"{seq.missing}: reebpose estimate stops on missing files unless given --skip-missing", file=sys.stderr)
